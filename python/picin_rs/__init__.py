@@ -1,0 +1,45 @@
+"""picin: PIC/FLIP free-surface flow (the PICIN method) with a Rust core.
+
+Examples
+--------
+>>> import picin_rs
+>>> scene = picin_rs.load_scene("cases/dam_break.toml", ["simulation.dx=0.02"])  # doctest: +SKIP
+>>> result = picin_rs.run(scene, "runs/dam_break")  # doctest: +SKIP
+>>> result.timeseries["fluid.x_max"]  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .errors import PicinError, SceneError, UnstableError
+from .outputs import RunResult, read_run
+from .run import run
+from .scene import Scene, load_scene
+
+__all__ = [
+    "PicinError", "SceneError", "UnstableError",
+    "Scene", "load_scene", "run", "RunResult", "read_run", "__version__",
+]
+
+
+def _version() -> str:
+    # The core's version is the one runs record; fall back to the installed metadata
+    # so that scene validation works before the extension is built.
+    try:
+        from ._core import __version__ as v
+        return str(v)
+    except ImportError:
+        pass
+    try:
+        from importlib.metadata import PackageNotFoundError, version
+        return version("picin_rs")
+    except (ImportError, PackageNotFoundError):
+        return "0+unknown"
+
+
+def __getattr__(name: str) -> Any:
+    # Lazy, so that `import picin_rs` never loads the compiled core by itself.
+    if name == "__version__":
+        return _version()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,0 +1,43 @@
+"""Type stub of the compiled core, built from ``rust/src/bindings.rs`` by maturin."""
+
+
+import numpy as np
+from numpy.typing import NDArray
+
+__version__: str
+
+class Simulation:
+    """One simulation of a resolved scene (the JSON of :meth:`picin_rs.Scene.to_json`).
+
+    Raises :class:`picin_rs.SceneError` on a bad scene; ``threads = 0`` uses all cores.
+    """
+
+    def __init__(self, scene_json: str, threads: int = 0) -> None: ...
+    @property
+    def dimension(self) -> int: ...
+    @property
+    def time(self) -> float:
+        """Simulated time reached, s."""
+    @property
+    def steps(self) -> int: ...
+    @property
+    def last_dt(self) -> float:
+        """Last step size, s (0 before the first step)."""
+    @property
+    def num_particles(self) -> int: ...
+    @property
+    def num_cells(self) -> int: ...
+    def advance_to(self, t: float) -> None:
+        """Step with adaptive dt until exactly ``t`` (s); raises :class:`picin_rs.UnstableError`."""
+    def diagnostics(self) -> list[tuple[str, float]]:
+        """``fluid.volume``, ``fluid.kinetic_energy``, ``fluid.x_max``, then ``<gauge>.surface``, ``<probe>.p``."""
+    def phases(self) -> list[tuple[str, float]]:
+        """Wall seconds spent per phase so far, as (phase, s) pairs in first-use order."""
+    def particle_positions(self) -> NDArray[np.float64]:
+        """(N, D) positions, m."""
+    def particle_velocities(self) -> NDArray[np.float64]:
+        """(N, D) velocities, m/s."""
+    def pressure_system(
+        self,
+    ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+        """Last pressure system as full symmetric CSC: (indptr, indices, data, rhs)."""

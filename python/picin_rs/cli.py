@@ -1,0 +1,123 @@
+"""The ``picin`` command.
+
+Exit status: 0 success; 2 bad scene or usage (nothing written); 3 the run became
+unstable (what was written is kept); 1 any other error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import NoReturn
+
+from .errors import PicinError, SceneError, UnstableError
+
+__all__ = ["main"]
+
+EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_UNSTABLE = 0, 1, 2, 3
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with the one-line error of every other picin failure."""
+
+    def error(self, message: str) -> NoReturn:
+        _die(f"{message} (see '{self.prog} --help')", EXIT_USAGE)
+
+
+def _die(message: str, code: int) -> NoReturn:
+    print(f"picin: error: {message}", file=sys.stderr)
+    sys.exit(code)
+
+
+def _threads(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {n}")
+    return n
+
+
+def _version() -> str:
+    from . import __version__
+    return str(__version__)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog="picin",
+        description="PIC/FLIP free-surface flow (the PICIN method): run a scene file.",
+        epilog="Exit status: 0 ok, 2 bad scene or usage (nothing written), "
+               "3 unstable run (outputs so far kept), 1 other error.",
+    )
+    p.add_argument("--version", action="version", version=f"picin {_version()}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    r = sub.add_parser(
+        "run", help="run a scene and write its outputs",
+        description="Run SCENE (a TOML file) to simulation.t_end and write into DIR:\n"
+                    "  scene.toml       the scene as resolved (defaults and overrides)\n"
+                    "  timeseries.csv   one row per output.interval, from t = 0 to t_end\n"
+                    "  summary.json     steps, wall time, status, time per phase",
+        epilog="Examples:\n  picin run cases/dam_break.toml --out runs/dam\n"
+               "  picin run flume.toml --out runs/fine --set simulation.dx=0.01 "
+               "--set gauge.g1.x=2.5",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    r.add_argument("scene", metavar="SCENE", type=Path, help="scene file (TOML)")
+    r.add_argument("--out", "-o", metavar="DIR", type=Path, required=True,
+                   help="output folder (created; its three files are overwritten)")
+    r.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
+                   help="override a key by its dotted path, array entries by name "
+                        "(e.g. simulation.dx=0.02, gauge.g1.x=2.5); the value is TOML; repeatable")
+    r.add_argument("--threads", "-j", metavar="N", type=_threads, default=0,
+                   help="worker threads (default 0: all cores)")
+    r.add_argument("--quiet", "-q", action="store_true", help="no progress bar, no summary line")
+    return p
+
+
+def _run(args: argparse.Namespace) -> int:
+    from .run import run
+    from .scene import load_scene
+
+    out: Path = args.out
+    if out.exists() and not out.is_dir():
+        _die(f"--out {out}: exists and is not a directory", EXIT_USAGE)
+    scene = load_scene(args.scene, args.overrides)
+    if scene.data["output"]["frames"] and not args.quiet:
+        print("picin: note: output.frames = true, but this version writes no frames yet",
+              file=sys.stderr)
+    progress = not args.quiet and sys.stderr.isatty()
+    result = run(scene, out, threads=args.threads, progress=progress)
+    if not args.quiet:
+        s = result.summary
+        print(f"picin: {s['steps']} steps to t = {s['t_reached']:g} s in {s['wall_s']:.2f} s "
+              f"({s['particles']} particles, {s['cells']} cells) -> {out}")
+    return EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``picin`` command; returns the exit status (errors exit directly)."""
+    args = _parser().parse_args(argv)
+    if args.command is None:
+        _die("no command given (try 'picin run SCENE --out DIR', or 'picin --help')", EXIT_USAGE)
+    try:
+        code = _run(args)
+    except SceneError as e:
+        _die(str(e), EXIT_USAGE)
+    except UnstableError as e:
+        msg = str(e) if str(e).startswith("unstable") else f"unstable run: {e}"
+        _die(f"{msg} (outputs so far kept in {args.out})", EXIT_UNSTABLE)
+    except PicinError as e:
+        _die(str(e), EXIT_ERROR)
+    except OSError as e:
+        _die(f"{e.filename or ''}: {e.strerror or e}".lstrip(": "), EXIT_ERROR)
+    except KeyboardInterrupt:
+        _die("interrupted", 130)
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,197 @@
+"""The run driver: step a scene from output time to output time and record it."""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any, TextIO
+
+import numpy as np
+
+from .errors import PicinError
+from .outputs import SCENE_FILE, SUMMARY_FILE, TIMESERIES_FILE, RunResult, TimeseriesWriter, write_summary
+from .scene import Scene, load_scene
+
+__all__ = ["run", "output_times"]
+
+#: Columns every timeseries.csv starts with.
+BASE_COLUMNS = ("t", "dt", "step", "wall_s")
+
+
+def output_times(t_end: float, interval: float) -> list[float]:
+    """Times of the rows of ``timeseries.csv``, s.
+
+    ``k * interval`` from 0, and ``t_end`` exactly as the last one even when it is not
+    a multiple of ``interval`` (a remainder below 1e-9 interval is merged into it).
+
+    Examples
+    --------
+    >>> output_times(0.25, 0.1)
+    [0.0, 0.1, 0.2, 0.25]
+    """
+    n = math.floor(t_end / interval + 1e-9)
+    # 12 significant digits: 3 * 0.1 is written 0.3, not 0.30000000000000004.
+    times = [float(f"{k * interval:.12g}") for k in range(n + 1)]
+    if t_end - times[-1] <= 1e-9 * interval:
+        times[-1] = t_end if n > 0 else 0.0
+    if times[-1] < t_end:
+        times.append(t_end)
+    return times
+
+
+class _Progress:
+    """A one-line progress bar on a terminal, redrawn with a carriage return."""
+
+    def __init__(self, t_end: float, stream: TextIO) -> None:
+        self.t_end, self.stream, self.last = t_end, stream, -1.0
+
+    def update(self, t: float, steps: int, wall: float, force: bool = False) -> None:
+        if not force and wall - self.last < 0.1:  # redraw at most 10 times a second
+            return
+        self.last = wall
+        frac = min(t / self.t_end, 1.0)
+        bar = "#" * int(30 * frac)
+        self.stream.write(f"\r[{bar:<30}] {100 * frac:5.1f}%  t = {t:.4g} / {self.t_end:.4g} s"
+                          f"  step {steps}  {wall:.1f} s ")
+        self.stream.flush()
+
+    def close(self) -> None:
+        self.stream.write("\n")
+        self.stream.flush()
+
+
+def _core_module() -> Any:
+    try:
+        from . import _core
+    except ImportError as e:
+        raise PicinError(f"the compiled core picin_rs._core is not available ({e}); "
+                         "build it with `maturin develop --release` or `pip install .`") from None
+    return _core
+
+
+def run(scene: Scene | str | Path, out: str | Path | None = None, *, threads: int = 0,
+        progress: bool = False) -> RunResult:
+    """Run a scene to ``simulation.t_end``, recording one row per ``output.interval``.
+
+    Parameters
+    ----------
+    scene : Scene, str or Path
+        A validated scene, or the path of a scene file.
+    out : str, Path or None
+        Folder to write ``scene.toml``, ``timeseries.csv`` and ``summary.json`` into
+        (created; the three files are overwritten). None keeps the run in memory.
+    threads : int
+        Worker threads of the core; 0 uses every core.
+    progress : bool
+        Draw a progress bar on stderr.
+
+    Returns
+    -------
+    RunResult
+        Columns ``t`` (s), ``dt`` (s), ``step``, ``wall_s`` (s), then the core's
+        diagnostics; rows at ``t = k * interval`` and at ``t_end``.
+
+    Raises
+    ------
+    SceneError
+        Before anything is created or written.
+    UnstableError
+        The run blew up; ``summary.json`` holds the message as ``status``, the rows
+        written so far stay, and the exception carries the partial ``RunResult`` as
+        its ``result`` attribute. Other errors are handled the same way.
+
+    Examples
+    --------
+    >>> r = run(load_scene("cases/dam_break.toml"), "runs/dam_break")  # doctest: +SKIP
+    >>> r.summary["steps"]  # doctest: +SKIP
+    """
+    if not isinstance(scene, Scene):
+        scene = load_scene(scene)
+    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 0:
+        raise PicinError(f"threads: must be an integer >= 0, got {threads!r}")
+    out_dir = None if out is None else Path(out)
+    if out_dir is not None and out_dir.exists() and not out_dir.is_dir():
+        raise PicinError(f"{out_dir}: exists and is not a directory")
+    core = _core_module()
+    sim_cfg = scene.data["simulation"]
+    times = output_times(sim_cfg["t_end"], scene.data["output"]["interval"])
+
+    start = time.perf_counter()
+    sim = core.Simulation(scene.to_json(), threads)  # the core's own scene checks run here
+    t_output = 0.0  # seconds Python spends on rows and files, beyond the core's own phases
+    columns: list[str] = []
+    rows: list[list[float]] = []
+    writer: TimeseriesWriter | None = None
+    bar = _Progress(sim_cfg["t_end"], sys.stderr) if progress else None
+    status = "ok"
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / SCENE_FILE).write_text(scene.to_toml(), encoding="utf-8")
+        for stale in (TIMESERIES_FILE, SUMMARY_FILE):  # of an earlier run in the same folder
+            (out_dir / stale).unlink(missing_ok=True)
+    try:
+        for t in times:
+            if t > 0.0:
+                sim.advance_to(t)
+            t0 = time.perf_counter()
+            diag = sim.diagnostics()
+            t_diag = time.perf_counter() - t0  # the core times this itself (its own phases)
+            names = [name for name, _ in diag]
+            if not columns:
+                columns = [*BASE_COLUMNS, *names]
+                if out_dir is not None:
+                    writer = TimeseriesWriter(out_dir / TIMESERIES_FILE, columns)
+            elif names != columns[len(BASE_COLUMNS):]:
+                raise PicinError(f"the core's diagnostics changed from {columns[4:]} to {names}")
+            row = [sim.time, sim.last_dt, sim.steps, t0 - start, *(v for _, v in diag)]
+            rows.append(row)
+            if writer is not None:
+                writer.write(row)
+            if bar is not None:
+                bar.update(sim.time, sim.steps, t0 - start, force=t == times[-1])
+            t_output += time.perf_counter() - t0 - t_diag
+    except BaseException as e:
+        status = str(e) or type(e).__name__
+        if isinstance(e, KeyboardInterrupt):
+            status = "interrupted"
+        result = _finish(scene, sim, core, out_dir, columns, rows, writer, bar, start,
+                         t_output, status)
+        if isinstance(e, Exception):
+            e.result = result  # type: ignore[attr-defined]
+        raise
+    return _finish(scene, sim, core, out_dir, columns, rows, writer, bar, start, t_output, status)
+
+
+def _finish(scene: Scene, sim: Any, core: Any, out_dir: Path | None, columns: list[str],
+            rows: list[list[float]], writer: TimeseriesWriter | None, bar: _Progress | None,
+            start: float, t_output: float, status: str) -> RunResult:
+    """Close the files and write summary.json; also on failure, so nothing written is lost."""
+    if bar is not None:
+        bar.close()
+    if writer is not None:
+        writer.close()
+    table = np.array(rows, dtype=float).reshape(len(rows), len(columns))
+    timeseries = {c: table[:, i] for i, c in enumerate(columns)}
+    if "step" in timeseries:
+        timeseries["step"] = timeseries["step"].astype(np.int64)
+    s = scene.data["simulation"]
+    summary: dict[str, Any] = {
+        "status": status,
+        "version": getattr(core, "__version__", "unknown"),
+        "dimension": s["dimension"],
+        "dx": s["dx"],
+        "t_end": s["t_end"],
+        "t_reached": sim.time,
+        "steps": sim.steps,
+        "rows": len(rows),
+        "wall_s": time.perf_counter() - start,
+        "particles": sim.num_particles,
+        "cells": sim.num_cells,
+        "phases": {**dict(sim.phases()), "output": t_output},  # dict or (name, s) pairs
+    }
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        write_summary(out_dir / SUMMARY_FILE, summary)
+    return RunResult(timeseries, summary, out_dir, scene)

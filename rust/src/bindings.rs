@@ -1,0 +1,143 @@
+//! PyO3 bindings (module `picin_rs._core`): argument checks, array
+//! conversion, the GIL released around the core, errors mapped onto the
+//! exception tree of `picin_rs.errors`. No physics here.
+
+use crate::scene::Scene;
+use crate::sim::{AnySimulation, SimError};
+use crate::with_sim;
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods};
+use pyo3::prelude::*;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+fn error(py: Python<'_>, class: &str, message: String) -> PyErr {
+    match py.import("picin_rs.errors").and_then(|m| m.getattr(class)).and_then(|c| c.call1((message.clone(),))) {
+        Ok(instance) => PyErr::from_value(instance),
+        Err(_) => pyo3::exceptions::PyRuntimeError::new_err(message),
+    }
+}
+
+fn map_error(py: Python<'_>, e: SimError) -> PyErr {
+    match e {
+        SimError::Scene(e) => error(py, "SceneError", e.to_string()),
+        SimError::Unstable { .. } => error(py, "UnstableError", e.to_string()),
+        SimError::Threads(_) => error(py, "PicinError", e.to_string()),
+    }
+}
+
+/// Run `f` with the GIL released; a panic becomes a `PicinError`.
+fn guarded<T: Send>(py: Python<'_>, f: impl FnOnce() -> Result<T, SimError> + Send) -> PyResult<T> {
+    match py.detach(|| catch_unwind(AssertUnwindSafe(f))) {
+        Ok(Ok(v)) => Ok(v),
+        Ok(Err(e)) => Err(map_error(py, e)),
+        Err(panic) => {
+            let what = panic.downcast_ref::<String>().cloned().or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string())).unwrap_or_default();
+            Err(error(py, "PicinError", format!("internal error in the solver (please report it): {what}")))
+        }
+    }
+}
+
+/// A simulation built from a resolved scene (JSON).
+#[pyclass(name = "Simulation", module = "picin_rs._core")]
+struct PySimulation {
+    inner: AnySimulation,
+}
+
+#[pymethods]
+impl PySimulation {
+    #[new]
+    #[pyo3(signature = (scene_json, threads = 0))]
+    fn new(py: Python<'_>, scene_json: &str, threads: usize) -> PyResult<Self> {
+        let text = scene_json.to_owned();
+        let inner = guarded(py, move || {
+            let scene = Scene::from_json(&text)?;
+            AnySimulation::new(&scene, threads)
+        })?;
+        Ok(PySimulation { inner })
+    }
+
+    #[getter]
+    fn dimension(&self) -> usize {
+        self.inner.dimension()
+    }
+
+    #[getter]
+    fn time(&self) -> f64 {
+        with_sim!(&self.inner, s => s.time())
+    }
+
+    #[getter]
+    fn steps(&self) -> u64 {
+        with_sim!(&self.inner, s => s.steps())
+    }
+
+    #[getter]
+    fn last_dt(&self) -> f64 {
+        with_sim!(&self.inner, s => s.last_dt())
+    }
+
+    #[getter]
+    fn num_particles(&self) -> usize {
+        with_sim!(&self.inner, s => s.particles().len())
+    }
+
+    #[getter]
+    fn num_cells(&self) -> usize {
+        with_sim!(&self.inner, s => s.grid().num_cells())
+    }
+
+    /// Step until simulated time `t` (s), landing exactly on it.
+    fn advance_to(&mut self, py: Python<'_>, t: f64) -> PyResult<()> {
+        if !t.is_finite() {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!("advance_to: t must be finite, got {t}")));
+        }
+        let inner = &mut self.inner;
+        guarded(py, move || with_sim!(inner, s => s.advance_to(t)))
+    }
+
+    /// Diagnostics as ordered `(column, value)` pairs.
+    fn diagnostics(&mut self, py: Python<'_>) -> PyResult<Vec<(String, f64)>> {
+        let inner = &mut self.inner;
+        guarded(py, move || Ok(with_sim!(inner, s => s.diagnostics())))
+    }
+
+    /// Wall seconds per phase so far.
+    fn phases(&self) -> Vec<(String, f64)> {
+        with_sim!(&self.inner, s => s.phases().0.iter().map(|(n, t)| (n.to_string(), *t)).collect())
+    }
+
+    /// Particle positions, shape (N, D), m.
+    fn particle_positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let (flat, d) = with_sim!(&self.inner, s => (s.particles().pos.iter().flat_map(|x| x.iter().copied()).collect::<Vec<f64>>(), s.grid().n.len()));
+        let n = flat.len() / d;
+        flat.into_pyarray(py).reshape([n, d])
+    }
+
+    /// Particle velocities, shape (N, D), m/s.
+    fn particle_velocities<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let (flat, d) = with_sim!(&self.inner, s => (s.particles().vel.iter().flat_map(|x| x.iter().copied()).collect::<Vec<f64>>(), s.grid().n.len()));
+        let n = flat.len() / d;
+        flat.into_pyarray(py).reshape([n, d])
+    }
+
+    /// The last pressure system: (indptr, indices, data, rhs), full symmetric CSC.
+    #[allow(clippy::type_complexity)]
+    fn pressure_system<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+        with_sim!(&self.inner, s => {
+            let (sys, rhs) = s.pressure_system();
+            (
+                sys.col_ptr.iter().map(|&v| v as i64).collect::<Vec<_>>().into_pyarray(py),
+                sys.row_idx.iter().map(|&v| v as i64).collect::<Vec<_>>().into_pyarray(py),
+                sys.values.clone().into_pyarray(py),
+                rhs.to_vec().into_pyarray(py),
+            )
+        })
+    }
+}
+
+/// The compiled core of picin.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", crate::VERSION)?;
+    m.add_class::<PySimulation>()?;
+    Ok(())
+}

@@ -1,0 +1,317 @@
+//! The staggered (MAC) grid: cell-centred scalars, face-centred velocity
+//! components, generic over the dimension `D`.
+//!
+//! Cells are numbered with axis 0 fastest. The faces normal to axis `a` form a
+//! grid of `n + e_a` points; face `c` of axis `a` lies between cells
+//! `c - e_a` and `c`.
+
+use nalgebra::SVector;
+
+/// A point or vector in `D` dimensions.
+pub type Vector<const D: usize> = SVector<f64, D>;
+
+/// Geometry and numbering of a uniform MAC grid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Grid<const D: usize> {
+    /// Cells per axis.
+    pub n: [usize; D],
+    /// Cell size (square or cubic cells).
+    pub dx: f64,
+    /// Position of the lower corner of cell 0.
+    pub origin: Vector<D>,
+    cell_stride: [usize; D],
+    face_stride: [[usize; D]; D],
+    face_dims: [[usize; D]; D],
+}
+
+impl<const D: usize> Grid<D> {
+    /// A grid of `n` cells of size `dx` whose lower corner is `origin`.
+    pub fn new(n: [usize; D], dx: f64, origin: Vector<D>) -> Self {
+        let strides = |dims: &[usize; D]| {
+            let mut s = [0usize; D];
+            let mut acc = 1;
+            for a in 0..D {
+                s[a] = acc;
+                acc *= dims[a];
+            }
+            s
+        };
+        let face_dims: [[usize; D]; D] = std::array::from_fn(|a| {
+            let mut m = n;
+            m[a] += 1;
+            m
+        });
+        Grid {
+            n,
+            dx,
+            origin,
+            cell_stride: strides(&n),
+            face_stride: std::array::from_fn(|a| strides(&face_dims[a])),
+            face_dims,
+        }
+    }
+
+    /// Number of cells.
+    pub fn num_cells(&self) -> usize {
+        self.n.iter().product()
+    }
+
+    /// Number of faces normal to axis `a`.
+    pub fn num_faces(&self, a: usize) -> usize {
+        self.face_dims[a].iter().product()
+    }
+
+    /// Dimensions of the face grid of axis `a` (`n + e_a`).
+    pub fn face_dims(&self, a: usize) -> [usize; D] {
+        self.face_dims[a]
+    }
+
+    /// Linear index of stride one step along `a` in the cell numbering.
+    pub fn cell_stride(&self, a: usize) -> usize {
+        self.cell_stride[a]
+    }
+
+    /// Linear index step along axis `b` in the face grid of axis `a`.
+    pub fn face_stride(&self, a: usize, b: usize) -> usize {
+        self.face_stride[a][b]
+    }
+
+    /// Linear index of a cell.
+    #[inline]
+    pub fn cell_index(&self, c: [usize; D]) -> usize {
+        (0..D).map(|a| c[a] * self.cell_stride[a]).sum()
+    }
+
+    /// Integer coordinates of cell `i`.
+    #[inline]
+    pub fn cell_coords(&self, mut i: usize) -> [usize; D] {
+        let mut c = [0; D];
+        for a in 0..D {
+            c[a] = i % self.n[a];
+            i /= self.n[a];
+        }
+        c
+    }
+
+    /// Linear index of face `c` normal to axis `a`.
+    #[inline]
+    pub fn face_index(&self, a: usize, c: [usize; D]) -> usize {
+        (0..D).map(|b| c[b] * self.face_stride[a][b]).sum()
+    }
+
+    /// Integer coordinates of face `f` normal to axis `a`.
+    #[inline]
+    pub fn face_coords(&self, a: usize, mut f: usize) -> [usize; D] {
+        let mut c = [0; D];
+        for b in 0..D {
+            c[b] = f % self.face_dims[a][b];
+            f /= self.face_dims[a][b];
+        }
+        c
+    }
+
+    /// Visit the faces of axis `a` that lie on the tank's two walls normal to `a`.
+    pub fn for_each_wall_face(&self, a: usize, mut visit: impl FnMut(usize)) {
+        let dims = self.face_dims[a];
+        let stride = self.face_stride[a][a];
+        let layers = self.num_faces(a) / (stride * dims[a]);
+        for k in [0, dims[a] - 1] {
+            for high in 0..layers {
+                let base = high * stride * dims[a] + k * stride;
+                for low in 0..stride {
+                    visit(base + low);
+                }
+            }
+        }
+    }
+
+    /// Centre of cell `c`.
+    #[inline]
+    pub fn cell_center(&self, c: [usize; D]) -> Vector<D> {
+        Vector::<D>::from_fn(|b, _| self.origin[b] + (c[b] as f64 + 0.5) * self.dx)
+    }
+
+    /// Centre of face `c` normal to axis `a`.
+    #[inline]
+    pub fn face_center(&self, a: usize, c: [usize; D]) -> Vector<D> {
+        Vector::<D>::from_fn(|b, _| {
+            let shift = if b == a { 0.0 } else { 0.5 };
+            self.origin[b] + (c[b] as f64 + shift) * self.dx
+        })
+    }
+
+    /// Cell containing point `x`, clamped into the grid.
+    #[inline]
+    pub fn cell_of(&self, x: &Vector<D>) -> [usize; D] {
+        std::array::from_fn(|b| {
+            let g = ((x[b] - self.origin[b]) / self.dx).floor();
+            (g.max(0.0) as usize).min(self.n[b] - 1)
+        })
+    }
+
+    /// Upper corner of the grid.
+    pub fn upper(&self) -> Vector<D> {
+        Vector::<D>::from_fn(|b, _| self.origin[b] + self.n[b] as f64 * self.dx)
+    }
+
+    /// Stencil for multilinear interpolation of the face field of axis `a`
+    /// (or of cell centres when `a == D`) at `x`: lower corner and fractions.
+    #[inline]
+    pub fn stencil(&self, a: usize, x: &Vector<D>) -> ([usize; D], [f64; D]) {
+        let dims = if a < D { self.face_dims[a] } else { self.n };
+        let mut lo = [0; D];
+        let mut t = [0.0; D];
+        for b in 0..D {
+            let shift = if b == a { 0.0 } else { 0.5 };
+            let g = (x[b] - self.origin[b]) / self.dx - shift;
+            let max_lo = dims[b].saturating_sub(2);
+            let i = (g.floor().max(0.0) as usize).min(max_lo);
+            lo[b] = i;
+            t[b] = if dims[b] < 2 { 0.0 } else { (g - i as f64).clamp(0.0, 1.0) };
+        }
+        (lo, t)
+    }
+}
+
+/// A velocity field on the faces of a MAC grid: one array per axis.
+#[derive(Clone, Debug)]
+pub struct FaceField<const D: usize> {
+    /// `comp[a][f]`: the `a` component on face `f` normal to `a`.
+    pub comp: [Vec<f64>; D],
+}
+
+impl<const D: usize> FaceField<D> {
+    /// A field of zeros on `grid`.
+    pub fn zeros(grid: &Grid<D>) -> Self {
+        FaceField { comp: std::array::from_fn(|a| vec![0.0; grid.num_faces(a)]) }
+    }
+
+    /// Multilinear interpolation of the velocity at `x`.
+    pub fn interpolate(&self, grid: &Grid<D>, x: &Vector<D>) -> Vector<D> {
+        Vector::<D>::from_fn(|a, _| interpolate_component(grid, a, &self.comp[a], x))
+    }
+
+    /// Open fractions of a closed tank: 1 on interior faces, 0 on the walls.
+    pub fn open_tank(grid: &Grid<D>) -> Self {
+        let mut open = FaceField::zeros(grid);
+        for a in 0..D {
+            for (f, w) in open.comp[a].iter_mut().enumerate() {
+                let c = grid.face_coords(a, f);
+                *w = if c[a] == 0 || c[a] == grid.n[a] { 0.0 } else { 1.0 };
+            }
+        }
+        open
+    }
+
+    /// Set the normal component on the tank's walls to zero (free slip).
+    pub fn enforce_walls(&mut self, grid: &Grid<D>) {
+        for a in 0..D {
+            let u = &mut self.comp[a];
+            grid.for_each_wall_face(a, |f| u[f] = 0.0);
+        }
+    }
+
+    /// Largest magnitude of any face component.
+    pub fn max_abs(&self) -> f64 {
+        self.comp.iter().flat_map(|c| c.iter()).fold(0.0f64, |m, v| m.max(v.abs()))
+    }
+}
+
+/// Multilinear interpolation of one face component (`a < D`) or of a
+/// cell-centred field (`a == D`) at `x`.
+#[inline]
+pub fn interpolate_component<const D: usize>(grid: &Grid<D>, a: usize, field: &[f64], x: &Vector<D>) -> f64 {
+    let (lo, t) = grid.stencil(a, x);
+    let stride: [usize; D] = std::array::from_fn(|b| if a < D { grid.face_stride(a, b) } else { grid.cell_stride(b) });
+    let dims = if a < D { grid.face_dims(a) } else { grid.n };
+    let base: usize = (0..D).map(|b| lo[b] * stride[b]).sum();
+    let mut sum = 0.0;
+    for corner in 0..(1usize << D) {
+        let mut w = 1.0;
+        let mut idx = base;
+        for b in 0..D {
+            let up = (corner >> b) & 1 == 1;
+            if up {
+                if dims[b] < 2 {
+                    w = 0.0;
+                    break;
+                }
+                w *= t[b];
+                idx += stride[b];
+            } else {
+                w *= 1.0 - t[b];
+            }
+        }
+        if w != 0.0 {
+            sum += w * field[idx];
+        }
+    }
+    sum
+}
+
+/// Sum of `f(i)` for `i` in `0..n`, added up in fixed chunks so the result is
+/// bit-identical whatever the number of threads.
+pub fn deterministic_sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
+    use rayon::prelude::*;
+    const CHUNK: usize = 4096;
+    let partial: Vec<f64> = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|k| (k * CHUNK..((k + 1) * CHUNK).min(n)).map(&f).sum())
+        .collect();
+    partial.iter().sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbering_round_trips() {
+        let g = Grid::<3>::new([4, 3, 5], 0.1, Vector::<3>::zeros());
+        for i in 0..g.num_cells() {
+            assert_eq!(g.cell_index(g.cell_coords(i)), i);
+        }
+        for a in 0..3 {
+            for f in 0..g.num_faces(a) {
+                assert_eq!(g.face_index(a, g.face_coords(a, f)), f);
+            }
+        }
+        assert_eq!(g.num_faces(0), 5 * 3 * 5);
+    }
+
+    #[test]
+    fn wall_faces_are_the_boundary_faces() {
+        let g = Grid::<3>::new([4, 3, 5], 0.1, Vector::<3>::zeros());
+        for a in 0..3 {
+            let mut seen = Vec::new();
+            g.for_each_wall_face(a, |f| seen.push(f));
+            seen.sort();
+            let expect: Vec<usize> = (0..g.num_faces(a)).filter(|&f| { let c = g.face_coords(a, f); c[a] == 0 || c[a] == g.n[a] }).collect();
+            assert_eq!(seen, expect);
+        }
+    }
+
+    #[test]
+    fn interpolation_reproduces_linear_fields() {
+        let g = Grid::<2>::new([6, 5], 0.2, Vector::<2>::new(-0.3, 0.1));
+        let mut u = FaceField::zeros(&g);
+        for a in 0..2 {
+            for f in 0..g.num_faces(a) {
+                let x = g.face_center(a, g.face_coords(a, f));
+                u.comp[a][f] = 1.0 + 2.0 * x[0] - 3.0 * x[1] + a as f64;
+            }
+        }
+        let x = Vector::<2>::new(0.37, 0.55);
+        let v = u.interpolate(&g, &x);
+        for a in 0..2 {
+            let exact = 1.0 + 2.0 * x[0] - 3.0 * x[1] + a as f64;
+            assert!((v[a] - exact).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn deterministic_sum_matches_serial() {
+        let s = deterministic_sum(10_001, |i| i as f64);
+        assert_eq!(s, 10_000.0 * 10_001.0 / 2.0);
+    }
+}

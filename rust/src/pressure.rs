@@ -1,0 +1,554 @@
+//! Chorin pressure projection: one SPD system over the liquid cells.
+//!
+//! With `q = p dt / (rho dx)` the discrete equation for liquid cell `i` is
+//! `sum_f w_f (q_i - q_j) = -sum_f s_f w_f u*_f`, where `w_f` is the open
+//! fraction of face `f` (0 on walls; cut-cell fractions where solids cut it,
+//! Batty et al. 2007) and `s_f = +-1` its orientation. An air neighbour `j`
+//! is a ghost value `q_j = q_i (theta - 1) / theta` placed by the level set
+//! at second order (Gibou et al. 2002), which adds `w_f / theta` to the
+//! diagonal. The matrix is symmetric, and positive definite because every
+//! connected body of liquid touches air or has one pressure pinned.
+
+use crate::grid::{FaceField, Grid};
+use crate::levelset::ghost_fraction;
+use crate::scene::PressureSolverKind;
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Conj, MatMut, Par, Side};
+use rayon::prelude::*;
+
+/// Failures of the pressure solve.
+#[derive(Debug, thiserror::Error)]
+pub enum PressureError {
+    /// The Cholesky factorisation found the matrix not positive definite.
+    #[error("pressure matrix is not positive definite ({0})")]
+    NotPositiveDefinite(String),
+    /// PCG did not reach the tolerance.
+    #[error("pressure solve did not converge: relative residual {residual:.2e} after {iterations} iterations")]
+    NotConverged {
+        /// Iterations done.
+        iterations: usize,
+        /// Relative residual reached.
+        residual: f64,
+    },
+    /// faer failed (out of memory, bad structure).
+    #[error("pressure solve failed: {0}")]
+    Faer(String),
+}
+
+/// Marker for "not an unknown" in [`PressureSystem::row_of_cell`].
+pub const NOT_UNKNOWN: u32 = u32::MAX;
+
+/// The assembled pressure system (full symmetric storage, CSC = CSR).
+#[derive(Clone, Debug, Default)]
+pub struct PressureSystem {
+    /// Row of each cell, or [`NOT_UNKNOWN`].
+    pub row_of_cell: Vec<u32>,
+    /// Cell of each row.
+    pub cell_of_row: Vec<u32>,
+    /// Column pointers.
+    pub col_ptr: Vec<usize>,
+    /// Row indices, sorted within each column.
+    pub row_idx: Vec<usize>,
+    /// Matrix values.
+    pub values: Vec<f64>,
+}
+
+impl PressureSystem {
+    /// Number of unknowns.
+    pub fn len(&self) -> usize {
+        self.cell_of_row.len()
+    }
+
+    /// True when there is no liquid.
+    pub fn is_empty(&self) -> bool {
+        self.cell_of_row.is_empty()
+    }
+
+    /// `y = A x`.
+    pub fn multiply(&self, x: &[f64], y: &mut [f64]) {
+        y.par_iter_mut().enumerate().for_each(|(i, yi)| {
+            // Symmetric: column i equals row i.
+            let mut s = 0.0;
+            for k in self.col_ptr[i]..self.col_ptr[i + 1] {
+                s += self.values[k] * x[self.row_idx[k]];
+            }
+            *yi = s;
+        });
+    }
+}
+
+/// The six (four) neighbours of a cell: `(axis, upper side?, neighbour cell, face index)`.
+#[inline]
+fn neighbours<const D: usize>(grid: &Grid<D>, cell: usize, c: [usize; D], mut visit: impl FnMut(usize, bool, Option<usize>, usize)) {
+    for a in 0..D {
+        let lower_face = grid.face_index(a, c);
+        let mut cu = c;
+        cu[a] += 1;
+        let upper_face = grid.face_index(a, cu);
+        let lower = (c[a] > 0).then(|| cell - grid.cell_stride(a));
+        let upper = (c[a] + 1 < grid.n[a]).then(|| cell + grid.cell_stride(a));
+        visit(a, false, lower, lower_face);
+        visit(a, true, upper, upper_face);
+    }
+}
+
+/// Assemble the matrix over the cells marked `liquid`, with level set `phi`
+/// and face open fractions `open`.
+pub fn assemble<const D: usize>(grid: &Grid<D>, liquid: &[bool], phi: &[f64], open: &FaceField<D>) -> PressureSystem {
+    let ncells = grid.num_cells();
+    let mut row_of_cell = vec![NOT_UNKNOWN; ncells];
+    let mut cell_of_row = Vec::new();
+    for (i, &l) in liquid.iter().enumerate() {
+        if l {
+            row_of_cell[i] = cell_of_row.len() as u32;
+            cell_of_row.push(i as u32);
+        }
+    }
+    let n = cell_of_row.len();
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    let mut row_idx = Vec::with_capacity(n * (2 * D + 1));
+    let mut values = Vec::with_capacity(n * (2 * D + 1));
+    let mut has_dirichlet = vec![false; n];
+    col_ptr.push(0);
+    let mut entries: Vec<(usize, f64)> = Vec::with_capacity(2 * D + 1);
+    for (row, &cell) in cell_of_row.iter().enumerate() {
+        let cell = cell as usize;
+        let c = grid.cell_coords(cell);
+        let mut diag = 0.0;
+        entries.clear();
+        neighbours(grid, cell, c, |a, _, nb, face| {
+            let w = open.comp[a][face];
+            if w <= 0.0 {
+                return;
+            }
+            let Some(j) = nb else { return };
+            if liquid[j] {
+                diag += w;
+                entries.push((row_of_cell[j] as usize, -w));
+            } else {
+                diag += w / ghost_fraction(phi[cell], phi[j]);
+                has_dirichlet[row] = true;
+            }
+        });
+        entries.push((row, diag));
+        entries.sort_unstable_by_key(|e| e.0);
+        for &(r, v) in &entries {
+            row_idx.push(r);
+            values.push(v);
+        }
+        col_ptr.push(row_idx.len());
+    }
+    let mut sys = PressureSystem { row_of_cell, cell_of_row, col_ptr, row_idx, values };
+    pin_enclosed_components(&mut sys, &has_dirichlet);
+    sys
+}
+
+/// A body of liquid with no air neighbour (a full, closed tank) has a
+/// pressure defined up to a constant: pin its first cell to zero pressure.
+fn pin_enclosed_components(sys: &mut PressureSystem, has_dirichlet: &[bool]) {
+    let n = sys.len();
+    let mut seen = vec![false; n];
+    let mut stack = Vec::new();
+    for root in 0..n {
+        if seen[root] {
+            continue;
+        }
+        seen[root] = true;
+        stack.push(root);
+        let mut touches_air = false;
+        while let Some(i) = stack.pop() {
+            touches_air |= has_dirichlet[i];
+            for k in sys.col_ptr[i]..sys.col_ptr[i + 1] {
+                let j = sys.row_idx[k];
+                if !seen[j] {
+                    seen[j] = true;
+                    stack.push(j);
+                }
+            }
+        }
+        if !touches_air {
+            let k = (sys.col_ptr[root]..sys.col_ptr[root + 1]).find(|&k| sys.row_idx[k] == root).expect("diagonal entry");
+            sys.values[k] += 1.0;
+        }
+    }
+}
+
+/// Right-hand side: minus the open-fraction-weighted divergence of `vel`
+/// (times `dx`) over each liquid cell.
+pub fn divergence_rhs<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, open: &FaceField<D>, vel: &FaceField<D>) -> Vec<f64> {
+    sys.cell_of_row
+        .par_iter()
+        .map(|&cell| {
+            let c = grid.cell_coords(cell as usize);
+            let mut div = 0.0;
+            for a in 0..D {
+                let lo = grid.face_index(a, c);
+                let mut cu = c;
+                cu[a] += 1;
+                let hi = grid.face_index(a, cu);
+                div += open.comp[a][hi] * vel.comp[a][hi] - open.comp[a][lo] * vel.comp[a][lo];
+            }
+            -div
+        })
+        .collect()
+}
+
+/// Subtract the pressure gradient from every face next to liquid, using the
+/// ghost values at the free surface; returns which faces were updated.
+pub fn apply_gradient<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, q: &[f64], liquid: &[bool], phi: &[f64], open: &FaceField<D>, vel: &mut FaceField<D>, updated: &mut FaceField<D>) {
+    let value = |cell: usize, other: usize| -> f64 {
+        if liquid[cell] {
+            q[sys.row_of_cell[cell] as usize]
+        } else {
+            // Ghost value mirrored from the liquid neighbour.
+            let theta = ghost_fraction(phi[other], phi[cell]);
+            q[sys.row_of_cell[other] as usize] * (theta - 1.0) / theta
+        }
+    };
+    for a in 0..D {
+        let stride = grid.cell_stride(a);
+        vel.comp[a].par_iter_mut().zip(updated.comp[a].par_iter_mut()).enumerate().for_each(|(f, (u, mark))| {
+            *mark = 0.0;
+            let c = grid.face_coords(a, f);
+            if c[a] == 0 || c[a] == grid.n[a] || open.comp[a][f] <= 0.0 {
+                return;
+            }
+            let mut below = c;
+            below[a] -= 1;
+            let lo = grid.cell_index(below);
+            let hi = lo + stride;
+            if !(liquid[lo] || liquid[hi]) {
+                return;
+            }
+            *u -= value(hi, lo) - value(lo, hi);
+            *mark = 1.0;
+        });
+    }
+}
+
+/// A linear solver for the pressure system that keeps what it can reuse.
+pub struct PressureSolver {
+    kind: PressureSolverKind,
+    tolerance: f64,
+    cholesky: Option<CholeskyCache>,
+    /// PCG iterations of the last solve (0 for Cholesky).
+    pub last_iterations: usize,
+    /// Whether the last Cholesky solve reused the symbolic analysis.
+    pub last_reused_symbolic: bool,
+    /// Number of symbolic analyses done.
+    pub symbolic_analyses: usize,
+}
+
+struct CholeskyCache {
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    symbolic: SymbolicCholesky<usize>,
+    l_values: Vec<f64>,
+    mem: MemBuffer,
+}
+
+/// Above this many unknowns a 3D system goes to PCG under `auto`.
+pub const AUTO_CHOLESKY_LIMIT_3D: usize = 20_000;
+
+impl PressureSolver {
+    /// A solver of the given kind; `tolerance` is PCG's relative residual.
+    pub fn new(kind: PressureSolverKind, tolerance: f64) -> Self {
+        PressureSolver { kind, tolerance, cholesky: None, last_iterations: 0, last_reused_symbolic: false, symbolic_analyses: 0 }
+    }
+
+    /// Which solver a system of `n` unknowns in `dim` dimensions gets.
+    pub fn choose(&self, n: usize, dim: usize) -> PressureSolverKind {
+        match self.kind {
+            PressureSolverKind::Auto if dim == 3 && n > AUTO_CHOLESKY_LIMIT_3D => PressureSolverKind::Pcg,
+            PressureSolverKind::Auto => PressureSolverKind::Cholesky,
+            k => k,
+        }
+    }
+
+    /// Solve `A x = b`.
+    pub fn solve(&mut self, sys: &PressureSystem, b: &[f64], dim: usize) -> Result<Vec<f64>, PressureError> {
+        if sys.is_empty() {
+            return Ok(Vec::new());
+        }
+        match self.choose(sys.len(), dim) {
+            PressureSolverKind::Pcg => {
+                let (x, iterations) = pcg_mic0(sys, b, self.tolerance)?;
+                self.last_iterations = iterations;
+                Ok(x)
+            }
+            _ => {
+                self.last_iterations = 0;
+                self.solve_cholesky(sys, b)
+            }
+        }
+    }
+
+    fn solve_cholesky(&mut self, sys: &PressureSystem, b: &[f64]) -> Result<Vec<f64>, PressureError> {
+        let n = sys.len();
+        let faer_err = |e: &dyn std::fmt::Debug| PressureError::Faer(format!("{e:?}"));
+        let pattern = SymbolicSparseColMatRef::new_checked(n, n, &sys.col_ptr, None, &sys.row_idx);
+        let reuse = matches!(&self.cholesky, Some(c) if c.col_ptr == sys.col_ptr && c.row_idx == sys.row_idx);
+        self.last_reused_symbolic = reuse;
+        if !reuse {
+            let symbolic = factorize_symbolic_cholesky(pattern, Side::Lower, SymmetricOrdering::Amd, CholeskySymbolicParams::default()).map_err(|e| faer_err(&e))?;
+            let req = StackReq::any_of(&[
+                symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+                symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
+            ]);
+            let mem = MemBuffer::try_new(req).map_err(|e| faer_err(&e))?;
+            let l_values = vec![0.0; symbolic.len_val()];
+            self.symbolic_analyses += 1;
+            self.cholesky = Some(CholeskyCache { col_ptr: sys.col_ptr.clone(), row_idx: sys.row_idx.clone(), symbolic, l_values, mem });
+        }
+        let cache = self.cholesky.as_mut().expect("cache was just filled");
+        let matrix = SparseColMatRef::new(pattern, &sys.values);
+        let stack = MemStack::new(&mut cache.mem);
+        cache
+            .symbolic
+            .factorize_numeric_llt(&mut cache.l_values, matrix, Side::Lower, LltRegularization::default(), Par::Seq, stack, Default::default())
+            .map_err(|e| PressureError::NotPositiveDefinite(format!("{e:?}")))?;
+        let llt = LltRef::new(&cache.symbolic, &cache.l_values);
+        let mut x = b.to_vec();
+        let stack = MemStack::new(&mut cache.mem);
+        llt.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(&mut x, n, 1), Par::Seq, stack);
+        Ok(x)
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    crate::grid::deterministic_sum(a.len(), |i| a[i] * b[i])
+}
+
+fn max_abs(a: &[f64]) -> f64 {
+    a.par_iter().map(|v| v.abs()).reduce(|| 0.0, f64::max)
+}
+
+/// Modified incomplete Cholesky, MIC(0) (Bridson 2015, sec. 5.2, generalised
+/// to any symmetric M-matrix): the inverse square roots of the pivots.
+fn mic0(sys: &PressureSystem) -> Vec<f64> {
+    const TAU: f64 = 0.97;
+    const SIGMA: f64 = 0.25;
+    let n = sys.len();
+    let mut inv = vec![0.0; n];
+    // Off-diagonal sum of the strictly upper part of each column j (rows > j).
+    let upper_sum: Vec<f64> = (0..n)
+        .map(|j| (sys.col_ptr[j]..sys.col_ptr[j + 1]).filter(|&k| sys.row_idx[k] > j).map(|k| sys.values[k]).sum())
+        .collect();
+    for i in 0..n {
+        let mut diag = 0.0;
+        let mut e = 0.0;
+        for k in sys.col_ptr[i]..sys.col_ptr[i + 1] {
+            let j = sys.row_idx[k];
+            let v = sys.values[k];
+            if j == i {
+                diag = v;
+                e += v;
+            } else if j < i {
+                let lj = v * inv[j];
+                e -= lj * lj;
+                // Modified term: the fill that j would send to i's other upper neighbours.
+                e -= TAU * v * (upper_sum[j] - v) * inv[j] * inv[j];
+            }
+        }
+        if e < SIGMA * diag {
+            e = diag;
+        }
+        inv[i] = 1.0 / e.sqrt();
+    }
+    inv
+}
+
+fn apply_mic0(sys: &PressureSystem, inv: &[f64], r: &[f64], z: &mut [f64]) {
+    let n = sys.len();
+    let mut q = vec![0.0; n];
+    for i in 0..n {
+        let mut t = r[i];
+        for k in sys.col_ptr[i]..sys.col_ptr[i + 1] {
+            let j = sys.row_idx[k];
+            if j < i {
+                t -= sys.values[k] * inv[j] * q[j];
+            }
+        }
+        q[i] = t * inv[i];
+    }
+    for i in (0..n).rev() {
+        let mut t = q[i];
+        for k in sys.col_ptr[i]..sys.col_ptr[i + 1] {
+            let j = sys.row_idx[k];
+            if j > i {
+                t -= sys.values[k] * inv[i] * z[j];
+            }
+        }
+        z[i] = t * inv[i];
+    }
+}
+
+/// Conjugate gradients preconditioned by MIC(0); stops when the largest
+/// residual falls below `tolerance` times the largest right-hand side.
+pub fn pcg_mic0(sys: &PressureSystem, b: &[f64], tolerance: f64) -> Result<(Vec<f64>, usize), PressureError> {
+    let n = sys.len();
+    let mut x = vec![0.0; n];
+    let scale = max_abs(b);
+    if scale == 0.0 {
+        return Ok((x, 0));
+    }
+    let inv = mic0(sys);
+    let mut r = b.to_vec();
+    let mut z = vec![0.0; n];
+    apply_mic0(sys, &inv, &r, &mut z);
+    let mut s = z.clone();
+    let mut sigma = dot(&z, &r);
+    let max_iterations = 2000.max(n.min(20_000));
+    let mut residual = 1.0;
+    for it in 1..=max_iterations {
+        sys.multiply(&s, &mut z);
+        let alpha = sigma / dot(&z, &s);
+        x.par_iter_mut().zip(&s).for_each(|(x, s)| *x += alpha * s);
+        r.par_iter_mut().zip(&z).for_each(|(r, z)| *r -= alpha * z);
+        residual = max_abs(&r) / scale;
+        if residual <= tolerance {
+            return Ok((x, it));
+        }
+        apply_mic0(sys, &inv, &r, &mut z);
+        let sigma_new = dot(&z, &r);
+        let beta = sigma_new / sigma;
+        s.par_iter_mut().zip(&z).for_each(|(s, z)| *s = z + beta * *s);
+        sigma = sigma_new;
+    }
+    Err(PressureError::NotConverged { iterations: max_iterations, residual })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::Vector;
+
+    /// A liquid disc (2D) of radius `r` centred in the unit square.
+    fn disc(n: usize, r: f64) -> (Grid<2>, Vec<bool>, Vec<f64>) {
+        let grid = Grid::<2>::new([n, n], 1.0 / n as f64, Vector::<2>::zeros());
+        let centre = Vector::<2>::new(0.5, 0.5);
+        let phi: Vec<f64> = (0..grid.num_cells()).map(|i| (grid.cell_center(grid.cell_coords(i)) - centre).norm() - r).collect();
+        let liquid = phi.iter().map(|&p| p < 0.0).collect();
+        (grid, liquid, phi)
+    }
+
+    #[test]
+    fn matrix_is_symmetric_positive_definite() {
+        let (grid, liquid, phi) = disc(24, 0.37);
+        let sys = assemble(&grid, &liquid, &phi, &FaceField::open_tank(&grid));
+        let n = sys.len();
+        let entry = |i: usize, j: usize| (sys.col_ptr[j]..sys.col_ptr[j + 1]).find(|&k| sys.row_idx[k] == i).map_or(0.0, |k| sys.values[k]);
+        for j in 0..n {
+            for k in sys.col_ptr[j]..sys.col_ptr[j + 1] {
+                assert_eq!(sys.values[k], entry(j, sys.row_idx[k]));
+            }
+        }
+        // Positive definite: x^T A x > 0 for many x, and Cholesky succeeds.
+        let mut y = vec![0.0; n];
+        for s in 0..20u64 {
+            let x: Vec<f64> = (0..n).map(|i| crate::rng::uniform(s, i as u64, 0) - 0.5).collect();
+            sys.multiply(&x, &mut y);
+            assert!(dot(&x, &y) > 0.0);
+        }
+        let b = vec![1.0; n];
+        let mut solver = PressureSolver::new(PressureSolverKind::Cholesky, 1e-10);
+        let x = solver.solve(&sys, &b, 2).unwrap();
+        sys.multiply(&x, &mut y);
+        assert!(y.iter().zip(&b).all(|(a, b)| (a - b).abs() < 1e-9));
+    }
+
+    /// Manufactured solution p = (R^2 - r^2) e^x, zero on the circle r = R:
+    /// the ghost-fluid solve converges at second order in the max norm.
+    #[test]
+    fn poisson_with_curved_free_surface_converges_at_second_order() {
+        let r0 = 0.37;
+        let exact = |x: &Vector<2>| (r0 * r0 - (x - Vector::<2>::new(0.5, 0.5)).norm_squared()) * x[0].exp();
+        // -laplacian p = -e^x (-4 - 4 (x - 0.5) + s), s = R^2 - r^2.
+        let source = |x: &Vector<2>| {
+            let s = r0 * r0 - (x - Vector::<2>::new(0.5, 0.5)).norm_squared();
+            -x[0].exp() * (-4.0 - 4.0 * (x[0] - 0.5) + s)
+        };
+        let mut errors = Vec::new();
+        for &n in &[32usize, 64, 128, 256] {
+            let (grid, liquid, phi) = disc(n, r0);
+            let sys = assemble(&grid, &liquid, &phi, &FaceField::open_tank(&grid));
+            let h2 = grid.dx * grid.dx;
+            let b: Vec<f64> = sys.cell_of_row.iter().map(|&c| h2 * source(&grid.cell_center(grid.cell_coords(c as usize)))).collect();
+            for kind in [PressureSolverKind::Cholesky, PressureSolverKind::Pcg] {
+                let mut solver = PressureSolver::new(kind, 1e-12);
+                let q = solver.solve(&sys, &b, 2).unwrap();
+                let err = sys.cell_of_row.iter().zip(&q).map(|(&c, q)| (q - exact(&grid.cell_center(grid.cell_coords(c as usize)))).abs()).fold(0.0, f64::max);
+                if kind == PressureSolverKind::Cholesky {
+                    errors.push(err);
+                } else {
+                    let last = *errors.last().unwrap();
+                    assert!((err - last).abs() < 1e-8, "PCG {err} vs Cholesky {last}");
+                }
+            }
+        }
+        // Least-squares slope of log(error) against log(dx): the max norm
+        // wobbles with how the circle cuts the grid, the trend does not.
+        let k = errors.len() as f64;
+        let xs: Vec<f64> = (0..errors.len()).map(|i| -(i as f64) * 2f64.ln()).collect();
+        let ys: Vec<f64> = errors.iter().map(|e| e.ln()).collect();
+        let (mx, my) = (xs.iter().sum::<f64>() / k, ys.iter().sum::<f64>() / k);
+        let order = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum::<f64>() / xs.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
+        eprintln!("ghost-fluid Poisson: max errors {errors:?}, order {order:.2}");
+        assert!(order > 1.8, "observed order {order:.2} from errors {errors:?}");
+    }
+
+    #[test]
+    fn projection_leaves_no_divergence() {
+        let (grid, liquid, phi) = disc(32, 0.41);
+        let open = FaceField::open_tank(&grid);
+        let mut vel = FaceField::zeros(&grid);
+        for a in 0..2 {
+            for (f, u) in vel.comp[a].iter_mut().enumerate() {
+                let x = grid.face_center(a, grid.face_coords(a, f));
+                *u = (3.0 * x[0]).sin() * (2.0 * x[1] + a as f64).cos();
+            }
+        }
+        vel.enforce_walls(&grid);
+        let sys = assemble(&grid, &liquid, &phi, &open);
+        let b = divergence_rhs(&grid, &sys, &open, &vel);
+        for kind in [PressureSolverKind::Cholesky, PressureSolverKind::Pcg] {
+            let mut solver = PressureSolver::new(kind, 1e-10);
+            let q = solver.solve(&sys, &b, 2).unwrap();
+            let mut v = vel.clone();
+            let mut updated = FaceField::zeros(&grid);
+            apply_gradient(&grid, &sys, &q, &liquid, &phi, &open, &mut v, &mut updated);
+            let div = divergence_rhs(&grid, &sys, &open, &v);
+            let worst = div.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+            let scale = b.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+            assert!(worst < 1e-8 * scale, "{kind:?}: divergence {worst:e} (rhs {scale:e})");
+        }
+    }
+
+    #[test]
+    fn symbolic_analysis_is_reused_while_the_pattern_holds() {
+        let (grid, liquid, phi) = disc(16, 0.3);
+        let sys = assemble(&grid, &liquid, &phi, &FaceField::open_tank(&grid));
+        let mut solver = PressureSolver::new(PressureSolverKind::Cholesky, 1e-10);
+        let b = vec![1.0; sys.len()];
+        solver.solve(&sys, &b, 2).unwrap();
+        solver.solve(&sys, &b, 2).unwrap();
+        assert!(solver.last_reused_symbolic);
+        assert_eq!(solver.symbolic_analyses, 1);
+    }
+
+    #[test]
+    fn enclosed_liquid_is_pinned() {
+        let grid = Grid::<2>::new([6, 6], 1.0 / 6.0, Vector::<2>::zeros());
+        let liquid = vec![true; 36];
+        let phi = vec![-1.0; 36];
+        let sys = assemble(&grid, &liquid, &phi, &FaceField::open_tank(&grid));
+        let mut solver = PressureSolver::new(PressureSolverKind::Cholesky, 1e-10);
+        let mut b = vec![0.0; 36];
+        b[3] = 1.0;
+        b[30] = -1.0;
+        assert!(solver.solve(&sys, &b, 2).is_ok());
+    }
+}

@@ -1,0 +1,464 @@
+//! The time step (`shared/DESIGN.md`, steps 1 to 9), assembled from the scene:
+//! work the scene does not need (viscosity, probes) is never done.
+
+use crate::extrapolate::extrapolate;
+use crate::grid::{deterministic_sum, FaceField, Grid, Vector};
+use crate::levelset::{cell_liquid_fraction, level_set};
+use crate::particles::Particles;
+use crate::pressure::{apply_gradient, assemble, divergence_rhs, PressureError, PressureSolver, PressureSystem};
+use crate::probes::{pressure_at, surface_height};
+use crate::scene::{Region, Scene, SceneError, Transfer};
+use crate::transfer::{advect, grid_to_particles, particles_to_grid, volume_fraction};
+use crate::viscosity::{diffuse, ViscosityError};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Why a simulation could not be built or could not go on.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// The scene is invalid.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// The run became unstable; the state is as at the failing step.
+    #[error("unstable at t = {time:.6} s (step {step}): {reason}")]
+    Unstable {
+        /// Simulated time of the failure.
+        time: f64,
+        /// Step number of the failure.
+        step: u64,
+        /// What went wrong and what to change.
+        reason: String,
+    },
+    /// The thread pool could not be built.
+    #[error("could not start {0} threads")]
+    Threads(usize),
+}
+
+/// Wall-clock seconds per named phase, in the order first used.
+#[derive(Clone, Debug, Default)]
+pub struct Phases(pub Vec<(&'static str, f64)>);
+
+impl Phases {
+    fn add(&mut self, name: &'static str, since: Instant) -> Instant {
+        let now = Instant::now();
+        let secs = (now - since).as_secs_f64();
+        match self.0.iter_mut().find(|(n, _)| *n == name) {
+            Some((_, s)) => *s += secs,
+            None => self.0.push((name, secs)),
+        }
+        now
+    }
+}
+
+/// A running simulation in `D` dimensions.
+pub struct Simulation<const D: usize> {
+    scene: Scene,
+    grid: Grid<D>,
+    gravity: Vector<D>,
+    particles: Particles<D>,
+    particles_per_cell: usize,
+    cell_start: Vec<u32>,
+    velocity: FaceField<D>,
+    velocity_before_forces: FaceField<D>,
+    weight: FaceField<D>,
+    open: FaceField<D>,
+    updated: FaceField<D>,
+    fraction: Vec<f64>,
+    phi: Vec<f64>,
+    liquid: Vec<bool>,
+    pressure: Vec<f64>,
+    system: PressureSystem,
+    rhs: Vec<f64>,
+    solver: PressureSolver,
+    time: f64,
+    steps: u64,
+    last_dt: f64,
+    phases: Phases,
+    pool: rayon::ThreadPool,
+}
+
+fn region_contains<const D: usize>(region: &Region, x: &Vector<D>) -> bool {
+    if let Some(b) = &region.box_ {
+        return (0..D).all(|a| x[a] >= b.min[a] && x[a] <= b.max[a]);
+    }
+    if let Some(poly) = &region.polygon {
+        // Even-odd rule.
+        let mut inside = false;
+        let n = poly.len();
+        for i in 0..n {
+            let (p, q) = (&poly[i], &poly[(i + n - 1) % n]);
+            if (p[1] > x[1]) != (q[1] > x[1]) && x[0] < (q[0] - p[0]) * (x[1] - p[1]) / (q[1] - p[1]) + p[0] {
+                inside = !inside;
+            }
+        }
+        return inside;
+    }
+    false
+}
+
+impl<const D: usize> Simulation<D> {
+    /// Build the simulation: seed the particles and compute the initial
+    /// grid state. `threads = 0` uses every core.
+    pub fn new(scene: &Scene, threads: usize) -> Result<Self, SimError> {
+        scene.validate()?;
+        if scene.simulation.dimension != D {
+            return Err(SceneError::Invalid { key: "simulation.dimension".into(), problem: format!("expected {D}") }.into());
+        }
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|_| SimError::Threads(threads))?;
+        let s = &scene.simulation;
+        let lo = Vector::<D>::from_fn(|a, _| scene.domain.min[a]);
+        let n: [usize; D] = std::array::from_fn(|a| ((scene.domain.max[a] - scene.domain.min[a]) / s.dx).round().max(2.0) as usize);
+        let grid = Grid::new(n, s.dx, lo);
+        let ppc = scene.particles_per_cell();
+        let per_axis = (ppc as f64).powf(1.0 / D as f64).round() as usize;
+        let regions = &scene.fluid.region;
+        let particles = pool.install(|| Particles::seed(&grid, per_axis, s.seed, s.transfer == Transfer::Apic, |x| regions.iter().any(|r| region_contains(r, x))));
+        if particles.is_empty() {
+            return Err(SceneError::Invalid { key: "fluid.region".into(), problem: "the regions contain no particle at this dx".into() }.into());
+        }
+        let g = scene.gravity();
+        let ncells = grid.num_cells();
+        let mut sim = Simulation {
+            gravity: Vector::<D>::from_fn(|a, _| g[a]),
+            particles,
+            particles_per_cell: ppc,
+            cell_start: Vec::new(),
+            velocity: FaceField::zeros(&grid),
+            velocity_before_forces: FaceField::zeros(&grid),
+            weight: FaceField::zeros(&grid),
+            open: FaceField::open_tank(&grid),
+            updated: FaceField::zeros(&grid),
+            fraction: vec![0.0; ncells],
+            phi: vec![0.0; ncells],
+            liquid: vec![false; ncells],
+            pressure: vec![0.0; ncells],
+            system: PressureSystem::default(),
+            rhs: Vec::new(),
+            solver: PressureSolver::new(s.pressure_solver, s.pressure_tolerance),
+            time: 0.0,
+            steps: 0,
+            last_dt: 0.0,
+            phases: Phases::default(),
+            pool,
+            scene: scene.clone(),
+            grid,
+        };
+        sim.pool_install(|sim| sim.initial_state())?;
+        sim.phases = Phases::default();
+        Ok(sim)
+    }
+
+    fn pool_install<R: Send>(&mut self, f: impl FnOnce(&mut Self) -> R + Send) -> R {
+        // The pool is moved out for the call so that `f` may borrow `self`.
+        let pool = std::mem::replace(&mut self.pool, rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("one thread"));
+        let r = pool.install(|| f(self));
+        self.pool = pool;
+        r
+    }
+
+    /// Grid state at t = 0 and the initial (hydrostatic) pressure, from one
+    /// projection of gravity over a nominal step that moves nothing.
+    fn initial_state(&mut self) -> Result<(), SimError> {
+        let dt = self.stable_dt();
+        self.transfer_to_grid(dt, false);
+        self.project(dt)?;
+        self.extrapolate_velocity();
+        // At rest: keep the particles' (zero) velocities, start from a still grid.
+        self.particles_to_still_grid();
+        Ok(())
+    }
+
+    fn particles_to_still_grid(&mut self) {
+        particles_to_grid(&self.grid, &self.particles, &self.cell_start, &mut self.velocity, &mut self.weight);
+        self.velocity.enforce_walls(&self.grid);
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> &Grid<D> {
+        &self.grid
+    }
+
+    /// The particles.
+    pub fn particles(&self) -> &Particles<D> {
+        &self.particles
+    }
+
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Size of the last step, s.
+    pub fn last_dt(&self) -> f64 {
+        self.last_dt
+    }
+
+    /// Phase timings so far.
+    pub fn phases(&self) -> &Phases {
+        &self.phases
+    }
+
+    /// The last pressure system and its right-hand side.
+    pub fn pressure_system(&self) -> (&PressureSystem, &[f64]) {
+        (&self.system, &self.rhs)
+    }
+
+    /// Cell-centred pressure, Pa (zero outside the liquid).
+    pub fn pressure(&self) -> &[f64] {
+        &self.pressure
+    }
+
+    /// Cell-centred level set, m (negative in the liquid, within one cell of the surface).
+    pub fn level_set(&self) -> &[f64] {
+        &self.phi
+    }
+
+    /// Largest particle speed.
+    fn max_speed(&self) -> f64 {
+        self.particles.vel.par_iter().map(|v| v.norm()).reduce(|| 0.0, f64::max)
+    }
+
+    /// The CFL step: `cfl dx / (u_max + sqrt(|g| dx))`; the gravity term
+    /// bounds the step in still water and covers acceleration within a step.
+    fn stable_dt(&self) -> f64 {
+        let dx = self.grid.dx;
+        let speed = self.max_speed() + (self.gravity.norm() * dx).sqrt();
+        let dt = self.scene.simulation.cfl * dx / speed.max(1e-12);
+        dt.min(self.scene.output.interval)
+    }
+
+    /// Step until `t_end`, landing exactly on it.
+    pub fn advance_to(&mut self, t_end: f64) -> Result<(), SimError> {
+        self.pool_install(|sim| {
+            while sim.time < t_end - 1e-12 * t_end.max(1.0) {
+                let mut dt = sim.stable_dt();
+                let left = t_end - sim.time;
+                if dt >= left {
+                    dt = left;
+                } else if 2.0 * dt > left {
+                    // Two even steps rather than one full and one sliver.
+                    dt = 0.5 * left;
+                }
+                sim.step_here(dt)?;
+                if sim.time > t_end - 1e-12 * t_end.max(1.0) {
+                    sim.time = t_end;
+                }
+            }
+            Ok(())
+        })
+    }
+
+    fn unstable(&self, reason: impl Into<String>) -> SimError {
+        SimError::Unstable { time: self.time, step: self.steps, reason: reason.into() }
+    }
+
+    /// P2G, level set and body forces (steps 4 and 5).
+    fn transfer_to_grid(&mut self, dt: f64, timed: bool) {
+        let t0 = Instant::now();
+        self.particles.sort_by_cell(&self.grid, &mut self.cell_start);
+        particles_to_grid(&self.grid, &self.particles, &self.cell_start, &mut self.velocity, &mut self.weight);
+        self.velocity.enforce_walls(&self.grid);
+        if self.scene.simulation.transfer == Transfer::Flip {
+            self.velocity_before_forces.comp.clone_from(&self.velocity.comp);
+        }
+        let t1 = if timed { self.phases.add("p2g", t0) } else { t0 };
+        volume_fraction(&self.grid, &self.particles, &self.cell_start, self.particles_per_cell, &mut self.fraction);
+        level_set(&self.fraction, self.grid.dx, &mut self.phi);
+        self.liquid.par_iter_mut().zip(self.phi.par_iter()).for_each(|(l, &p)| *l = p < 0.0);
+        let t2 = if timed { self.phases.add("levelset", t1) } else { t1 };
+        for a in 0..D {
+            let g = self.gravity[a] * dt;
+            if g != 0.0 {
+                self.velocity.comp[a].par_iter_mut().for_each(|u| *u += g);
+            }
+        }
+        self.velocity.enforce_walls(&self.grid);
+        if timed {
+            self.phases.add("forces", t2);
+        }
+    }
+
+    /// Pressure projection (step 6); also fills the pressure field in Pa.
+    fn project(&mut self, dt: f64) -> Result<(), SimError> {
+        self.system = assemble(&self.grid, &self.liquid, &self.phi, &self.open);
+        self.rhs = divergence_rhs(&self.grid, &self.system, &self.open, &self.velocity);
+        let q = self.solver.solve(&self.system, &self.rhs, D).map_err(|e: PressureError| self.unstable(format!("{e}; try a smaller simulation.cfl or simulation.pressure_solver = \"cholesky\"")))?;
+        apply_gradient(&self.grid, &self.system, &q, &self.liquid, &self.phi, &self.open, &mut self.velocity, &mut self.updated);
+        let to_pascal = self.scene.fluid.density * self.grid.dx / dt;
+        self.pressure.par_iter_mut().zip(self.system.row_of_cell.par_iter()).for_each(|(p, &row)| {
+            *p = if row == crate::pressure::NOT_UNKNOWN { 0.0 } else { q[row as usize] * to_pascal };
+        });
+        Ok(())
+    }
+
+    /// Faces with a sound velocity: projected, or reached by a particle.
+    fn known_faces(&self) -> [Vec<bool>; D] {
+        std::array::from_fn(|a| self.updated.comp[a].par_iter().zip(self.weight.comp[a].par_iter()).map(|(&u, &w)| u > 0.0 || w > 0.0).collect())
+    }
+
+    fn extrapolate_velocity(&mut self) {
+        let mut known = self.known_faces();
+        let layers = self.scene.simulation.cfl.ceil() as usize + 2;
+        extrapolate(&self.grid, &mut self.velocity, &mut known, layers);
+        self.velocity.enforce_walls(&self.grid);
+    }
+
+    /// One step of size `dt`, on this simulation's threads.
+    pub fn step(&mut self, dt: f64) -> Result<(), SimError> {
+        self.pool_install(|sim| sim.step_here(dt))
+    }
+
+    fn step_here(&mut self, dt: f64) -> Result<(), SimError> {
+        let t0 = Instant::now();
+        advect(&self.grid, &mut self.particles, &self.velocity, dt);
+        self.phases.add("advect", t0);
+        self.transfer_to_grid(dt, true);
+        if self.scene.fluid.viscosity > 0.0 {
+            let t = Instant::now();
+            let unknown = self.viscous_unknowns();
+            diffuse(&self.grid, &mut self.velocity, &unknown, self.scene.fluid.viscosity, dt).map_err(|e: ViscosityError| self.unstable(e.to_string()))?;
+            self.phases.add("viscosity", t);
+        }
+        let t = Instant::now();
+        self.project(dt)?;
+        let t = self.phases.add("pressure", t);
+        self.extrapolate_velocity();
+        let t = self.phases.add("extrapolate", t);
+        grid_to_particles(&self.grid, &mut self.particles, &self.velocity, &self.velocity_before_forces, self.scene.simulation.transfer, self.scene.simulation.flip_ratio);
+        self.phases.add("g2p", t);
+        self.time += dt;
+        self.steps += 1;
+        self.last_dt = dt;
+        self.check_health(dt)
+    }
+
+    /// Faces of each axis next to a liquid cell, walls excluded.
+    fn viscous_unknowns(&self) -> [Vec<bool>; D] {
+        std::array::from_fn(|a| {
+            let stride = self.grid.cell_stride(a);
+            (0..self.grid.num_faces(a))
+                .into_par_iter()
+                .map(|f| {
+                    let c = self.grid.face_coords(a, f);
+                    if c[a] == 0 || c[a] == self.grid.n[a] {
+                        return false;
+                    }
+                    let mut below = c;
+                    below[a] -= 1;
+                    let lo = self.grid.cell_index(below);
+                    self.liquid[lo] || self.liquid[lo + stride]
+                })
+                .collect()
+        })
+    }
+
+    /// Stop on non-finite or absurd velocities before they spread.
+    fn check_health(&self, dt: f64) -> Result<(), SimError> {
+        let speed = self.max_speed();
+        if !speed.is_finite() {
+            return Err(self.unstable("a particle velocity is not finite; reduce simulation.cfl or simulation.dx"));
+        }
+        let height = self.grid.upper()[D - 1] - self.grid.origin[D - 1];
+        let free_fall = (2.0 * self.gravity.norm() * height).sqrt() + height / self.scene.simulation.t_end;
+        if speed > 50.0 * free_fall.max(1.0) {
+            return Err(self.unstable(format!(
+                "particle speed {speed:.3e} m/s is over 50 times the free-fall speed of the tank; reduce simulation.cfl"
+            )));
+        }
+        let cfl = speed * dt / self.grid.dx;
+        if cfl > 4.0 * self.scene.simulation.cfl.max(1.0) {
+            return Err(self.unstable(format!("the step moved particles {cfl:.1} cells; reduce simulation.cfl")));
+        }
+        Ok(())
+    }
+
+    /// Liquid fraction of a cell as the solver sees it: a liquid cell whose
+    /// neighbours are all liquid is full (the particle noise inside does not
+    /// count); a cell at the surface holds the level-set fraction.
+    fn liquid_fraction_of_cell(&self, i: usize) -> f64 {
+        let c = self.grid.cell_coords(i);
+        let mut at_surface = false;
+        for a in 0..D {
+            let s = self.grid.cell_stride(a);
+            if (c[a] > 0 && self.liquid[i - s] != self.liquid[i]) || (c[a] + 1 < self.grid.n[a] && self.liquid[i + s] != self.liquid[i]) {
+                at_surface = true;
+            }
+        }
+        match (self.liquid[i], at_surface) {
+            (true, false) => 1.0,
+            (false, false) => 0.0,
+            _ => cell_liquid_fraction(self.phi[i], self.grid.dx),
+        }
+    }
+
+    /// Diagnostics in output order: fluid volume, kinetic energy, surge
+    /// front, then each gauge's surface height and each probe's pressure.
+    pub fn diagnostics(&mut self) -> Vec<(String, f64)> {
+        let t0 = Instant::now();
+        let dx = self.grid.dx;
+        let cell_volume = dx.powi(D as i32);
+        let volume = deterministic_sum(self.phi.len(), |i| self.liquid_fraction_of_cell(i)) * cell_volume;
+        let particle_mass = self.scene.fluid.density * cell_volume / self.particles_per_cell as f64;
+        let vel = &self.particles.vel;
+        let kinetic = 0.5 * particle_mass * deterministic_sum(vel.len(), |p| vel[p].norm_squared());
+        let x_max = self.particles.pos.par_iter().map(|x| x[0]).reduce(|| f64::NEG_INFINITY, f64::max);
+        let mut out = vec![("fluid.volume".to_string(), volume), ("fluid.kinetic_energy".to_string(), kinetic), ("fluid.x_max".to_string(), x_max)];
+        let t1 = self.phases.add("diagnostics", t0);
+        if self.scene.gauge.is_empty() && self.scene.probe.is_empty() {
+            return out;
+        }
+        for g in &self.scene.gauge {
+            let at: Vec<f64> = g.x.map(|x| vec![x]).or_else(|| g.position.clone()).unwrap_or_default();
+            out.push((format!("{}.surface", g.name), surface_height(&self.grid, &self.phi, &at)));
+        }
+        for p in &self.scene.probe {
+            let x = Vector::<D>::from_fn(|a, _| p.position[a]);
+            out.push((format!("{}.p", p.name), pressure_at(&self.grid, &self.pressure, &x)));
+        }
+        self.phases.add("probes", t1);
+        out
+    }
+}
+
+/// A simulation of either dimension, for callers that learn it from the scene.
+pub enum AnySimulation {
+    /// 2D.
+    Two(Box<Simulation<2>>),
+    /// 3D.
+    Three(Box<Simulation<3>>),
+}
+
+/// Forward a call to whichever dimension is inside.
+#[macro_export]
+macro_rules! with_sim {
+    ($any:expr, $s:ident => $body:expr) => {
+        match $any {
+            $crate::sim::AnySimulation::Two($s) => $body,
+            $crate::sim::AnySimulation::Three($s) => $body,
+        }
+    };
+}
+
+impl AnySimulation {
+    /// Build from a scene of either dimension.
+    pub fn new(scene: &Scene, threads: usize) -> Result<Self, SimError> {
+        scene.validate()?;
+        Ok(match scene.simulation.dimension {
+            2 => AnySimulation::Two(Box::new(Simulation::new(scene, threads)?)),
+            _ => AnySimulation::Three(Box::new(Simulation::new(scene, threads)?)),
+        })
+    }
+
+    /// 2 or 3.
+    pub fn dimension(&self) -> usize {
+        match self {
+            AnySimulation::Two(_) => 2,
+            AnySimulation::Three(_) => 3,
+        }
+    }
+}

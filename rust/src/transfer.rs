@@ -1,0 +1,325 @@
+//! Particle <-> grid transfers with the multilinear (tent) kernel.
+//!
+//! Particle-to-grid is a *gather*: every face (or cell centre) sums the
+//! particles of the neighbouring cells, which the counting sort keeps
+//! contiguous. No atomics, no per-thread buffers, and the summation order is
+//! fixed, so results are bit-identical on any number of threads.
+
+use crate::grid::{interpolate_component, FaceField, Grid, Vector};
+use crate::particles::{Affine, Particles};
+use crate::scene::Transfer;
+use rayon::prelude::*;
+
+/// Call `visit(range)` for each run of particles whose cells lie in the box
+/// `lo..=hi` (inclusive cell coordinates): one contiguous run per row of cells
+/// along axis 0.
+#[inline]
+fn for_each_particle_run<const D: usize>(grid: &Grid<D>, start: &[u32], lo: [usize; D], hi: [usize; D], mut visit: impl FnMut(std::ops::Range<usize>)) {
+    let mut c = lo;
+    loop {
+        let row_lo = grid.cell_index(c);
+        let row_hi = row_lo + (hi[0] - lo[0]);
+        visit(start[row_lo] as usize..start[row_hi + 1] as usize);
+        // Odometer over axes 1..D.
+        let mut b = 1;
+        loop {
+            if b == D {
+                return;
+            }
+            if c[b] < hi[b] {
+                c[b] += 1;
+                break;
+            }
+            c[b] = lo[b];
+            b += 1;
+        }
+    }
+}
+
+/// Tent weight of a particle at `x` for a node at `node`.
+#[inline]
+fn tent<const D: usize>(x: &Vector<D>, node: &Vector<D>, inv_dx: f64) -> f64 {
+    let mut w = 1.0;
+    for b in 0..D {
+        let r = 1.0 - (x[b] - node[b]).abs() * inv_dx;
+        if r <= 0.0 {
+            return 0.0;
+        }
+        w *= r;
+    }
+    w
+}
+
+/// Cells whose particles can reach a node of axis `a` (`a == D`: cell centre)
+/// at integer position `c`.
+#[inline]
+fn reach<const D: usize>(grid: &Grid<D>, a: usize, c: [usize; D]) -> ([usize; D], [usize; D]) {
+    let mut lo = [0; D];
+    let mut hi = [0; D];
+    for b in 0..D {
+        let n = grid.n[b];
+        if b == a {
+            // Face c lies between cells c-1 and c.
+            lo[b] = c[b].saturating_sub(1);
+            hi[b] = c[b].min(n - 1);
+        } else {
+            lo[b] = c[b].saturating_sub(1);
+            hi[b] = (c[b] + 1).min(n - 1);
+        }
+    }
+    (lo, hi)
+}
+
+/// Particle velocities (and APIC affine momentum) onto the faces.
+/// `weight` receives the kernel-weight sums: zero where no particle reaches.
+pub fn particles_to_grid<const D: usize>(grid: &Grid<D>, parts: &Particles<D>, start: &[u32], vel: &mut FaceField<D>, weight: &mut FaceField<D>) {
+    let inv_dx = 1.0 / grid.dx;
+    let apic = !parts.affine.is_empty();
+    for a in 0..D {
+        vel.comp[a].par_iter_mut().zip(weight.comp[a].par_iter_mut()).enumerate().for_each(|(f, (u, w))| {
+            let c = grid.face_coords(a, f);
+            let node = grid.face_center(a, c);
+            let (lo, hi) = reach(grid, a, c);
+            let mut sum_w = 0.0;
+            let mut sum_m = 0.0;
+            for_each_particle_run(grid, start, lo, hi, |range| {
+                for p in range {
+                    let x = &parts.pos[p];
+                    let wp = tent(x, &node, inv_dx);
+                    if wp > 0.0 {
+                        let mut v = parts.vel[p][a];
+                        if apic {
+                            v += (parts.affine[p].row(a) * (node - x))[0];
+                        }
+                        sum_w += wp;
+                        sum_m += wp * v;
+                    }
+                }
+            });
+            *w = sum_w;
+            *u = if sum_w > 0.0 { sum_m / sum_w } else { 0.0 };
+        });
+    }
+}
+
+/// Particle volume fraction at cell centres: sum of tent weights times the
+/// particle volume over the cell volume, normalised by the part of the kernel
+/// that lies inside the tank (so a full cell against a wall reads 1).
+pub fn volume_fraction<const D: usize>(grid: &Grid<D>, parts: &Particles<D>, start: &[u32], particles_per_cell: usize, fraction: &mut [f64]) {
+    let inv_dx = 1.0 / grid.dx;
+    let per_particle = 1.0 / particles_per_cell as f64;
+    fraction.par_iter_mut().enumerate().for_each(|(i, out)| {
+        let c = grid.cell_coords(i);
+        let node = grid.cell_center(c);
+        let (lo, hi) = reach(grid, D, c);
+        let mut sum = 0.0;
+        for_each_particle_run(grid, start, lo, hi, |range| {
+            for p in range {
+                sum += tent(&parts.pos[p], &node, inv_dx);
+            }
+        });
+        // A tent centred half a cell from a wall has 1/8 of its mass beyond it.
+        let mut inside = 1.0;
+        for b in 0..D {
+            if grid.n[b] > 1 && (c[b] == 0 || c[b] == grid.n[b] - 1) {
+                inside *= 0.875;
+            }
+        }
+        *out = sum * per_particle / inside;
+    });
+}
+
+/// Grid-to-particle: FLIP/PIC blend, plain PIC, or APIC.
+/// `new` is the projected, extrapolated field, `old` the field before forces.
+pub fn grid_to_particles<const D: usize>(grid: &Grid<D>, parts: &mut Particles<D>, new: &FaceField<D>, old: &FaceField<D>, transfer: Transfer, flip_ratio: f64) {
+    let Particles { pos, vel, affine } = parts;
+    match transfer {
+        Transfer::Flip | Transfer::Pic => {
+            let flip = if transfer == Transfer::Pic { 0.0 } else { flip_ratio };
+            vel.par_iter_mut().zip(pos.par_iter()).for_each(|(v, x)| {
+                for a in 0..D {
+                    let u_new = interpolate_component(grid, a, &new.comp[a], x);
+                    if flip > 0.0 {
+                        let u_old = interpolate_component(grid, a, &old.comp[a], x);
+                        v[a] = flip * (v[a] + u_new - u_old) + (1.0 - flip) * u_new;
+                    } else {
+                        v[a] = u_new;
+                    }
+                }
+            });
+        }
+        Transfer::Apic => {
+            vel.par_iter_mut().zip(affine.par_iter_mut()).zip(pos.par_iter()).for_each(|((v, cmat), x)| {
+                for a in 0..D {
+                    let (value, grad) = interpolate_with_gradient(grid, a, &new.comp[a], x);
+                    v[a] = value;
+                    cmat.set_row(a, &grad.transpose());
+                }
+            });
+        }
+    }
+}
+
+/// Multilinear interpolation of face component `a` and the gradient of the
+/// interpolant (APIC's C = sum u_i grad w_i, Jiang et al. 2015, sec. 5.3).
+fn interpolate_with_gradient<const D: usize>(grid: &Grid<D>, a: usize, field: &[f64], x: &Vector<D>) -> (f64, Vector<D>) {
+    let (lo, t) = grid.stencil(a, x);
+    let inv_dx = 1.0 / grid.dx;
+    let mut value = 0.0;
+    let mut grad = Vector::<D>::zeros();
+    for corner in 0..(1usize << D) {
+        let mut idx = [0usize; D];
+        let mut w1 = [0.0; D];
+        let mut dw1 = [0.0; D];
+        for b in 0..D {
+            let up = (corner >> b) & 1 == 1;
+            idx[b] = lo[b] + up as usize;
+            w1[b] = if up { t[b] } else { 1.0 - t[b] };
+            dw1[b] = if up { inv_dx } else { -inv_dx };
+        }
+        let u = field[grid.face_index(a, idx)];
+        let w: f64 = w1.iter().product();
+        value += w * u;
+        for b in 0..D {
+            let others: f64 = (0..D).filter(|&k| k != b).map(|k| w1[k]).product();
+            grad[b] += u * dw1[b] * others;
+        }
+    }
+    (value, grad)
+}
+
+/// Move particles through the grid velocity by the midpoint rule (RK2),
+/// keeping them a hair inside the tank.
+pub fn advect<const D: usize>(grid: &Grid<D>, parts: &mut Particles<D>, vel: &FaceField<D>, dt: f64) {
+    let margin = 1e-3 * grid.dx;
+    let lo = grid.origin.add_scalar(margin);
+    let hi = grid.upper().add_scalar(-margin);
+    parts.pos.par_iter_mut().for_each(|x| {
+        let v0 = vel.interpolate(grid, x);
+        let mid = *x + 0.5 * dt * v0;
+        let v1 = vel.interpolate(grid, &mid);
+        let mut y = *x + dt * v1;
+        for b in 0..D {
+            y[b] = y[b].clamp(lo[b], hi[b]);
+        }
+        *x = y;
+    });
+}
+
+/// Total particle momentum per unit density and particle volume.
+pub fn particle_momentum<const D: usize>(parts: &Particles<D>) -> Vector<D> {
+    parts.vel.iter().fold(Vector::<D>::zeros(), |m, v| m + v)
+}
+
+/// Keep the affine matrices only for APIC, as zeros on entry.
+pub fn affine_storage<const D: usize>(transfer: Transfer, n: usize) -> Vec<Affine<D>> {
+    if transfer == Transfer::Apic {
+        vec![Affine::<D>::zeros(); n]
+    } else {
+        Vec::new()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::uniform;
+
+    fn random_particles<const D: usize>(grid: &Grid<D>, n: usize, apic: bool) -> Particles<D> {
+        let lo = grid.origin;
+        let hi = grid.upper();
+        let pos: Vec<Vector<D>> = (0..n).map(|p| Vector::<D>::from_fn(|b, _| lo[b] + 0.1 + (hi[b] - lo[b] - 0.2) * uniform(1, p as u64, b as u64))).collect();
+        let vel: Vec<Vector<D>> = (0..n).map(|p| Vector::<D>::from_fn(|b, _| uniform(2, p as u64, b as u64) - 0.5)).collect();
+        let affine = if apic { (0..n).map(|p| Affine::<D>::from_fn(|i, j| uniform(3, p as u64, (i * D + j) as u64) - 0.5)).collect() } else { Vec::new() };
+        Particles { pos, vel, affine }
+    }
+
+    /// PIC transfer to the grid and back conserves momentum: the face
+    /// momentum sum_f m_f u_f equals the particle momentum, and G2P returns it.
+    fn pic_round_trip_conserves_momentum<const D: usize>(n: [usize; D]) {
+        let grid = Grid::<D>::new(n, 0.1, Vector::<D>::zeros());
+        let mut parts = random_particles(&grid, 400, false);
+        let mut start = Vec::new();
+        parts.sort_by_cell(&grid, &mut start);
+        let mut u = FaceField::zeros(&grid);
+        let mut w = FaceField::zeros(&grid);
+        particles_to_grid(&grid, &parts, &start, &mut u, &mut w);
+        let before = particle_momentum(&parts);
+        for a in 0..D {
+            let grid_momentum: f64 = u.comp[a].iter().zip(&w.comp[a]).map(|(u, m)| u * m).sum();
+            assert!((grid_momentum - before[a]).abs() < 1e-10 * (1.0 + before[a].abs()), "P2G axis {a}");
+        }
+        let old = u.clone();
+        grid_to_particles(&grid, &mut parts, &u, &old, Transfer::Pic, 0.0);
+        // G2P with the same weights moves sum_p w_pf u_f = m_f u_f back.
+        let after = particle_momentum(&parts);
+        for a in 0..D {
+            let grid_momentum: f64 = u.comp[a].iter().zip(&w.comp[a]).map(|(u, m)| u * m).sum();
+            assert!((after[a] - grid_momentum).abs() < 1e-10, "G2P axis {a}: {} vs {}", after[a], grid_momentum);
+        }
+    }
+
+    #[test]
+    fn pic_conserves_momentum_2d() {
+        pic_round_trip_conserves_momentum::<2>([7, 6]);
+    }
+
+    #[test]
+    fn pic_conserves_momentum_3d() {
+        pic_round_trip_conserves_momentum::<3>([5, 4, 6]);
+    }
+
+    #[test]
+    fn apic_preserves_affine_fields() {
+        // An affine velocity field is reproduced exactly by APIC transfers.
+        let grid = Grid::<2>::new([8, 8], 0.125, Vector::<2>::zeros());
+        let mut parts = Particles::seed(&grid, 2, 5, true, |_| true);
+        let gradient = Affine::<2>::new(0.3, -0.7, 0.2, -0.3);
+        let shift = Vector::<2>::new(0.1, -0.2);
+        for (x, (v, c)) in parts.pos.iter().zip(parts.vel.iter_mut().zip(parts.affine.iter_mut())) {
+            *v = shift + gradient * x;
+            *c = gradient;
+        }
+        let mut start = Vec::new();
+        parts.sort_by_cell(&grid, &mut start);
+        let mut u = FaceField::zeros(&grid);
+        let mut w = FaceField::zeros(&grid);
+        particles_to_grid(&grid, &parts, &start, &mut u, &mut w);
+        for a in 0..2 {
+            for f in 0..grid.num_faces(a) {
+                let x = grid.face_center(a, grid.face_coords(a, f));
+                let exact = (shift + gradient * x)[a];
+                assert!((u.comp[a][f] - exact).abs() < 1e-12);
+            }
+        }
+        let old = u.clone();
+        grid_to_particles(&grid, &mut parts, &u, &old, Transfer::Apic, 0.0);
+        for (x, (v, c)) in parts.pos.iter().zip(parts.vel.iter().zip(&parts.affine)) {
+            // Within half a cell of a wall the tangential component is
+            // extrapolated as a constant, not linearly.
+            if x.iter().any(|&xi| xi < 0.5 * grid.dx || xi > 1.0 - 0.5 * grid.dx) {
+                continue;
+            }
+            assert!((v - (shift + gradient * x)).norm() < 1e-12);
+            assert!((c - gradient).norm() < 1e-10);
+        }
+    }
+
+    #[test]
+    fn full_tank_has_unit_volume_fraction() {
+        let grid = Grid::<2>::new([6, 5], 0.2, Vector::<2>::zeros());
+        let mut parts = Particles::seed(&grid, 2, 0, false, |_| true);
+        let mut start = Vec::new();
+        parts.sort_by_cell(&grid, &mut start);
+        let mut frac = vec![0.0; grid.num_cells()];
+        volume_fraction(&grid, &parts, &start, 4, &mut frac);
+        // Jitter makes single cells noisy (about 10%); the mean, walls and
+        // corners included, must be one.
+        let mean = frac.iter().sum::<f64>() / frac.len() as f64;
+        assert!((mean - 1.0).abs() < 0.02, "mean {mean}");
+        let edge: Vec<f64> = (0..grid.num_cells()).filter(|&i| { let c = grid.cell_coords(i); c[0] == 0 || c[1] == 0 || c[0] == 5 || c[1] == 4 }).map(|i| frac[i]).collect();
+        let edge_mean = edge.iter().sum::<f64>() / edge.len() as f64;
+        assert!((edge_mean - 1.0).abs() < 0.03, "wall cells {edge_mean}");
+        assert!(frac.iter().all(|f| (f - 1.0).abs() < 0.3), "{frac:?}");
+    }
+}
