@@ -119,6 +119,15 @@ impl PySimulation {
         flat.into_pyarray(py).reshape([n, d])
     }
 
+    /// Re-solve the last pressure system with `solver` ("cholesky", "pcg"),
+    /// timed in the core: a list of (label, seconds, iterations).
+    fn time_pressure_solve(&mut self, py: Python<'_>, solver: &str) -> PyResult<Vec<(String, f64, usize)>> {
+        let kind: crate::scene::PressureSolverKind = serde_json::from_str(&format!("\"{solver}\""))
+            .map_err(|_| pyo3::exceptions::PyValueError::new_err(format!("unknown pressure solver {solver:?}")))?;
+        let inner = &mut self.inner;
+        guarded(py, move || with_sim!(inner, s => s.time_pressure_solve(kind)))
+    }
+
     /// The last pressure system: (indptr, indices, data, rhs), full symmetric CSC.
     #[allow(clippy::type_complexity)]
     fn pressure_system<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {

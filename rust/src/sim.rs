@@ -208,6 +208,26 @@ impl<const D: usize> Simulation<D> {
         (&self.system, &self.rhs)
     }
 
+    /// Solve the last pressure system again with `kind`, for benchmarks:
+    /// `(label, seconds, iterations)`; Cholesky is timed with and without its
+    /// symbolic analysis.
+    pub fn time_pressure_solve(&mut self, kind: crate::scene::PressureSolverKind) -> Result<Vec<(String, f64, usize)>, SimError> {
+        let (sys, rhs) = (&self.system, &self.rhs);
+        let tolerance = self.scene.simulation.pressure_tolerance;
+        let mut solver = PressureSolver::new(kind, tolerance);
+        let mut timed = |label: &str| -> Result<(String, f64, usize), SimError> {
+            let t = Instant::now();
+            solver.solve(sys, rhs, D).map_err(|e| SimError::Unstable { time: self.time, step: self.steps, reason: e.to_string() })?;
+            Ok((label.to_string(), t.elapsed().as_secs_f64(), solver.last_iterations))
+        };
+        let name = format!("{kind:?}").to_lowercase();
+        let mut out = vec![timed(&name)?];
+        if kind == crate::scene::PressureSolverKind::Cholesky {
+            out.push(timed("cholesky (numeric only)")?);
+        }
+        Ok(out)
+    }
+
     /// Cell-centred pressure, Pa (zero outside the liquid).
     pub fn pressure(&self) -> &[f64] {
         &self.pressure

@@ -1,0 +1,40 @@
+//! Same scene and seed give bit-identical particles on 1 or 2 threads, for
+//! every transfer scheme and both pressure solvers.
+
+use picin::scene::Scene;
+use picin::sim::Simulation;
+
+fn scene(dimension: usize, transfer: &str, solver: &str) -> Scene {
+    let (min, max, column) = if dimension == 2 { ("[0, 0]", "[0.6, 0.3]", "[0.2, 0.25]") } else { ("[0, 0, 0]", "[0.3, 0.1, 0.2]", "[0.1, 0.1, 0.15]") };
+    let min_c = min;
+    Scene::from_json(&format!(
+        r#"{{"simulation": {{"dimension": {dimension}, "dx": 0.02, "t_end": 0.1, "transfer": "{transfer}", "pressure_solver": "{solver}", "seed": 11}},
+            "domain": {{"min": {min}, "max": {max}}},
+            "fluid": {{"region": [{{"box": {{"min": {min_c}, "max": {column}}}}}]}}}}"#
+    ))
+    .unwrap()
+}
+
+fn positions<const D: usize>(scene: &Scene, threads: usize) -> Vec<f64> {
+    let mut sim = Simulation::<D>::new(scene, threads).unwrap();
+    sim.advance_to(0.1).unwrap();
+    sim.particles().pos.iter().chain(sim.particles().vel.iter()).flat_map(|x| x.iter().copied()).collect()
+}
+
+#[test]
+fn bit_identical_on_one_and_two_threads_2d() {
+    for transfer in ["flip", "pic", "apic"] {
+        for solver in ["cholesky", "pcg"] {
+            let s = scene(2, transfer, solver);
+            let (a, b) = (positions::<2>(&s, 1), positions::<2>(&s, 2));
+            assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "{transfer} {solver}");
+        }
+    }
+}
+
+#[test]
+fn bit_identical_on_one_and_two_threads_3d() {
+    let s = scene(3, "flip", "pcg");
+    let (a, b) = (positions::<3>(&s, 1), positions::<3>(&s, 2));
+    assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+}
