@@ -4,7 +4,7 @@ The system is the one picin built at the last step of a dam break (2D at about
 100k particles, 3D at about 1M), so every solver sees the same matrix.
 
     pip install scipy pyamg
-    python benchmarks/pressure_solvers.py [2d|3d|all]
+    python benchmarks/pressure_solvers.py [2d|3d|all|crossover]
 """
 
 from __future__ import annotations
@@ -18,13 +18,13 @@ from picin_rs import Scene
 from picin_rs._core import Simulation
 
 
-def dam_break(dimension: int) -> Scene:
+def dam_break(dimension: int, refine: float = 1.0) -> Scene:
     if dimension == 2:
         domain = {"min": [0.0, 0.0], "max": [1.6, 0.8]}
-        column, dx = {"min": [0.0, 0.0], "max": [0.3, 0.6]}, 0.00268
+        column, dx = {"min": [0.0, 0.0], "max": [0.3, 0.6]}, 0.00268 * refine
     else:
         domain = {"min": [0.0, 0.0, 0.0], "max": [1.2, 0.3, 0.8]}
-        column, dx = {"min": [0.0, 0.0, 0.0], "max": [0.3, 0.3, 0.6]}, 0.00756
+        column, dx = {"min": [0.0, 0.0, 0.0], "max": [0.3, 0.3, 0.6]}, 0.00756 * refine
     return Scene.from_dict({"simulation": {"dimension": dimension, "dx": dx, "t_end": 1.0},
                             "domain": domain, "fluid": {"region": [{"box": column}]}})
 
@@ -36,6 +36,20 @@ def best_of(repeats: int, f) -> float:
         f()
         times.append(time.perf_counter() - t)
     return min(times)
+
+
+def crossover() -> None:
+    """Our solvers on smaller systems: where Cholesky stops winning (for `auto`)."""
+    for dimension, refines in ((2, (8, 4, 2, 1.4, 1)), (3, (6, 4, 3, 2))):
+        for refine in refines:
+            sim = Simulation(dam_break(dimension, refine).to_json(), 0)
+            sim.advance_to(0.05)
+            n = len(sim.pressure_system()[3])
+            row = []
+            for solver in ("cholesky", "multigrid", "pcg"):
+                runs = [sim.time_pressure_solve(solver) for _ in range(3)]
+                row.append(f"{solver} {1e3 * min(r[0][1] for r in runs):8.2f} ms")
+            print(f"{dimension}D {n:7d} unknowns: " + ", ".join(row))
 
 
 def main(which: str) -> None:
@@ -54,7 +68,7 @@ def main(which: str) -> None:
         n = len(rhs)
         A = sp.csc_matrix((data, indices, indptr), shape=(n, n))
         print(f"{dimension}D dam break pressure system: {n} unknowns, {A.nnz} non-zeros")
-        solvers = ["cholesky", "pcg"] if dimension == 2 else ["pcg", "cholesky"]
+        solvers = ["cholesky", "multigrid", "pcg"]
         for solver in solvers:
             runs = [sim.time_pressure_solve(solver) for _ in range(3)]
             for k, (label, _, iterations) in enumerate(runs[0]):
@@ -80,4 +94,5 @@ def main(which: str) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1] if len(sys.argv) > 1 else "all")
+    which = sys.argv[1] if len(sys.argv) > 1 else "all"
+    crossover() if which == "crossover" else main(which)

@@ -209,7 +209,7 @@ def _simulation(raw: Any) -> dict[str, Any]:
     if s["seed"] >= 2**64:
         _fail(k + "seed", f"must be below 2^64, got {s['seed']}")
     s["pressure_solver"] = _choice(k + "pressure_solver", t.get("pressure_solver", "auto"),
-                                   ("auto", "cholesky", "pcg"))
+                                   ("auto", "cholesky", "pcg", "multigrid"))
     tol = _number(k + "pressure_tolerance", t.get("pressure_tolerance", 1e-8), gt=0)
     if tol >= 1:
         _fail(k + "pressure_tolerance", f"must be < 1 (a relative residual), got {_fmt(tol)}")

@@ -119,7 +119,7 @@ impl PySimulation {
         flat.into_pyarray(py).reshape([n, d])
     }
 
-    /// Re-solve the last pressure system with `solver` ("cholesky", "pcg"),
+    /// Re-solve the last pressure system with `solver` ("cholesky", "pcg", "multigrid"),
     /// timed in the core: a list of (label, seconds, iterations).
     fn time_pressure_solve(&mut self, py: Python<'_>, solver: &str) -> PyResult<Vec<(String, f64, usize)>> {
         let kind: crate::scene::PressureSolverKind = serde_json::from_str(&format!("\"{solver}\""))

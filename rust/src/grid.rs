@@ -27,6 +27,7 @@ pub struct Grid<const D: usize> {
 impl<const D: usize> Grid<D> {
     /// A grid of `n` cells of size `dx` whose lower corner is `origin`.
     pub fn new(n: [usize; D], dx: f64, origin: Vector<D>) -> Self {
+        assert!(n.iter().all(|&k| k >= 2), "a grid needs at least 2 cells per axis");
         let strides = |dims: &[usize; D]| {
             let mut s = [0usize; D];
             let mut acc = 1;
@@ -167,7 +168,7 @@ impl<const D: usize> Grid<D> {
             let max_lo = dims[b].saturating_sub(2);
             let i = (g.floor().max(0.0) as usize).min(max_lo);
             lo[b] = i;
-            t[b] = if dims[b] < 2 { 0.0 } else { (g - i as f64).clamp(0.0, 1.0) };
+            t[b] = (g - i as f64).clamp(0.0, 1.0);
         }
         (lo, t)
     }
@@ -217,36 +218,56 @@ impl<const D: usize> FaceField<D> {
     }
 }
 
+/// The `2^D` nodes and weights of multilinear interpolation at a point, on
+/// the face grid of one axis or on the cell centres.
+#[derive(Clone, Copy, Debug)]
+pub struct Stencil {
+    /// Linear index of each node (first `2^D` entries).
+    pub index: [usize; 8],
+    /// Weight of each node; they sum to one.
+    pub weight: [f64; 8],
+}
+
+impl Stencil {
+    /// Interpolate `field` with this stencil.
+    #[inline]
+    pub fn apply<const D: usize>(&self, field: &[f64]) -> f64 {
+        let mut sum = 0.0;
+        for k in 0..(1 << D) {
+            sum += self.weight[k] * field[self.index[k]];
+        }
+        sum
+    }
+}
+
+impl<const D: usize> Grid<D> {
+    /// Interpolation stencil at `x` for face component `a` (`a == D`: cell
+    /// centres). Outside the node range the nearest value is held.
+    #[inline]
+    pub fn interpolation_stencil(&self, a: usize, x: &Vector<D>) -> Stencil {
+        let (lo, t) = self.stencil(a, x);
+        let mut st = Stencil { index: [0; 8], weight: [0.0; 8] };
+        st.index[0] = (0..D).map(|b| lo[b] * if a < D { self.face_stride[a][b] } else { self.cell_stride[b] }).sum();
+        st.weight[0] = 1.0;
+        let mut count = 1;
+        for b in 0..D {
+            let stride = if a < D { self.face_stride[a][b] } else { self.cell_stride[b] };
+            for k in 0..count {
+                st.index[k + count] = st.index[k] + stride;
+                st.weight[k + count] = st.weight[k] * t[b];
+                st.weight[k] *= 1.0 - t[b];
+            }
+            count *= 2;
+        }
+        st
+    }
+}
+
 /// Multilinear interpolation of one face component (`a < D`) or of a
 /// cell-centred field (`a == D`) at `x`.
 #[inline]
 pub fn interpolate_component<const D: usize>(grid: &Grid<D>, a: usize, field: &[f64], x: &Vector<D>) -> f64 {
-    let (lo, t) = grid.stencil(a, x);
-    let stride: [usize; D] = std::array::from_fn(|b| if a < D { grid.face_stride(a, b) } else { grid.cell_stride(b) });
-    let dims = if a < D { grid.face_dims(a) } else { grid.n };
-    let base: usize = (0..D).map(|b| lo[b] * stride[b]).sum();
-    let mut sum = 0.0;
-    for corner in 0..(1usize << D) {
-        let mut w = 1.0;
-        let mut idx = base;
-        for b in 0..D {
-            let up = (corner >> b) & 1 == 1;
-            if up {
-                if dims[b] < 2 {
-                    w = 0.0;
-                    break;
-                }
-                w *= t[b];
-                idx += stride[b];
-            } else {
-                w *= 1.0 - t[b];
-            }
-        }
-        if w != 0.0 {
-            sum += w * field[idx];
-        }
-    }
-    sum
+    grid.interpolation_stencil(a, x).apply::<D>(field)
 }
 
 /// Sum of `f(i)` for `i` in `0..n`, added up in fixed chunks so the result is

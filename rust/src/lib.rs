@@ -10,6 +10,7 @@
 pub mod extrapolate;
 pub mod grid;
 pub mod levelset;
+pub mod multigrid;
 pub mod particles;
 pub mod pressure;
 pub mod probes;

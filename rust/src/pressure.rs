@@ -250,8 +250,11 @@ struct CholeskyCache {
     mem: MemBuffer,
 }
 
-/// Above this many unknowns a 3D system goes to PCG under `auto`.
-pub const AUTO_CHOLESKY_LIMIT_3D: usize = 20_000;
+/// Above this many unknowns `auto` leaves Cholesky for multigrid-PCG, by
+/// dimension (2D, 3D); measured in BENCHMARKS.md.
+pub const AUTO_CHOLESKY_LIMIT: [usize; 2] = [AUTO_LIMIT_2D, AUTO_LIMIT_3D];
+const AUTO_LIMIT_2D: usize = 3_000;
+const AUTO_LIMIT_3D: usize = 1_000;
 
 impl PressureSolver {
     /// A solver of the given kind; `tolerance` is PCG's relative residual.
@@ -262,20 +265,25 @@ impl PressureSolver {
     /// Which solver a system of `n` unknowns in `dim` dimensions gets.
     pub fn choose(&self, n: usize, dim: usize) -> PressureSolverKind {
         match self.kind {
-            PressureSolverKind::Auto if dim == 3 && n > AUTO_CHOLESKY_LIMIT_3D => PressureSolverKind::Pcg,
+            PressureSolverKind::Auto if n > AUTO_CHOLESKY_LIMIT[dim - 2] => PressureSolverKind::Multigrid,
             PressureSolverKind::Auto => PressureSolverKind::Cholesky,
             k => k,
         }
     }
 
-    /// Solve `A x = b`.
-    pub fn solve(&mut self, sys: &PressureSystem, b: &[f64], dim: usize) -> Result<Vec<f64>, PressureError> {
+    /// Solve `A x = b` for the system assembled on `grid`.
+    pub fn solve<const D: usize>(&mut self, grid: &Grid<D>, sys: &PressureSystem, b: &[f64]) -> Result<Vec<f64>, PressureError> {
         if sys.is_empty() {
             return Ok(Vec::new());
         }
-        match self.choose(sys.len(), dim) {
+        match self.choose(sys.len(), D) {
             PressureSolverKind::Pcg => {
                 let (x, iterations) = pcg_mic0(sys, b, self.tolerance)?;
+                self.last_iterations = iterations;
+                Ok(x)
+            }
+            PressureSolverKind::Multigrid => {
+                let (x, iterations) = crate::multigrid::pcg_multigrid(grid, sys, b, self.tolerance)?;
                 self.last_iterations = iterations;
                 Ok(x)
             }
@@ -455,7 +463,7 @@ mod tests {
         }
         let b = vec![1.0; n];
         let mut solver = PressureSolver::new(PressureSolverKind::Cholesky, 1e-10);
-        let x = solver.solve(&sys, &b, 2).unwrap();
+        let x = solver.solve(&grid, &sys, &b).unwrap();
         sys.multiply(&x, &mut y);
         assert!(y.iter().zip(&b).all(|(a, b)| (a - b).abs() < 1e-9));
     }
@@ -477,9 +485,9 @@ mod tests {
             let sys = assemble(&grid, &liquid, &phi, &FaceField::open_tank(&grid));
             let h2 = grid.dx * grid.dx;
             let b: Vec<f64> = sys.cell_of_row.iter().map(|&c| h2 * source(&grid.cell_center(grid.cell_coords(c as usize)))).collect();
-            for kind in [PressureSolverKind::Cholesky, PressureSolverKind::Pcg] {
+            for kind in [PressureSolverKind::Cholesky, PressureSolverKind::Pcg, PressureSolverKind::Multigrid] {
                 let mut solver = PressureSolver::new(kind, 1e-12);
-                let q = solver.solve(&sys, &b, 2).unwrap();
+                let q = solver.solve(&grid, &sys, &b).unwrap();
                 let err = sys.cell_of_row.iter().zip(&q).map(|(&c, q)| (q - exact(&grid.cell_center(grid.cell_coords(c as usize)))).abs()).fold(0.0, f64::max);
                 if kind == PressureSolverKind::Cholesky {
                     errors.push(err);
@@ -514,9 +522,9 @@ mod tests {
         vel.enforce_walls(&grid);
         let sys = assemble(&grid, &liquid, &phi, &open);
         let b = divergence_rhs(&grid, &sys, &open, &vel);
-        for kind in [PressureSolverKind::Cholesky, PressureSolverKind::Pcg] {
+        for kind in [PressureSolverKind::Cholesky, PressureSolverKind::Pcg, PressureSolverKind::Multigrid] {
             let mut solver = PressureSolver::new(kind, 1e-10);
-            let q = solver.solve(&sys, &b, 2).unwrap();
+            let q = solver.solve(&grid, &sys, &b).unwrap();
             let mut v = vel.clone();
             let mut updated = FaceField::zeros(&grid);
             apply_gradient(&grid, &sys, &q, &liquid, &phi, &open, &mut v, &mut updated);
@@ -533,8 +541,8 @@ mod tests {
         let sys = assemble(&grid, &liquid, &phi, &FaceField::open_tank(&grid));
         let mut solver = PressureSolver::new(PressureSolverKind::Cholesky, 1e-10);
         let b = vec![1.0; sys.len()];
-        solver.solve(&sys, &b, 2).unwrap();
-        solver.solve(&sys, &b, 2).unwrap();
+        solver.solve(&grid, &sys, &b).unwrap();
+        solver.solve(&grid, &sys, &b).unwrap();
         assert!(solver.last_reused_symbolic);
         assert_eq!(solver.symbolic_analyses, 1);
     }
@@ -549,6 +557,6 @@ mod tests {
         let mut b = vec![0.0; 36];
         b[3] = 1.0;
         b[30] = -1.0;
-        assert!(solver.solve(&sys, &b, 2).is_ok());
+        assert!(solver.solve(&grid, &sys, &b).is_ok());
     }
 }

@@ -41,12 +41,14 @@ pub enum Transfer {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum PressureSolverKind {
-    /// Sparse Cholesky for small systems, MIC(0)-PCG for large 3D ones.
+    /// Sparse Cholesky for small systems, multigrid-preconditioned CG for large ones.
     Auto,
     /// faer's supernodal sparse Cholesky.
     Cholesky,
     /// Conjugate gradients preconditioned by modified incomplete Cholesky.
     Pcg,
+    /// Conjugate gradients preconditioned by a multigrid V-cycle.
+    Multigrid,
 }
 
 /// `[simulation]`.

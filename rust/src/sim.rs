@@ -217,7 +217,7 @@ impl<const D: usize> Simulation<D> {
         let mut solver = PressureSolver::new(kind, tolerance);
         let mut timed = |label: &str| -> Result<(String, f64, usize), SimError> {
             let t = Instant::now();
-            solver.solve(sys, rhs, D).map_err(|e| SimError::Unstable { time: self.time, step: self.steps, reason: e.to_string() })?;
+            solver.solve(&self.grid, sys, rhs).map_err(|e| SimError::Unstable { time: self.time, step: self.steps, reason: e.to_string() })?;
             Ok((label.to_string(), t.elapsed().as_secs_f64(), solver.last_iterations))
         };
         let name = format!("{kind:?}").to_lowercase();
@@ -281,6 +281,7 @@ impl<const D: usize> Simulation<D> {
     fn transfer_to_grid(&mut self, dt: f64, timed: bool) {
         let t0 = Instant::now();
         self.particles.sort_by_cell(&self.grid, &mut self.cell_start);
+        let t0 = if timed { self.phases.add("sort", t0) } else { t0 };
         particles_to_grid(&self.grid, &self.particles, &self.cell_start, &mut self.velocity, &mut self.weight);
         self.velocity.enforce_walls(&self.grid);
         if self.scene.simulation.transfer == Transfer::Flip {
@@ -307,7 +308,7 @@ impl<const D: usize> Simulation<D> {
     fn project(&mut self, dt: f64) -> Result<(), SimError> {
         self.system = assemble(&self.grid, &self.liquid, &self.phi, &self.open);
         self.rhs = divergence_rhs(&self.grid, &self.system, &self.open, &self.velocity);
-        let q = self.solver.solve(&self.system, &self.rhs, D).map_err(|e: PressureError| self.unstable(format!("{e}; try a smaller simulation.cfl or simulation.pressure_solver = \"cholesky\"")))?;
+        let q = self.solver.solve(&self.grid, &self.system, &self.rhs).map_err(|e: PressureError| self.unstable(format!("{e}; try a smaller simulation.cfl or simulation.pressure_solver = \"cholesky\"")))?;
         apply_gradient(&self.grid, &self.system, &q, &self.liquid, &self.phi, &self.open, &mut self.velocity, &mut self.updated);
         let to_pascal = self.scene.fluid.density * self.grid.dx / dt;
         self.pressure.par_iter_mut().zip(self.system.row_of_cell.par_iter()).for_each(|(p, &row)| {

@@ -5,7 +5,7 @@
 //! contiguous. No atomics, no per-thread buffers, and the summation order is
 //! fixed, so results are bit-identical on any number of threads.
 
-use crate::grid::{interpolate_component, FaceField, Grid, Vector};
+use crate::grid::{FaceField, Grid, Vector};
 use crate::particles::{Affine, Particles};
 use crate::scene::Transfer;
 use rayon::prelude::*;
@@ -138,9 +138,10 @@ pub fn grid_to_particles<const D: usize>(grid: &Grid<D>, parts: &mut Particles<D
             let flip = if transfer == Transfer::Pic { 0.0 } else { flip_ratio };
             vel.par_iter_mut().zip(pos.par_iter()).for_each(|(v, x)| {
                 for a in 0..D {
-                    let u_new = interpolate_component(grid, a, &new.comp[a], x);
+                    let stencil = grid.interpolation_stencil(a, x);
+                    let u_new = stencil.apply::<D>(&new.comp[a]);
                     if flip > 0.0 {
-                        let u_old = interpolate_component(grid, a, &old.comp[a], x);
+                        let u_old = stencil.apply::<D>(&old.comp[a]);
                         v[a] = flip * (v[a] + u_new - u_old) + (1.0 - flip) * u_new;
                     } else {
                         v[a] = u_new;

@@ -24,7 +24,7 @@ fn positions<const D: usize>(scene: &Scene, threads: usize) -> Vec<f64> {
 #[test]
 fn bit_identical_on_one_and_two_threads_2d() {
     for transfer in ["flip", "pic", "apic"] {
-        for solver in ["cholesky", "pcg"] {
+        for solver in ["cholesky", "pcg", "multigrid"] {
             let s = scene(2, transfer, solver);
             let (a, b) = (positions::<2>(&s, 1), positions::<2>(&s, 2));
             assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "{transfer} {solver}");
@@ -34,7 +34,9 @@ fn bit_identical_on_one_and_two_threads_2d() {
 
 #[test]
 fn bit_identical_on_one_and_two_threads_3d() {
-    let s = scene(3, "flip", "pcg");
-    let (a, b) = (positions::<3>(&s, 1), positions::<3>(&s, 2));
-    assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+    for solver in ["pcg", "multigrid"] {
+        let s = scene(3, "flip", solver);
+        let (a, b) = (positions::<3>(&s, 1), positions::<3>(&s, 2));
+        assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "{solver}");
+    }
 }

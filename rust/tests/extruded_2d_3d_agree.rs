@@ -30,7 +30,7 @@ fn summary<const D: usize>(scene: &Scene, width: f64) -> (f64, f64, f64) {
 #[test]
 fn extruded_3d_run_matches_2d_run() {
     let (x2, k2, v2) = summary::<2>(&dam_break(2, "cholesky"), 1.0);
-    for solver in ["cholesky", "pcg"] {
+    for solver in ["cholesky", "pcg", "multigrid"] {
         let (x3, k3, v3) = summary::<3>(&dam_break(3, solver), 0.04);
         eprintln!("2D: front {x2:.4} m, KE {k2:.3} J/m, volume {v2:.5} m^2; 3D ({solver}): front {x3:.4}, KE {k3:.3}, volume {v3:.5}");
         assert!((x3 - x2).abs() < 0.02 * x2, "front {x3} vs {x2}");

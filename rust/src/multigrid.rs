@@ -1,0 +1,1029 @@
+//! Conjugate gradients preconditioned by a geometric multigrid V-cycle, after
+//! McAdams, Sifakis & Teran (2010), "A parallel multigrid Poisson solver for
+//! fluids simulation on large grids".
+//!
+//! The hierarchy follows the grid: a coarse cell is an unknown when any of its
+//! `2^D` children is, and its operator is half the piecewise-constant Galerkin
+//! product `P0^T A P0` (which, in the interior, is exactly the rediscretised
+//! 5- or 7-point Laplacian for the sum restriction used here). Taking it from
+//! the assembled matrix carries walls (zero couplings), cut-cell fractions,
+//! ghost-fluid free-surface terms and pinned cells down the hierarchy without
+//! a separate rediscretisation. Transfers are cell-centred (bi/tri)linear
+//! interpolation (`3/4, 1/4` per axis), renormalised where a coarse
+//! neighbour is not an unknown, and restriction is its exact transpose.
+//! Smoothing is red-black Gauss-Seidel, two sweeps of red then black before
+//! the coarse correction and two of black then red after it, so the V-cycle
+//! is a symmetric positive-definite operator and a valid CG preconditioner
+//! (the coarse scale only over-corrects, which keeps it SPD). After the
+//! pre-smoothing the black residual is exactly zero and the post-smoothing
+//! overwrites the blacks first, so only the red rows of the transfers are
+//! stored and applied. The coarsest
+//! level (a few hundred unknowns at most) is solved by dense Cholesky.
+//!
+//! Every unknown is numbered red first, then black, on each level, so a colour
+//! sweep is a parallel map over one contiguous slice that reads only the
+//! other. All reductions are deterministic: results are bit-identical
+//! whatever the number of rayon threads.
+
+use crate::grid::{deterministic_sum, Grid};
+use crate::pressure::{pcg_mic0, PressureError, PressureSystem};
+use rayon::prelude::*;
+
+/// Levels with at most this many unknowns are solved exactly (dense Cholesky).
+const COARSEST_MAX: usize = 300;
+/// Below this many entries a loop runs serially (rayon's overhead dominates).
+const PAR_MIN: usize = 16_384;
+/// Work unit of the parallel loops.
+const CHUNK: usize = 2048;
+/// Red-black sweeps before (and after) the coarse-grid correction.
+const SWEEPS: usize = 2;
+/// Coarse operator scale: half the piecewise-constant Galerkin product.
+const COARSE_SCALE: f64 = 0.5;
+
+const NONE: u32 = u32::MAX;
+
+/// Widest stencil handled: `2 D` neighbours for `D <= 3`.
+const MAX_K: usize = 6;
+
+/// One level of the hierarchy: the unknowns, red (`0..nr`) then black, each
+/// colour in ascending cell order.
+struct Level<const D: usize> {
+    /// Cells per axis of this level's grid.
+    dims: [usize; D],
+    /// Number of unknowns.
+    n: usize,
+    /// Number of red unknowns (even coordinate sum); they come first.
+    nr: usize,
+    /// Cell coordinates of each unknown.
+    xyz: Vec<[u32; D]>,
+    /// Diagonal and its inverse.
+    diag: Vec<f64>,
+    inv_diag: Vec<f64>,
+    /// `2D` neighbour slots per unknown, slot `2a` the lower and `2a + 1`
+    /// the upper neighbour along axis `a`: index into the *other* colour's
+    /// slice (no neighbour: index 0 with weight 0).
+    nbr: Vec<u32>,
+    /// Matrix entries of those neighbours.
+    off: Vec<f64>,
+    /// Prolongation from the next coarser level onto the *red* unknowns
+    /// (the blacks are overwritten by the black sweep that follows it):
+    /// `2^D` (coarse unknown, weight) per red unknown (padding: weight 0).
+    p_idx: Vec<u32>,
+    p_w: Vec<f64>,
+    /// Its transpose, the restriction of a residual that is zero on the
+    /// blacks, as CSR over the coarse unknowns (indices of red unknowns).
+    r_ptr: Vec<usize>,
+    r_idx: Vec<u32>,
+    r_w: Vec<f64>,
+}
+
+/// Map `f` over `out` (element `i` gets `f(i, old value)`), in parallel when large.
+#[inline]
+fn update(out: &mut [f64], f: impl Fn(usize, f64) -> f64 + Sync) {
+    if out.len() >= PAR_MIN {
+        out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
+            let base = c * CHUNK;
+            for (t, o) in chunk.iter_mut().enumerate() {
+                *o = f(base + t, *o);
+            }
+        });
+    } else {
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = f(i, *o);
+        }
+    }
+}
+
+/// Like [`update`], also returning `sum_i g(i, new value)`, added up in
+/// fixed chunks (bit-identical whatever the thread count).
+#[inline]
+fn update_sum(out: &mut [f64], f: impl Fn(usize, f64) -> f64 + Sync, g: impl Fn(usize, f64) -> f64 + Sync) -> f64 {
+    let chunk = |c: usize, chunk: &mut [f64]| {
+        let base = c * CHUNK;
+        let mut s = 0.0;
+        for (t, o) in chunk.iter_mut().enumerate() {
+            *o = f(base + t, *o);
+            s += g(base + t, *o);
+        }
+        s
+    };
+    let partial: Vec<f64> = if out.len() >= PAR_MIN {
+        out.par_chunks_mut(CHUNK).enumerate().map(|(c, ch)| chunk(c, ch)).collect()
+    } else {
+        out.chunks_mut(CHUNK).enumerate().map(|(c, ch)| chunk(c, ch)).collect()
+    };
+    partial.iter().sum()
+}
+
+fn max_abs(a: &[f64]) -> f64 {
+    // max is exact and order-independent, hence deterministic.
+    a.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+}
+
+/// `sum_k off[i K + k] * other[nbr[i K + k]]` with a compile-time width.
+#[inline(always)]
+fn neighbour_sum<const K: usize>(nbr: &[u32], off: &[f64], other: &[f64], i: usize) -> f64 {
+    let nb: &[u32; K] = nbr[i * K..i * K + K].try_into().unwrap();
+    let w: &[f64; K] = off[i * K..i * K + K].try_into().unwrap();
+    let mut s = 0.0;
+    for k in 0..K {
+        s += w[k] * other[nb[k] as usize];
+    }
+    s
+}
+
+/// The slices of one colour of a level.
+struct Colour<'a> {
+    diag: &'a [f64],
+    inv: &'a [f64],
+    nbr: &'a [u32],
+    off: &'a [f64],
+}
+
+impl Colour<'_> {
+    /// Gauss-Seidel update of this colour (`xs`) from the other (`other`).
+    fn relax<const K: usize>(&self, xs: &mut [f64], other: &[f64], b: &[f64]) {
+        if other.is_empty() {
+            update(xs, |i, _| b[i] * self.inv[i]);
+        } else {
+            update(xs, |i, _| (b[i] - neighbour_sum::<K>(self.nbr, self.off, other, i)) * self.inv[i]);
+        }
+    }
+
+    /// `(A x)_i` for this colour.
+    #[inline(always)]
+    fn apply<const K: usize>(&self, xs: &[f64], other: &[f64], i: usize) -> f64 {
+        let s = self.diag[i] * xs[i];
+        if other.is_empty() {
+            s
+        } else {
+            s + neighbour_sum::<K>(self.nbr, self.off, other, i)
+        }
+    }
+}
+
+/// Visit the cells of a `dims` grid where `keep` holds, in numbering order,
+/// with their coordinates (row by row along axis 0, without divisions).
+fn scan<const D: usize>(dims: [usize; D], keep: impl Fn(usize) -> bool, mut visit: impl FnMut(usize, [u32; D])) {
+    let total: usize = dims.iter().product();
+    if total == 0 {
+        return;
+    }
+    let mut c = [0u32; D];
+    let mut base = 0;
+    while base < total {
+        for x in 0..dims[0] {
+            if keep(base + x) {
+                c[0] = x as u32;
+                visit(base + x, c);
+            }
+        }
+        base += dims[0];
+        for a in 1..D {
+            c[a] += 1;
+            if (c[a] as usize) < dims[a] {
+                break;
+            }
+            c[a] = 0;
+        }
+    }
+}
+
+/// Linear index of cell `c` in a grid with strides `stride`.
+#[inline]
+fn linear<const D: usize>(c: [u32; D], stride: &[usize; D]) -> usize {
+    (0..D).map(|a| c[a] as usize * stride[a]).sum()
+}
+
+fn strides<const D: usize>(dims: &[usize; D]) -> [usize; D] {
+    let mut s = [0; D];
+    let mut acc = 1;
+    for a in 0..D {
+        s[a] = acc;
+        acc *= dims[a];
+    }
+    s
+}
+
+impl<const D: usize> Level<D> {
+    const K: usize = 2 * D;
+    const M: usize = 1 << D;
+
+    /// An empty level on a `dims` grid whose unknowns are the cells where
+    /// `is_unknown`: numbered red first; fills `unknown_of_cell`.
+    fn numbered(dims: [usize; D], is_unknown: impl Fn(usize) -> bool, unknown_of_cell: &mut Vec<u32>) -> Self {
+        let mut reds = Vec::new();
+        let mut blacks = Vec::new();
+        scan(dims, is_unknown, |cell, c| {
+            if c.iter().sum::<u32>() % 2 == 0 {
+                reds.push((cell as u32, c));
+            } else {
+                blacks.push((cell as u32, c));
+            }
+        });
+        let nr = reds.len();
+        reds.extend(blacks);
+        unknown_of_cell.clear();
+        unknown_of_cell.resize(dims.iter().product(), NONE);
+        for (u, &(cell, _)) in reds.iter().enumerate() {
+            unknown_of_cell[cell as usize] = u as u32;
+        }
+        Level {
+            dims,
+            n: reds.len(),
+            nr,
+            xyz: reds.iter().map(|r| r.1).collect(),
+            diag: Vec::new(),
+            inv_diag: Vec::new(),
+            nbr: Vec::new(),
+            off: Vec::new(),
+            p_idx: Vec::new(),
+            p_w: Vec::new(),
+            r_ptr: Vec::new(),
+            r_idx: Vec::new(),
+            r_w: Vec::new(),
+        }
+    }
+
+    fn colours(&self) -> (Colour<'_>, Colour<'_>) {
+        let (nr, k) = (self.nr, Self::K);
+        (
+            Colour { diag: &self.diag[..nr], inv: &self.inv_diag[..nr], nbr: &self.nbr[..nr * k], off: &self.off[..nr * k] },
+            Colour { diag: &self.diag[nr..], inv: &self.inv_diag[nr..], nbr: &self.nbr[nr * k..], off: &self.off[nr * k..] },
+        )
+    }
+
+    fn relax(&self, x: &mut [f64], b: &[f64], red: bool) {
+        match Self::K {
+            2 => self.relax_k::<2>(x, b, red),
+            4 => self.relax_k::<4>(x, b, red),
+            6 => self.relax_k::<6>(x, b, red),
+            _ => unreachable!("D is 1, 2 or 3"),
+        }
+    }
+
+    fn relax_k<const K: usize>(&self, x: &mut [f64], b: &[f64], red: bool) {
+        let nr = self.nr;
+        let (xr, xb) = x.split_at_mut(nr);
+        let (cr, cb) = self.colours();
+        if red {
+            cr.relax::<K>(xr, xb, &b[..nr]);
+        } else {
+            cb.relax::<K>(xb, xr, &b[nr..]);
+        }
+    }
+
+    /// `out = b - A x` on the reds (the first `nr` entries of `out`).
+    fn red_residual(&self, x: &[f64], b: &[f64], out: &mut [f64]) {
+        match Self::K {
+            2 => self.red_residual_k::<2>(x, b, out),
+            4 => self.red_residual_k::<4>(x, b, out),
+            6 => self.red_residual_k::<6>(x, b, out),
+            _ => unreachable!("D is 1, 2 or 3"),
+        }
+    }
+
+    fn red_residual_k<const K: usize>(&self, x: &[f64], b: &[f64], out: &mut [f64]) {
+        let (xr, xb) = x.split_at(self.nr);
+        let (cr, _) = self.colours();
+        update(&mut out[..self.nr], |i, _| b[i] - cr.apply::<K>(xr, xb, i));
+    }
+
+    /// `out = A x`; returns `out . x`.
+    fn multiply(&self, x: &[f64], out: &mut [f64]) -> f64 {
+        match Self::K {
+            2 => self.multiply_k::<2>(x, out),
+            4 => self.multiply_k::<4>(x, out),
+            6 => self.multiply_k::<6>(x, out),
+            _ => unreachable!("D is 1, 2 or 3"),
+        }
+    }
+
+    fn multiply_k<const K: usize>(&self, x: &[f64], out: &mut [f64]) -> f64 {
+        let nr = self.nr;
+        let (xr, xb) = x.split_at(nr);
+        let (or, ob) = out.split_at_mut(nr);
+        let (cr, cb) = self.colours();
+        let s = update_sum(or, |i, _| cr.apply::<K>(xr, xb, i), |i, v| v * xr[i]);
+        s + update_sum(ob, |i, _| cb.apply::<K>(xb, xr, i), |i, v| v * xb[i])
+    }
+
+    /// Absolute index of neighbour slot `k` of unknown `i`.
+    #[inline]
+    fn neighbour(&self, i: usize, k: usize) -> usize {
+        let j = self.nbr[i * Self::K + k] as usize;
+        if i < self.nr {
+            j + self.nr
+        } else {
+            j
+        }
+    }
+
+    /// Fill the matrix row by row: `row(i, neighbours, entries)` writes
+    /// the `2D` slots of unknown `i` and returns its diagonal, or `None` when
+    /// the matrix cannot be handled (then this returns false).
+    fn build_matrix(&mut self, row: impl Fn(usize, &mut [u32], &mut [f64]) -> Option<f64> + Sync) -> bool {
+        let (n, k) = (self.n, Self::K);
+        self.diag = vec![0.0; n];
+        self.nbr = vec![0; n * k];
+        self.off = vec![0.0; n * k];
+        let ok = std::sync::atomic::AtomicBool::new(true);
+        let chunk = |c: usize, d: &mut [f64], nb: &mut [u32], w: &mut [f64]| {
+            for t in 0..d.len() {
+                match row(c * CHUNK + t, &mut nb[t * k..(t + 1) * k], &mut w[t * k..(t + 1) * k]) {
+                    Some(v) => d[t] = v,
+                    None => ok.store(false, std::sync::atomic::Ordering::Relaxed),
+                }
+            }
+        };
+        if n >= PAR_MIN {
+            self.diag.par_chunks_mut(CHUNK).zip(self.nbr.par_chunks_mut(CHUNK * k)).zip(self.off.par_chunks_mut(CHUNK * k)).enumerate().for_each(|(c, ((d, nb), w))| chunk(c, d, nb, w));
+        } else {
+            self.diag.chunks_mut(CHUNK).zip(self.nbr.chunks_mut(CHUNK * k)).zip(self.off.chunks_mut(CHUNK * k)).enumerate().for_each(|(c, ((d, nb), w))| chunk(c, d, nb, w));
+        }
+        self.inv_diag = self.diag.iter().map(|d| 1.0 / d).collect();
+        ok.into_inner()
+    }
+}
+
+/// The multigrid hierarchy of one pressure system; build it once per matrix
+/// and call [`Multigrid::solve`] for each right-hand side.
+pub struct Multigrid<const D: usize> {
+    levels: Vec<Level<D>>,
+    /// Row of the pressure system of each level-0 unknown.
+    row_of_unknown: Vec<u32>,
+    /// Dense Cholesky factor (row-major lower triangle) of the coarsest level.
+    coarse_l: Vec<f64>,
+}
+
+impl<const D: usize> Multigrid<D> {
+    /// Build the hierarchy. `Ok(None)` when the matrix is not a
+    /// nearest-neighbour (5- or 7-point) stencil on `grid`, which red-black
+    /// smoothing needs.
+    pub fn new(grid: &Grid<D>, sys: &PressureSystem) -> Result<Option<Self>, PressureError> {
+        assert!((1..=3).contains(&D), "multigrid supports 1, 2 or 3 dimensions");
+        let mut unknown_of_cell = Vec::new();
+        let mut fine = Level::<D>::numbered(grid.n, |c| sys.row_of_cell[c] != crate::pressure::NOT_UNKNOWN, &mut unknown_of_cell);
+        let (n, nr) = (fine.n, fine.nr);
+        let stride = strides(&grid.n);
+        let row_of_unknown: Vec<u32> = fine.xyz.iter().map(|&c| sys.row_of_cell[linear(c, &stride)]).collect();
+        if n != sys.len() {
+            return Err(PressureError::Faer(format!("pressure system has {} rows but {n} unknown cells", sys.len())));
+        }
+        // Level 0: the system itself, renumbered red first.
+        let uoc = &unknown_of_cell;
+        let row = |u: usize, nb: &mut [u32], w: &mut [f64]| -> Option<f64> {
+            let r = row_of_unknown[u] as usize;
+            let ci = sys.cell_of_row[r] as isize;
+            let mut d = 0.0;
+            for e in sys.col_ptr[r]..sys.col_ptr[r + 1] {
+                let (j, v) = (sys.row_idx[e], sys.values[e]);
+                if j == r {
+                    d += v;
+                } else if v != 0.0 {
+                    // Slot 2a (lower) or 2a + 1 (upper neighbour along axis a).
+                    let cj = sys.cell_of_row[j] as isize;
+                    let a = (0..D).find(|&a| grid.n[a] > 1 && (cj - ci).unsigned_abs() == stride[a])?;
+                    let slot = 2 * a + usize::from(cj > ci);
+                    let uj = uoc[cj as usize] as usize;
+                    if (uj < nr) == (u < nr) || w[slot] != 0.0 {
+                        return None;
+                    }
+                    nb[slot] = if u < nr { (uj - nr) as u32 } else { uj as u32 };
+                    w[slot] = v;
+                }
+            }
+            Some(d)
+        };
+        if !fine.build_matrix(row) {
+            return Ok(None);
+        }
+        if let Some(u) = fine.diag.iter().position(|&d| d <= 0.0) {
+            return Err(PressureError::NotPositiveDefinite(format!("diagonal {} of row {}", fine.diag[u], row_of_unknown[u])));
+        }
+        let mut levels = vec![fine];
+        while levels.last().unwrap().n > COARSEST_MAX && levels.last().unwrap().dims.iter().any(|&d| d > 1) {
+            let coarse = coarsen(levels.last_mut().unwrap(), &mut unknown_of_cell);
+            levels.push(coarse);
+        }
+        let coarse_l = dense_cholesky(levels.last().unwrap())?;
+        Ok(Some(Multigrid { levels, row_of_unknown, coarse_l }))
+    }
+
+    /// Unknowns per level, finest first.
+    pub fn level_sizes(&self) -> Vec<usize> {
+        self.levels.iter().map(|l| l.n).collect()
+    }
+
+    /// Number of unknowns.
+    pub fn len(&self) -> usize {
+        self.levels[0].n
+    }
+
+    /// True for an empty system.
+    pub fn is_empty(&self) -> bool {
+        self.levels[0].n == 0
+    }
+
+    /// One symmetric V-cycle: `work.x[0] ~= A^{-1} work.b[0]`.
+    fn vcycle(&self, work: &mut Work) {
+        let last = self.levels.len() - 1;
+        for l in 0..last {
+            let lev = &self.levels[l];
+            let (x, b, r) = (&mut work.x[l], &work.b[l], &mut work.r[l]);
+            let nr = lev.nr;
+            // From x = 0 the first red update reads no black value.
+            let inv = &lev.inv_diag;
+            update(&mut x[..nr], |i, _| b[i] * inv[i]);
+            lev.relax(x, b, false);
+            for _ in 1..SWEEPS {
+                lev.relax(x, b, true);
+                lev.relax(x, b, false);
+            }
+            // The blacks were just relaxed: their residual is zero.
+            lev.red_residual(x, b, r);
+            let (r_ptr, r_idx, r_w) = (&lev.r_ptr, &lev.r_idx, &lev.r_w);
+            let rf = &work.r[l];
+            update(&mut work.b[l + 1], |c, _| {
+                let mut s = 0.0;
+                for e in r_ptr[c]..r_ptr[c + 1] {
+                    s += r_w[e] * rf[r_idx[e] as usize];
+                }
+                s
+            });
+        }
+        {
+            let n = self.levels[last].n;
+            let l = &self.coarse_l;
+            let x = &mut work.x[last];
+            x.copy_from_slice(&work.b[last]);
+            for i in 0..n {
+                let row = &l[i * n..i * n + i];
+                let s = x[i] - row.iter().zip(&x[..i]).map(|(a, b)| a * b).sum::<f64>();
+                x[i] = s / l[i * n + i];
+            }
+            for i in (0..n).rev() {
+                x[i] /= l[i * n + i];
+                let xi = x[i];
+                for j in 0..i {
+                    x[j] -= l[i * n + j] * xi;
+                }
+            }
+        }
+        for l in (0..last).rev() {
+            let lev = &self.levels[l];
+            let (fine, coarse) = work.x.split_at_mut(l + 1);
+            let (x, xc) = (&mut fine[l], &coarse[0]);
+            let m = Level::<D>::M;
+            let (p_idx, p_w) = (&lev.p_idx, &lev.p_w);
+            // Only the reds: the black sweep next overwrites the blacks.
+            update(&mut x[..lev.nr], |i, v| {
+                let mut s = v;
+                for e in i * m..(i + 1) * m {
+                    s += p_w[e] * xc[p_idx[e] as usize];
+                }
+                s
+            });
+            let b = &work.b[l];
+            for _ in 0..SWEEPS {
+                lev.relax(x, b, false);
+                lev.relax(x, b, true);
+            }
+        }
+    }
+
+    /// Solve `A x = b` by multigrid-preconditioned CG; stops when the largest
+    /// residual falls below `tolerance` times the largest right-hand side.
+    pub fn solve(&self, b: &[f64], tolerance: f64) -> Result<(Vec<f64>, usize), PressureError> {
+        let n = self.len();
+        assert_eq!(b.len(), n, "right-hand side length");
+        let scale = max_abs(b);
+        if scale == 0.0 {
+            return Ok((vec![0.0; n], 0));
+        }
+        let fine = &self.levels[0];
+        let mut work = Work::new(&self.levels);
+        let rou = &self.row_of_unknown;
+        let mut r = vec![0.0; n];
+        update(&mut r, |u, _| b[rou[u] as usize]);
+        let mut x = vec![0.0; n];
+        let mut q = vec![0.0; n];
+        work.b[0].copy_from_slice(&r);
+        self.vcycle(&mut work);
+        let mut s = work.x[0].clone();
+        let mut sigma = deterministic_sum(n, |i| s[i] * r[i]);
+        let max_iterations = 1000;
+        let mut residual = 1.0;
+        for it in 1..=max_iterations {
+            let alpha = sigma / fine.multiply(&s, &mut q);
+            update(&mut x, |i, v| v + alpha * s[i]);
+            update(&mut r, |i, v| v - alpha * q[i]);
+            residual = max_abs(&r) / scale;
+            if residual <= tolerance {
+                let mut out = vec![0.0; n];
+                for (u, &row) in rou.iter().enumerate() {
+                    out[row as usize] = x[u];
+                }
+                return Ok((out, it));
+            }
+            work.b[0].copy_from_slice(&r);
+            self.vcycle(&mut work);
+            let z = &work.x[0];
+            let sigma_new = deterministic_sum(n, |i| z[i] * r[i]);
+            let beta = sigma_new / sigma;
+            update(&mut s, |i, v| z[i] + beta * v);
+            sigma = sigma_new;
+        }
+        Err(PressureError::NotConverged { iterations: max_iterations, residual })
+    }
+}
+
+struct Work {
+    x: Vec<Vec<f64>>,
+    b: Vec<Vec<f64>>,
+    r: Vec<Vec<f64>>,
+}
+
+impl Work {
+    fn new<const D: usize>(levels: &[Level<D>]) -> Self {
+        let v = || levels.iter().map(|l| vec![0.0; l.n]).collect::<Vec<_>>();
+        Work { x: v(), b: v(), r: v() }
+    }
+}
+
+/// The next coarser level of `fine`, whose unknown of each cell is
+/// `unknown_of_cell` (replaced by the coarse level's); fills `fine`'s
+/// prolongation and restriction.
+fn coarsen<const D: usize>(fine: &mut Level<D>, unknown_of_cell: &mut Vec<u32>) -> Level<D> {
+    let k = 2 * D;
+    let m = 1usize << D;
+    let dims: [usize; D] = std::array::from_fn(|a| fine.dims[a].div_ceil(2));
+    let cstride = strides(&dims);
+    let fstride = strides(&fine.dims);
+    let parent = |c: [u32; D]| -> [u32; D] { std::array::from_fn(|a| c[a] >> 1) };
+    // Coarse unknowns: the parents of fine unknowns.
+    let mut active = vec![false; dims.iter().product()];
+    for &c in &fine.xyz {
+        active[linear(parent(c), &cstride)] = true;
+    }
+    let fine_uoc = std::mem::take(unknown_of_cell);
+    let mut coarse = Level::<D>::numbered(dims, |c| active[c], unknown_of_cell);
+    drop(active);
+    let uoc = &*unknown_of_cell;
+    let (n, nr) = (coarse.n, coarse.nr);
+    let agg: Vec<u32> = fine.xyz.par_iter().map(|&c| uoc[linear(parent(c), &cstride)]).collect();
+    // Coarse operator: COARSE_SCALE * P0^T A P0, gathered over the children.
+    let fine_ref = &*fine;
+    let cxyz_owned = std::mem::take(&mut coarse.xyz);
+    let cxyz = &cxyz_owned;
+    coarse.build_matrix(|big, nb, wt| {
+            let cc = cxyz[big];
+            let mut d = 0.0;
+            let mut acc = [0.0; MAX_K];
+            let mut who = [NONE; MAX_K];
+            for o in 0..m {
+                let child: [u32; D] = std::array::from_fn(|a| 2 * cc[a] + ((o >> a) & 1) as u32);
+                if (0..D).any(|a| child[a] as usize >= fine_ref.dims[a]) {
+                    continue;
+                }
+                let i = fine_uoc[linear(child, &fstride)];
+                if i == NONE {
+                    continue;
+                }
+                let i = i as usize;
+                d += fine_ref.diag[i];
+                for s in 0..k {
+                    let w = fine_ref.off[i * k + s];
+                    if w == 0.0 {
+                        continue;
+                    }
+                    let j = agg[fine_ref.neighbour(i, s)];
+                    if j as usize == big {
+                        d += w;
+                    } else {
+                        // Slots are directions: the coarse neighbour lies
+                        // the same way as the fine one.
+                        acc[s] += w;
+                        who[s] = j;
+                    }
+                }
+            }
+            for s in 0..k {
+                if who[s] != NONE {
+                    let j = who[s] as usize;
+                    nb[s] = if big < nr { (j - nr) as u32 } else { j as u32 };
+                    wt[s] = COARSE_SCALE * acc[s];
+                }
+            }
+            Some(COARSE_SCALE * d)
+        });
+    coarse.xyz = cxyz_owned;
+    // Prolongation onto the fine reds: cell-centred multilinear
+    // interpolation, renormalised where a coarse neighbour is not an unknown.
+    let weights: Vec<([u32; 8], [f64; 8])> = fine.xyz[..fine.nr]
+        .par_iter()
+        .map(|&c| {
+            let (mut idx, mut wt) = ([0u32; 8], [0.0; 8]);
+            let mut total = 0.0;
+            for o in 0..m {
+                let mut w = 1.0;
+                let mut ok = true;
+                let cc: [u32; D] = std::array::from_fn(|a| {
+                    let p = c[a] >> 1;
+                    if (o >> a) & 1 == 0 {
+                        w *= 0.75;
+                        p
+                    } else {
+                        w *= 0.25;
+                        if c[a] % 2 == 0 {
+                            ok &= p > 0;
+                            p.wrapping_sub(1)
+                        } else {
+                            ok &= ((p + 1) as usize) < dims[a];
+                            p + 1
+                        }
+                    }
+                });
+                if !ok {
+                    continue;
+                }
+                let j = uoc[linear(cc, &cstride)];
+                if j == NONE {
+                    continue;
+                }
+                idx[o] = j;
+                wt[o] = w;
+                total += w;
+            }
+            for w in &mut wt[..m] {
+                *w /= total;
+            }
+            (idx, wt)
+        })
+        .collect();
+    fine.p_idx = weights.iter().flat_map(|r| r.0[..m].iter().copied()).collect();
+    fine.p_w = weights.iter().flat_map(|r| r.1[..m].iter().copied()).collect();
+    drop(weights);
+    let mut counts = vec![0usize; n + 1];
+    for (e, &w) in fine.p_w.iter().enumerate() {
+        if w != 0.0 {
+            counts[fine.p_idx[e] as usize + 1] += 1;
+        }
+    }
+    for c in 0..n {
+        counts[c + 1] += counts[c];
+    }
+    let nnz = counts[n];
+    let mut next = counts.clone();
+    let mut r_idx = vec![0u32; nnz];
+    let mut r_w = vec![0.0; nnz];
+    for (i, (ws, js)) in fine.p_w.chunks_exact(m).zip(fine.p_idx.chunks_exact(m)).enumerate() {
+        for (&w, &j) in ws.iter().zip(js) {
+            if w != 0.0 {
+                let j = j as usize;
+                r_idx[next[j]] = i as u32;
+                r_w[next[j]] = w;
+                next[j] += 1;
+            }
+        }
+    }
+    fine.r_ptr = counts;
+    fine.r_idx = r_idx;
+    fine.r_w = r_w;
+    coarse
+}
+
+/// Dense Cholesky factor (row-major, lower) of a level's matrix.
+fn dense_cholesky<const D: usize>(lev: &Level<D>) -> Result<Vec<f64>, PressureError> {
+    let n = lev.n;
+    let k = 2 * D;
+    let mut a = vec![0.0; n * n];
+    for i in 0..n {
+        a[i * n + i] = lev.diag[i];
+        for s in 0..k {
+            let w = lev.off[i * k + s];
+            if w != 0.0 {
+                a[i * n + lev.neighbour(i, s)] += w;
+            }
+        }
+    }
+    for j in 0..n {
+        let (head, tail) = a.split_at_mut(j * n);
+        let row_j = &mut tail[..n];
+        let d = row_j[j] - row_j[..j].iter().map(|v| v * v).sum::<f64>();
+        if d <= 0.0 || !d.is_finite() {
+            return Err(PressureError::NotPositiveDefinite(format!("coarsest multigrid level, pivot {d:e}")));
+        }
+        let d = d.sqrt();
+        row_j[j] = d;
+        let _ = head;
+        let row_j: Vec<f64> = row_j[..j].to_vec();
+        for i in j + 1..n {
+            let row_i = &mut a[i * n..i * n + n];
+            let s = row_i[j] - row_i[..j].iter().zip(&row_j).map(|(x, y)| x * y).sum::<f64>();
+            row_i[j] = s / d;
+        }
+    }
+    for i in 0..n {
+        for j in i + 1..n {
+            a[i * n + j] = 0.0;
+        }
+    }
+    Ok(a)
+}
+
+/// Conjugate gradients preconditioned by a multigrid V-cycle (same contract
+/// as [`pcg_mic0`]); the hierarchy is built from `sys` on each call. Falls
+/// back to MIC(0)-PCG for a matrix that is not a nearest-neighbour stencil.
+pub fn pcg_multigrid<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, b: &[f64], tolerance: f64) -> Result<(Vec<f64>, usize), PressureError> {
+    if sys.is_empty() {
+        return Ok((Vec::new(), 0));
+    }
+    match Multigrid::new(grid, sys)? {
+        Some(mg) => mg.solve(b, tolerance),
+        None => pcg_mic0(sys, b, tolerance),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::{FaceField, Vector};
+    use crate::pressure::{assemble, PressureSolver};
+    use crate::scene::PressureSolverKind;
+
+    /// A liquid disc (2D) of radius `r` centred in the unit square.
+    fn disc(n: usize, r: f64) -> (Grid<2>, Vec<bool>, Vec<f64>) {
+        let grid = Grid::<2>::new([n, n], 1.0 / n as f64, Vector::<2>::zeros());
+        let centre = Vector::<2>::new(0.5, 0.5);
+        let phi: Vec<f64> = (0..grid.num_cells()).map(|i| (grid.cell_center(grid.cell_coords(i)) - centre).norm() - r).collect();
+        let liquid = phi.iter().map(|&p| p < 0.0).collect();
+        (grid, liquid, phi)
+    }
+
+    /// A liquid ball (3D) of radius `r` centred in the unit cube.
+    fn ball(n: usize, r: f64) -> (Grid<3>, Vec<bool>, Vec<f64>) {
+        let grid = Grid::<3>::new([n, n, n], 1.0 / n as f64, Vector::<3>::zeros());
+        let centre = Vector::<3>::new(0.5, 0.5, 0.5);
+        let phi: Vec<f64> = (0..grid.num_cells()).map(|i| (grid.cell_center(grid.cell_coords(i)) - centre).norm() - r).collect();
+        let liquid = phi.iter().map(|&p| p < 0.0).collect();
+        (grid, liquid, phi)
+    }
+
+    /// A box of liquid `[0, m)` (cells) in the lower corner of `grid`: air
+    /// above and beyond it (a dam break at rest).
+    fn block<const D: usize>(grid: &Grid<D>, m: [usize; D]) -> (Vec<bool>, Vec<f64>) {
+        let phi: Vec<f64> = (0..grid.num_cells())
+            .map(|i| {
+                let c = grid.cell_coords(i);
+                let mut d = f64::NEG_INFINITY;
+                for a in 0..D {
+                    if m[a] < grid.n[a] {
+                        d = d.max((c[a] as f64 + 0.5 - m[a] as f64) * grid.dx);
+                    }
+                }
+                if d == f64::NEG_INFINITY {
+                    -grid.dx
+                } else {
+                    d
+                }
+            })
+            .collect();
+        let liquid = (0..grid.num_cells()).map(|i| (0..D).all(|a| grid.cell_coords(i)[a] < m[a])).collect();
+        (liquid, phi)
+    }
+
+    fn random_rhs(n: usize, seed: u64) -> Vec<f64> {
+        (0..n).map(|i| crate::rng::uniform(seed, i as u64, 0) - 0.5).collect()
+    }
+
+    fn smooth_rhs<const D: usize>(grid: &Grid<D>, sys: &PressureSystem) -> Vec<f64> {
+        let h2 = grid.dx * grid.dx;
+        sys.cell_of_row
+            .iter()
+            .map(|&c| {
+                let x = grid.cell_center(grid.cell_coords(c as usize));
+                h2 * (x[0].exp() * (1.0 + x[1]) + (0..D).map(|a| (3.0 * x[a]).sin()).sum::<f64>())
+            })
+            .collect()
+    }
+
+    fn cholesky<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, b: &[f64]) -> Vec<f64> {
+        PressureSolver::new(PressureSolverKind::Cholesky, 1e-12).solve(grid, sys, b).unwrap()
+    }
+
+    fn rel_diff(x: &[f64], y: &[f64]) -> f64 {
+        let d = x.iter().zip(y).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        d / y.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+    }
+
+    /// Solve by MG-PCG and Cholesky; check agreement; return the iterations.
+    fn check<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, b: &[f64], what: &str) -> usize {
+        let (x, it) = pcg_multigrid(grid, sys, b, 1e-13).unwrap();
+        let xr = cholesky(grid, sys, b);
+        let e = rel_diff(&x, &xr);
+        eprintln!("{what}: {} unknowns, {it} iterations, relative difference {e:.1e}", sys.len());
+        assert!(e < 1e-8, "{what}: relative difference {e:e}");
+        // And the true residual.
+        let mut ax = vec![0.0; sys.len()];
+        sys.multiply(&x, &mut ax);
+        let r = rel_diff(&ax, b);
+        assert!(r < 1e-11, "{what}: true residual {r:e}");
+        it
+    }
+
+    #[test]
+    fn matches_cholesky_on_a_disc() {
+        for n in [64usize, 256] {
+            let (grid, liquid, phi) = disc(n, 0.37);
+            let sys = assemble(&grid, &liquid, &phi, &FaceField::open_tank(&grid));
+            check(&grid, &sys, &smooth_rhs(&grid, &sys), &format!("disc {n}, smooth rhs"));
+            check(&grid, &sys, &random_rhs(sys.len(), 3), &format!("disc {n}, random rhs"));
+        }
+    }
+
+    #[test]
+    fn matches_cholesky_on_a_ball() {
+        let (grid, liquid, phi) = ball(40, 0.41);
+        let sys = assemble(&grid, &liquid, &phi, &FaceField::open_tank(&grid));
+        check(&grid, &sys, &smooth_rhs(&grid, &sys), "ball 40, smooth rhs");
+        check(&grid, &sys, &random_rhs(sys.len(), 5), "ball 40, random rhs");
+    }
+
+    #[test]
+    fn iterations_grow_slowly() {
+        let mut its = Vec::new();
+        for n in [32usize, 64, 128, 256, 512] {
+            let (grid, liquid, phi) = disc(n, 0.37);
+            let sys = assemble(&grid, &liquid, &phi, &FaceField::open_tank(&grid));
+            let b = random_rhs(sys.len(), 11);
+            let (_, it) = pcg_multigrid(&grid, &sys, &b, 1e-8).unwrap();
+            let levels = Multigrid::new(&grid, &sys).unwrap().unwrap().level_sizes();
+            eprintln!("disc {n}: {} unknowns, levels {levels:?}, {it} iterations to 1e-8", sys.len());
+            its.push(it);
+        }
+        assert!(its[3] < 40, "iterations {its:?}");
+        assert!(*its.last().unwrap() <= its[0] + 15, "iterations {its:?}");
+    }
+
+    #[test]
+    fn bit_identical_across_thread_counts() {
+        let (grid, liquid, phi) = disc(256, 0.37);
+        let sys = assemble(&grid, &liquid, &phi, &FaceField::open_tank(&grid));
+        let b = random_rhs(sys.len(), 1);
+        let (g3, l3, p3) = ball(40, 0.41);
+        let sys3 = assemble(&g3, &l3, &p3, &FaceField::open_tank(&g3));
+        let b3 = random_rhs(sys3.len(), 2);
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| (pcg_multigrid(&grid, &sys, &b, 1e-10).unwrap(), pcg_multigrid(&g3, &sys3, &b3, 1e-10).unwrap()))
+        };
+        let one = run(1);
+        let two = run(2);
+        let four = run(4);
+        assert_eq!(one.0 .1, two.0 .1);
+        assert_eq!(one.1 .1, two.1 .1);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert!(bits(&one.0 .0) == bits(&two.0 .0) && bits(&one.0 .0) == bits(&four.0 .0), "2D result depends on the thread count");
+        assert!(bits(&one.1 .0) == bits(&two.1 .0) && bits(&one.1 .0) == bits(&four.1 .0), "3D result depends on the thread count");
+    }
+
+    #[test]
+    fn enclosed_pinned_liquid_converges() {
+        let grid = Grid::<2>::new([48, 40], 1.0 / 48.0, Vector::<2>::zeros());
+        let liquid = vec![true; grid.num_cells()];
+        let phi = vec![-1.0; grid.num_cells()];
+        let sys = assemble(&grid, &liquid, &phi, &FaceField::open_tank(&grid));
+        let b = random_rhs(sys.len(), 7);
+        check(&grid, &sys, &b, "closed 2D tank");
+        let g3 = Grid::<3>::new([20, 14, 17], 0.05, Vector::<3>::zeros());
+        let sys3 = assemble(&g3, &vec![true; g3.num_cells()], &vec![-1.0; g3.num_cells()], &FaceField::open_tank(&g3));
+        check(&g3, &sys3, &random_rhs(sys3.len(), 8), "closed 3D tank");
+    }
+
+    #[test]
+    fn separate_bodies_converge() {
+        // Two discs, one touching air, plus a sealed pocket of liquid
+        // walled off by closed faces (pinned): three bodies in one system.
+        let n = 96;
+        let grid = Grid::<2>::new([n, n], 1.0 / n as f64, Vector::<2>::zeros());
+        let centres = [Vector::<2>::new(0.3, 0.3), Vector::<2>::new(0.72, 0.7)];
+        let phi: Vec<f64> = (0..grid.num_cells())
+            .map(|i| {
+                let x = grid.cell_center(grid.cell_coords(i));
+                centres.iter().map(|c| (x - c).norm() - 0.2).fold(f64::INFINITY, f64::min)
+            })
+            .collect();
+        let mut liquid: Vec<bool> = phi.iter().map(|&p| p < 0.0).collect();
+        let mut phi = phi;
+        let mut open = FaceField::open_tank(&grid);
+        // Sealed pocket: cells [70, 90) x [5, 25), closed on its outline.
+        for j in 5..25 {
+            for i in 70..90 {
+                let c = grid.cell_index([i, j]);
+                liquid[c] = true;
+                phi[c] = -1.0;
+            }
+        }
+        for j in 5..25 {
+            open.comp[0][grid.face_index(0, [70, j])] = 0.0;
+            open.comp[0][grid.face_index(0, [90, j])] = 0.0;
+        }
+        for i in 70..90 {
+            open.comp[1][grid.face_index(1, [i, 5])] = 0.0;
+            open.comp[1][grid.face_index(1, [i, 25])] = 0.0;
+        }
+        let sys = assemble(&grid, &liquid, &phi, &open);
+        check(&grid, &sys, &random_rhs(sys.len(), 9), "two discs and a sealed pocket");
+        check(&grid, &sys, &smooth_rhs(&grid, &sys), "two discs and a sealed pocket, smooth");
+    }
+
+    #[test]
+    fn cut_cell_fractions_converge() {
+        // Random open fractions on interior faces (solids cutting the grid).
+        let (grid, liquid, phi) = disc(128, 0.4);
+        let mut open = FaceField::open_tank(&grid);
+        for a in 0..2 {
+            for (f, w) in open.comp[a].iter_mut().enumerate() {
+                if *w > 0.0 {
+                    *w = 0.05 + 0.95 * crate::rng::uniform(13, f as u64, a as u64);
+                }
+            }
+        }
+        let sys = assemble(&grid, &liquid, &phi, &open);
+        check(&grid, &sys, &random_rhs(sys.len(), 4), "disc with cut-cell fractions");
+    }
+
+    #[test]
+    fn dam_break_blocks_converge() {
+        let grid = Grid::<2>::new([150, 75], 0.01, Vector::<2>::zeros());
+        let (liquid, phi) = block(&grid, [28, 56]);
+        let sys = assemble(&grid, &liquid, &phi, &FaceField::open_tank(&grid));
+        check(&grid, &sys, &random_rhs(sys.len(), 1), "2D dam break");
+        let g3 = Grid::<3>::new([40, 10, 27], 0.01, Vector::<3>::zeros());
+        let (l3, p3) = block(&g3, [10, 10, 20]);
+        let sys3 = assemble(&g3, &l3, &p3, &FaceField::open_tank(&g3));
+        check(&g3, &sys3, &random_rhs(sys3.len(), 1), "3D dam break");
+    }
+
+    #[test]
+    fn empty_and_zero_rhs() {
+        let (grid, liquid, phi) = disc(16, 0.3);
+        let sys = assemble(&grid, &liquid, &phi, &FaceField::open_tank(&grid));
+        let (x, it) = pcg_multigrid(&grid, &sys, &vec![0.0; sys.len()], 1e-8).unwrap();
+        assert_eq!(it, 0);
+        assert!(x.iter().all(|&v| v == 0.0));
+        let none = assemble(&grid, &vec![false; grid.num_cells()], &phi, &FaceField::open_tank(&grid));
+        assert!(pcg_multigrid(&grid, &none, &[], 1e-8).unwrap().0.is_empty());
+    }
+
+    /// Fastest of `reps` runs, in ms (the machine may be shared: the
+    /// minimum is the least disturbed).
+    fn time<T>(reps: usize, mut f: impl FnMut() -> T) -> (f64, T) {
+        let mut out = f();
+        let mut best = f64::INFINITY;
+        for _ in 0..reps {
+            let t = std::time::Instant::now();
+            out = f();
+            best = best.min(t.elapsed().as_secs_f64() * 1e3);
+        }
+        (best, out)
+    }
+
+    fn compare<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, what: &str) {
+        let b = smooth_rhs(grid, sys);
+        let tol = 1e-8;
+        let reps = if sys.len() > 50_000 { 3 } else { 20 };
+        let mut chol = PressureSolver::new(PressureSolverKind::Cholesky, tol);
+        let t0 = std::time::Instant::now();
+        let xc = chol.solve(grid, sys, &b).unwrap();
+        let first = t0.elapsed().as_secs_f64() * 1e3;
+        let (tc, _) = time(reps, || chol.solve(grid, sys, &b).unwrap());
+        let (tm, (_, itm)) = time(reps, || crate::pressure::pcg_mic0(sys, &b, tol).unwrap());
+        let (tg, (xg, itg)) = time(reps, || pcg_multigrid(grid, sys, &b, tol).unwrap());
+        let (tb, mg) = time(reps, || Multigrid::new(grid, sys).unwrap().unwrap());
+        let (ts, _) = time(reps, || mg.solve(&b, tol).unwrap());
+        eprintln!("{what}: {} unknowns, {} threads, levels {:?}", sys.len(), rayon::current_num_threads(), mg.level_sizes());
+        eprintln!("  Cholesky        {tc:8.2} ms (first, with symbolic analysis: {first:.2} ms)");
+        eprintln!("  MIC(0)-PCG      {tm:8.2} ms ({itm} iterations)");
+        eprintln!("  MG-PCG          {tg:8.2} ms ({itg} iterations; hierarchy {tb:.2} ms + solve {ts:.2} ms); max diff vs Cholesky {:.1e} relative", rel_diff(&xg, &xc));
+    }
+
+    #[test]
+    #[ignore]
+    fn timing_dam_break_2d() {
+        let grid = Grid::<2>::new([597, 298], 1.0 / 298.0, Vector::<2>::zeros());
+        let (liquid, phi) = block(&grid, [112, 224]);
+        let sys = assemble(&grid, &liquid, &phi, &FaceField::open_tank(&grid));
+        compare(&grid, &sys, "2D dam break 112 x 224 in 597 x 298");
+    }
+
+    #[test]
+    #[ignore]
+    fn timing_dam_break_3d() {
+        let g3 = Grid::<3>::new([159, 40, 106], 1.0 / 106.0, Vector::<3>::zeros());
+        let (l3, p3) = block(&g3, [40, 40, 79]);
+        let sys3 = assemble(&g3, &l3, &p3, &FaceField::open_tank(&g3));
+        compare(&g3, &sys3, "3D dam break 40 x 40 x 79 in 159 x 40 x 106");
+    }
+}
