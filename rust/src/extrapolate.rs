@@ -28,18 +28,34 @@ fn face_neighbours<const D: usize>(grid: &Grid<D>, a: usize, f: usize, mut visit
 pub fn extrapolate<const D: usize>(grid: &Grid<D>, vel: &mut FaceField<D>, known: &mut [Vec<bool>; D], layers: usize) {
     for a in 0..D {
         let k = &known[a];
-        // First candidates: unknown faces next to a known one.
-        let mut front: Vec<usize> = (0..k.len())
+        // First candidates: unknown faces next to a known one, found line by
+        // line along axis 0 so that coordinates need no division.
+        let dims = grid.face_dims(a);
+        let lines: Vec<Vec<usize>> = (0..k.len() / dims[0])
             .into_par_iter()
-            .filter(|&f| {
-                if k[f] {
-                    return false;
+            .map(|line| {
+                let first = line * dims[0];
+                let mut c = grid.face_coords(a, first);
+                let mut out = Vec::new();
+                for i in 0..dims[0] {
+                    let f = first + i;
+                    if k[f] {
+                        continue;
+                    }
+                    c[0] = i;
+                    let mut near = false;
+                    for b in 0..D {
+                        let s = grid.face_stride(a, b);
+                        near |= (c[b] > 0 && k[f - s]) || (c[b] + 1 < dims[b] && k[f + s]);
+                    }
+                    if near {
+                        out.push(f);
+                    }
                 }
-                let mut near = false;
-                face_neighbours(grid, a, f, |g| near |= k[g]);
-                near
+                out
             })
             .collect();
+        let mut front: Vec<usize> = lines.concat();
         // Beyond the band nothing reads the field; keep it zero, not stale.
         vel.comp[a].par_iter_mut().zip(k.par_iter()).for_each(|(u, &k)| {
             if !k {

@@ -96,7 +96,8 @@ fn neighbours<const D: usize>(grid: &Grid<D>, cell: usize, c: [usize; D], mut vi
 }
 
 /// Assemble the matrix over the cells marked `liquid`, with level set `phi`
-/// and face open fractions `open`.
+/// and face open fractions `open`. Rows are built in parallel and joined in
+/// cell order, so the result does not depend on the thread count.
 pub fn assemble<const D: usize>(grid: &Grid<D>, liquid: &[bool], phi: &[f64], open: &FaceField<D>) -> PressureSystem {
     let ncells = grid.num_cells();
     let mut row_of_cell = vec![NOT_UNKNOWN; ncells];
@@ -107,40 +108,51 @@ pub fn assemble<const D: usize>(grid: &Grid<D>, liquid: &[bool], phi: &[f64], op
             cell_of_row.push(i as u32);
         }
     }
+    // At most 2D + 1 <= 7 entries a row, sorted by row index.
+    let rows: Vec<([(u32, f64); 7], u8, bool)> = cell_of_row
+        .par_iter()
+        .enumerate()
+        .map(|(row, &cell)| {
+            let cell = cell as usize;
+            let c = grid.cell_coords(cell);
+            let mut entries = [(0u32, 0.0); 7];
+            let mut count = 0;
+            let mut diag = 0.0;
+            let mut dirichlet = false;
+            neighbours(grid, cell, c, |a, _, nb, face| {
+                let w = open.comp[a][face];
+                let Some(j) = nb else { return };
+                if w <= 0.0 {
+                    return;
+                }
+                if liquid[j] {
+                    diag += w;
+                    entries[count] = (row_of_cell[j], -w);
+                    count += 1;
+                } else {
+                    diag += w / ghost_fraction(phi[cell], phi[j]);
+                    dirichlet = true;
+                }
+            });
+            entries[count] = (row as u32, diag);
+            count += 1;
+            entries[..count].sort_unstable_by_key(|e| e.0);
+            (entries, count as u8, dirichlet)
+        })
+        .collect();
     let n = cell_of_row.len();
     let mut col_ptr = Vec::with_capacity(n + 1);
     let mut row_idx = Vec::with_capacity(n * (2 * D + 1));
     let mut values = Vec::with_capacity(n * (2 * D + 1));
-    let mut has_dirichlet = vec![false; n];
     col_ptr.push(0);
-    let mut entries: Vec<(usize, f64)> = Vec::with_capacity(2 * D + 1);
-    for (row, &cell) in cell_of_row.iter().enumerate() {
-        let cell = cell as usize;
-        let c = grid.cell_coords(cell);
-        let mut diag = 0.0;
-        entries.clear();
-        neighbours(grid, cell, c, |a, _, nb, face| {
-            let w = open.comp[a][face];
-            if w <= 0.0 {
-                return;
-            }
-            let Some(j) = nb else { return };
-            if liquid[j] {
-                diag += w;
-                entries.push((row_of_cell[j] as usize, -w));
-            } else {
-                diag += w / ghost_fraction(phi[cell], phi[j]);
-                has_dirichlet[row] = true;
-            }
-        });
-        entries.push((row, diag));
-        entries.sort_unstable_by_key(|e| e.0);
-        for &(r, v) in &entries {
-            row_idx.push(r);
+    for (entries, count, _) in &rows {
+        for &(r, v) in &entries[..*count as usize] {
+            row_idx.push(r as usize);
             values.push(v);
         }
         col_ptr.push(row_idx.len());
     }
+    let has_dirichlet: Vec<bool> = rows.iter().map(|r| r.2).collect();
     let mut sys = PressureSystem { row_of_cell, cell_of_row, col_ptr, row_idx, values };
     pin_enclosed_components(&mut sys, &has_dirichlet);
     sys
@@ -197,35 +209,46 @@ pub fn divergence_rhs<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, open
 }
 
 /// Subtract the pressure gradient from every face next to liquid, using the
-/// ghost values at the free surface; returns which faces were updated.
+/// ghost values at the free surface; marks the updated faces with 1 in
+/// `updated` (others 0). Each face is owned by one liquid cell (the lower one
+/// if both are liquid), so the updates are computed in parallel without races.
 pub fn apply_gradient<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, q: &[f64], liquid: &[bool], phi: &[f64], open: &FaceField<D>, vel: &mut FaceField<D>, updated: &mut FaceField<D>) {
-    let value = |cell: usize, other: usize| -> f64 {
-        if liquid[cell] {
-            q[sys.row_of_cell[cell] as usize]
-        } else {
-            // Ghost value mirrored from the liquid neighbour.
-            let theta = ghost_fraction(phi[other], phi[cell]);
-            q[sys.row_of_cell[other] as usize] * (theta - 1.0) / theta
-        }
+    let ghost = |air: usize, liquid_cell: usize, q_liquid: f64| -> f64 {
+        let theta = ghost_fraction(phi[liquid_cell], phi[air]);
+        q_liquid * (theta - 1.0) / theta
     };
+    let changes: Vec<[(usize, f64); 6]> = sys
+        .cell_of_row
+        .par_iter()
+        .zip(q.par_iter())
+        .map(|(&cell, &q_here)| {
+            let cell = cell as usize;
+            let c = grid.cell_coords(cell);
+            let mut out = [(usize::MAX, 0.0); 6];
+            neighbours(grid, cell, c, |a, upper, nb, face| {
+                let Some(j) = nb else { return };
+                if open.comp[a][face] <= 0.0 || (!upper && liquid[j]) {
+                    return;
+                }
+                let q_other = if liquid[j] { q[sys.row_of_cell[j] as usize] } else { ghost(j, cell, q_here) };
+                // Gradient from the lower cell to the upper one.
+                let jump = if upper { q_other - q_here } else { q_here - q_other };
+                out[2 * a + upper as usize] = (face, jump);
+            });
+            out
+        })
+        .collect();
     for a in 0..D {
-        let stride = grid.cell_stride(a);
-        vel.comp[a].par_iter_mut().zip(updated.comp[a].par_iter_mut()).enumerate().for_each(|(f, (u, mark))| {
-            *mark = 0.0;
-            let c = grid.face_coords(a, f);
-            if c[a] == 0 || c[a] == grid.n[a] || open.comp[a][f] <= 0.0 {
-                return;
+        updated.comp[a].iter_mut().for_each(|m| *m = 0.0);
+    }
+    for change in &changes {
+        for (k, &(face, jump)) in change.iter().enumerate().take(2 * D) {
+            if face != usize::MAX {
+                let a = k / 2;
+                vel.comp[a][face] -= jump;
+                updated.comp[a][face] = 1.0;
             }
-            let mut below = c;
-            below[a] -= 1;
-            let lo = grid.cell_index(below);
-            let hi = lo + stride;
-            if !(liquid[lo] || liquid[hi]) {
-                return;
-            }
-            *u -= value(hi, lo) - value(lo, hi);
-            *mark = 1.0;
-        });
+        }
     }
 }
 

@@ -70,34 +70,67 @@ fn reach<const D: usize>(grid: &Grid<D>, a: usize, c: [usize; D]) -> ([usize; D]
     (lo, hi)
 }
 
+/// Coordinates along axes 1..D of node line `line` of a node grid `dims`
+/// (lines run along axis 0).
+#[inline]
+fn line_coords<const D: usize>(dims: [usize; D], mut line: usize) -> [usize; D] {
+    let mut c = [0; D];
+    for b in 1..D {
+        c[b] = line % dims[b];
+        line /= dims[b];
+    }
+    c
+}
+
+/// True when any particle lies in the rows of cells that can reach a line of
+/// nodes: lets the gathers skip the empty parts of the tank in one test.
+#[inline]
+fn line_has_particles<const D: usize>(grid: &Grid<D>, start: &[u32], a: usize, c: [usize; D]) -> bool {
+    let (mut lo, mut hi) = reach(grid, a, c);
+    lo[0] = 0;
+    hi[0] = grid.n[0] - 1;
+    let mut any = false;
+    for_each_particle_run(grid, start, lo, hi, |range| any |= !range.is_empty());
+    any
+}
+
 /// Particle velocities (and APIC affine momentum) onto the faces.
 /// `weight` receives the kernel-weight sums: zero where no particle reaches.
 pub fn particles_to_grid<const D: usize>(grid: &Grid<D>, parts: &Particles<D>, start: &[u32], vel: &mut FaceField<D>, weight: &mut FaceField<D>) {
     let inv_dx = 1.0 / grid.dx;
     let apic = !parts.affine.is_empty();
     for a in 0..D {
-        vel.comp[a].par_iter_mut().zip(weight.comp[a].par_iter_mut()).enumerate().for_each(|(f, (u, w))| {
-            let c = grid.face_coords(a, f);
-            let node = grid.face_center(a, c);
-            let (lo, hi) = reach(grid, a, c);
-            let mut sum_w = 0.0;
-            let mut sum_m = 0.0;
-            for_each_particle_run(grid, start, lo, hi, |range| {
-                for p in range {
-                    let x = &parts.pos[p];
-                    let wp = tent(x, &node, inv_dx);
-                    if wp > 0.0 {
-                        let mut v = parts.vel[p][a];
-                        if apic {
-                            v += (parts.affine[p].row(a) * (node - x))[0];
+        let dims = grid.face_dims(a);
+        vel.comp[a].par_chunks_mut(dims[0]).zip(weight.comp[a].par_chunks_mut(dims[0])).enumerate().for_each(|(line, (us, ws))| {
+            let mut c = line_coords(dims, line);
+            if !line_has_particles(grid, start, a, c) {
+                us.fill(0.0);
+                ws.fill(0.0);
+                return;
+            }
+            for (i, (u, w)) in us.iter_mut().zip(ws.iter_mut()).enumerate() {
+                c[0] = i;
+                let node = grid.face_center(a, c);
+                let (lo, hi) = reach(grid, a, c);
+                let mut sum_w = 0.0;
+                let mut sum_m = 0.0;
+                for_each_particle_run(grid, start, lo, hi, |range| {
+                    for p in range {
+                        let x = &parts.pos[p];
+                        let wp = tent(x, &node, inv_dx);
+                        if wp > 0.0 {
+                            let mut v = parts.vel[p][a];
+                            if apic {
+                                v += (parts.affine[p].row(a) * (node - x))[0];
+                            }
+                            sum_w += wp;
+                            sum_m += wp * v;
                         }
-                        sum_w += wp;
-                        sum_m += wp * v;
                     }
-                }
-            });
-            *w = sum_w;
-            *u = if sum_w > 0.0 { sum_m / sum_w } else { 0.0 };
+                });
+                *w = sum_w;
+                *u = if sum_w > 0.0 { sum_m / sum_w } else { 0.0 };
+            }
         });
     }
 }
@@ -108,24 +141,32 @@ pub fn particles_to_grid<const D: usize>(grid: &Grid<D>, parts: &Particles<D>, s
 pub fn volume_fraction<const D: usize>(grid: &Grid<D>, parts: &Particles<D>, start: &[u32], particles_per_cell: usize, fraction: &mut [f64]) {
     let inv_dx = 1.0 / grid.dx;
     let per_particle = 1.0 / particles_per_cell as f64;
-    fraction.par_iter_mut().enumerate().for_each(|(i, out)| {
-        let c = grid.cell_coords(i);
-        let node = grid.cell_center(c);
-        let (lo, hi) = reach(grid, D, c);
-        let mut sum = 0.0;
-        for_each_particle_run(grid, start, lo, hi, |range| {
-            for p in range {
-                sum += tent(&parts.pos[p], &node, inv_dx);
-            }
-        });
-        // A tent centred half a cell from a wall has 1/8 of its mass beyond it.
-        let mut inside = 1.0;
-        for b in 0..D {
-            if grid.n[b] > 1 && (c[b] == 0 || c[b] == grid.n[b] - 1) {
-                inside *= 0.875;
-            }
+    let dims = grid.n;
+    fraction.par_chunks_mut(dims[0]).enumerate().for_each(|(line, out)| {
+        let mut c = line_coords(dims, line);
+        if !line_has_particles(grid, start, D, c) {
+            out.fill(0.0);
+            return;
         }
-        *out = sum * per_particle / inside;
+        for (i, f) in out.iter_mut().enumerate() {
+            c[0] = i;
+            let node = grid.cell_center(c);
+            let (lo, hi) = reach(grid, D, c);
+            let mut sum = 0.0;
+            for_each_particle_run(grid, start, lo, hi, |range| {
+                for p in range {
+                    sum += tent(&parts.pos[p], &node, inv_dx);
+                }
+            });
+            // A tent centred half a cell from a wall has 1/8 of its mass beyond it.
+            let mut inside = 1.0;
+            for b in 0..D {
+                if c[b] == 0 || c[b] == dims[b] - 1 {
+                    inside *= 0.875;
+                }
+            }
+            *f = sum * per_particle / inside;
+        }
     });
 }
 
