@@ -60,6 +60,8 @@ pub struct Simulation<const D: usize> {
     cell_start: Vec<u32>,
     velocity: FaceField<D>,
     velocity_before_forces: FaceField<D>,
+    /// `velocity` interpolated at the particles, kept from grid-to-particle.
+    velocity_at_particles: Vec<Vector<D>>,
     weight: FaceField<D>,
     open: FaceField<D>,
     updated: FaceField<D>,
@@ -125,6 +127,7 @@ impl<const D: usize> Simulation<D> {
             cell_start: Vec::new(),
             velocity: FaceField::zeros(&grid),
             velocity_before_forces: FaceField::zeros(&grid),
+            velocity_at_particles: Vec::new(),
             weight: FaceField::zeros(&grid),
             open: FaceField::open_tank(&grid),
             updated: FaceField::zeros(&grid),
@@ -165,6 +168,7 @@ impl<const D: usize> Simulation<D> {
         self.extrapolate_velocity();
         // At rest: keep the particles' (zero) velocities, start from a still grid.
         self.particles_to_still_grid();
+        self.velocity_at_particles = vec![Vector::<D>::zeros(); self.particles.len()];
         Ok(())
     }
 
@@ -336,7 +340,7 @@ impl<const D: usize> Simulation<D> {
 
     fn step_here(&mut self, dt: f64) -> Result<(), SimError> {
         let t0 = Instant::now();
-        advect(&self.grid, &mut self.particles, &self.velocity, dt);
+        advect(&self.grid, &mut self.particles, &self.velocity, &self.velocity_at_particles, dt);
         self.phases.add("advect", t0);
         self.transfer_to_grid(dt, true);
         if self.scene.fluid.viscosity > 0.0 {
@@ -350,7 +354,7 @@ impl<const D: usize> Simulation<D> {
         let t = self.phases.add("pressure", t);
         self.extrapolate_velocity();
         let t = self.phases.add("extrapolate", t);
-        grid_to_particles(&self.grid, &mut self.particles, &self.velocity, &self.velocity_before_forces, self.scene.simulation.transfer, self.scene.simulation.flip_ratio);
+        grid_to_particles(&self.grid, &mut self.particles, &self.velocity, &self.velocity_before_forces, self.scene.simulation.transfer, self.scene.simulation.flip_ratio, &mut self.velocity_at_particles);
         self.phases.add("g2p", t);
         self.time += dt;
         self.steps += 1;

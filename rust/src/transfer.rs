@@ -172,15 +172,19 @@ pub fn volume_fraction<const D: usize>(grid: &Grid<D>, parts: &Particles<D>, sta
 
 /// Grid-to-particle: FLIP/PIC blend, plain PIC, or APIC.
 /// `new` is the projected, extrapolated field, `old` the field before forces.
-pub fn grid_to_particles<const D: usize>(grid: &Grid<D>, parts: &mut Particles<D>, new: &FaceField<D>, old: &FaceField<D>, transfer: Transfer, flip_ratio: f64) {
+/// `at_particles` receives `new` at each particle: the first stage of the
+/// next step's advection, which moves through the same field.
+pub fn grid_to_particles<const D: usize>(grid: &Grid<D>, parts: &mut Particles<D>, new: &FaceField<D>, old: &FaceField<D>, transfer: Transfer, flip_ratio: f64, at_particles: &mut Vec<Vector<D>>) {
     let Particles { pos, vel, affine } = parts;
+    at_particles.resize(pos.len(), Vector::<D>::zeros());
     match transfer {
         Transfer::Flip | Transfer::Pic => {
             let flip = if transfer == Transfer::Pic { 0.0 } else { flip_ratio };
-            vel.par_iter_mut().zip(pos.par_iter()).for_each(|(v, x)| {
+            vel.par_iter_mut().zip(at_particles.par_iter_mut()).zip(pos.par_iter()).for_each(|((v, u), x)| {
                 for a in 0..D {
                     let stencil = grid.interpolation_stencil(a, x);
                     let u_new = stencil.apply::<D>(&new.comp[a]);
+                    u[a] = u_new;
                     if flip > 0.0 {
                         let u_old = stencil.apply::<D>(&old.comp[a]);
                         v[a] = flip * (v[a] + u_new - u_old) + (1.0 - flip) * u_new;
@@ -191,12 +195,13 @@ pub fn grid_to_particles<const D: usize>(grid: &Grid<D>, parts: &mut Particles<D
             });
         }
         Transfer::Apic => {
-            vel.par_iter_mut().zip(affine.par_iter_mut()).zip(pos.par_iter()).for_each(|((v, cmat), x)| {
+            vel.par_iter_mut().zip(affine.par_iter_mut()).zip(at_particles.par_iter_mut()).zip(pos.par_iter()).for_each(|(((v, cmat), u), x)| {
                 for a in 0..D {
                     let (value, grad) = interpolate_with_gradient(grid, a, &new.comp[a], x);
                     v[a] = value;
                     cmat.set_row(a, &grad.transpose());
                 }
+                *u = *v;
             });
         }
     }
@@ -231,13 +236,13 @@ fn interpolate_with_gradient<const D: usize>(grid: &Grid<D>, a: usize, field: &[
 }
 
 /// Move particles through the grid velocity by the midpoint rule (RK2),
-/// keeping them a hair inside the tank.
-pub fn advect<const D: usize>(grid: &Grid<D>, parts: &mut Particles<D>, vel: &FaceField<D>, dt: f64) {
+/// keeping them a hair inside the tank. `at_particles` is `vel` at the
+/// particles (from grid-to-particle).
+pub fn advect<const D: usize>(grid: &Grid<D>, parts: &mut Particles<D>, vel: &FaceField<D>, at_particles: &[Vector<D>], dt: f64) {
     let margin = 1e-3 * grid.dx;
     let lo = grid.origin.add_scalar(margin);
     let hi = grid.upper().add_scalar(-margin);
-    parts.pos.par_iter_mut().for_each(|x| {
-        let v0 = vel.interpolate(grid, x);
+    parts.pos.par_iter_mut().zip(at_particles.par_iter()).for_each(|(x, v0)| {
         let mid = *x + 0.5 * dt * v0;
         let v1 = vel.interpolate(grid, &mid);
         let mut y = *x + dt * v1;
@@ -292,7 +297,7 @@ mod tests {
             assert!((grid_momentum - before[a]).abs() < 1e-10 * (1.0 + before[a].abs()), "P2G axis {a}");
         }
         let old = u.clone();
-        grid_to_particles(&grid, &mut parts, &u, &old, Transfer::Pic, 0.0);
+        grid_to_particles(&grid, &mut parts, &u, &old, Transfer::Pic, 0.0, &mut Vec::new());
         // G2P with the same weights moves sum_p w_pf u_f = m_f u_f back.
         let after = particle_momentum(&parts);
         for a in 0..D {
@@ -335,7 +340,7 @@ mod tests {
             }
         }
         let old = u.clone();
-        grid_to_particles(&grid, &mut parts, &u, &old, Transfer::Apic, 0.0);
+        grid_to_particles(&grid, &mut parts, &u, &old, Transfer::Apic, 0.0, &mut Vec::new());
         for (x, (v, c)) in parts.pos.iter().zip(parts.vel.iter().zip(&parts.affine)) {
             // Within half a cell of a wall the tangential component is
             // extrapolated as a constant, not linearly.
