@@ -132,3 +132,21 @@ def test_sloshing_period_and_amplitude() -> None:
         assert r["volume_drift"] < max_volume_drift
     # Refining must bring the period closer to theory.
     assert abs(results[0.0125]["period_error"]) < abs(results[0.025]["period_error"])
+
+
+def test_viscous_sloshing_decays_at_lambs_rate() -> None:
+    """Free-slip tank: a standing wave decays as exp(-2 nu k^2 t) (Lamb)."""
+    nu = 0.01                 # m^2/s, so the viscous decay dominates FLIP's own
+    rate_tolerance = 0.10     # relative error of the fitted amplitude decay rate
+    L, h, a = 1.0, 0.5, 0.03
+    k = math.pi / L
+    ts = run_case("standing_wave", f"fluid.viscosity={nu}", "simulation.t_end=6.0").timeseries
+    amplitudes = oscillation_amplitudes(ts["t"], ts["left.surface"] - h)
+    period = zero_crossing_period(ts["t"], ts["left.surface"] - h)
+    # Fit over the whole periods after the first (which starts at the crest).
+    n = np.arange(1, len(amplitudes))
+    fitted = -np.polyfit(n * period, np.log(amplitudes[1:]), 1)[0]
+    exact = 2 * nu * k**2
+    print(f"\nviscous sloshing nu={nu}: amplitude decay rate {fitted:.4f} 1/s vs 2 nu k^2 = {exact:.4f} 1/s "
+          f"({100 * (fitted / exact - 1):+.1f}%)")
+    assert abs(fitted / exact - 1) < rate_tolerance

@@ -25,7 +25,7 @@
 //! other. All reductions are deterministic: results are bit-identical
 //! whatever the number of rayon threads.
 
-use crate::grid::{deterministic_sum, Grid};
+use crate::grid::Grid;
 use crate::pressure::{pcg_mic0, PressureError, PressureSystem};
 use rayon::prelude::*;
 
@@ -41,6 +41,7 @@ const SWEEPS: usize = 2;
 const COARSE_SCALE: f64 = 0.5;
 
 const NONE: u32 = u32::MAX;
+static PROF: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
 /// Widest stencil handled: `2 D` neighbours for `D <= 3`.
 const MAX_K: usize = 6;
@@ -209,30 +210,30 @@ impl<const D: usize> Level<D> {
     const K: usize = 2 * D;
     const M: usize = 1 << D;
 
-    /// An empty level on a `dims` grid whose unknowns are the cells where
-    /// `is_unknown`: numbered red first; fills `unknown_of_cell`.
-    fn numbered(dims: [usize; D], is_unknown: impl Fn(usize) -> bool, unknown_of_cell: &mut Vec<u32>) -> Self {
-        let mut reds = Vec::new();
-        let mut blacks = Vec::new();
-        scan(dims, is_unknown, |cell, c| {
-            if c.iter().sum::<u32>() % 2 == 0 {
-                reds.push((cell as u32, c));
+    /// An empty level on a `dims` grid whose unknowns are the cells at
+    /// `coords` (in ascending cell order), numbered red first (stable);
+    /// also returns the position in `coords` of each unknown.
+    fn numbered(dims: [usize; D], coords: &[[u32; D]]) -> (Self, Vec<u32>) {
+        let n = coords.len();
+        let is_red = |c: &[u32; D]| c.iter().sum::<u32>() % 2 == 0;
+        let nr = coords.iter().filter(|c| is_red(c)).count();
+        let mut order = vec![0u32; n];
+        let (mut ir, mut ib) = (0, nr);
+        for (t, c) in coords.iter().enumerate() {
+            if is_red(c) {
+                order[ir] = t as u32;
+                ir += 1;
             } else {
-                blacks.push((cell as u32, c));
+                order[ib] = t as u32;
+                ib += 1;
             }
-        });
-        let nr = reds.len();
-        reds.extend(blacks);
-        unknown_of_cell.clear();
-        unknown_of_cell.resize(dims.iter().product(), NONE);
-        for (u, &(cell, _)) in reds.iter().enumerate() {
-            unknown_of_cell[cell as usize] = u as u32;
         }
-        Level {
+        let xyz = order.iter().map(|&t| coords[t as usize]).collect();
+        let level = Level {
             dims,
-            n: reds.len(),
+            n,
             nr,
-            xyz: reds.iter().map(|r| r.1).collect(),
+            xyz,
             diag: Vec::new(),
             inv_diag: Vec::new(),
             nbr: Vec::new(),
@@ -242,7 +243,8 @@ impl<const D: usize> Level<D> {
             r_ptr: Vec::new(),
             r_idx: Vec::new(),
             r_w: Vec::new(),
-        }
+        };
+        (level, order)
     }
 
     fn colours(&self) -> (Colour<'_>, Colour<'_>) {
@@ -362,16 +364,27 @@ impl<const D: usize> Multigrid<D> {
     /// smoothing needs.
     pub fn new(grid: &Grid<D>, sys: &PressureSystem) -> Result<Option<Self>, PressureError> {
         assert!((1..=3).contains(&D), "multigrid supports 1, 2 or 3 dimensions");
-        let mut unknown_of_cell = Vec::new();
-        let mut fine = Level::<D>::numbered(grid.n, |c| sys.row_of_cell[c] != crate::pressure::NOT_UNKNOWN, &mut unknown_of_cell);
-        let (n, nr) = (fine.n, fine.nr);
+        let n = sys.len();
+        if sys.row_of_cell.len() != grid.num_cells() {
+            return Err(PressureError::Faer(format!("pressure system has {} cells but the grid {}", sys.row_of_cell.len(), grid.num_cells())));
+        }
+        // Level 0: the liquid cells, listed by the system in cell order.
+        let t0 = std::time::Instant::now();
+        let coords: Vec<[u32; D]> = if n >= PAR_MIN {
+            sys.cell_of_row.par_iter().map(|&c| grid.cell_coords(c as usize).map(|v| v as u32)).collect()
+        } else {
+            sys.cell_of_row.iter().map(|&c| grid.cell_coords(c as usize).map(|v| v as u32)).collect()
+        };
+        if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("  coords {:.3}", t0.elapsed().as_secs_f64()*1e3); }
+        let (mut fine, row_of_unknown) = Level::<D>::numbered(grid.n, &coords);
+        drop(coords);
+        let nr = fine.nr;
         let stride = strides(&grid.n);
-        let row_of_unknown: Vec<u32> = fine.xyz.iter().map(|&c| sys.row_of_cell[linear(c, &stride)]).collect();
-        if n != sys.len() {
-            return Err(PressureError::Faer(format!("pressure system has {} rows but {n} unknown cells", sys.len())));
+        let mut unknown_of_row = vec![0u32; n];
+        for (u, &r) in row_of_unknown.iter().enumerate() {
+            unknown_of_row[r as usize] = u as u32;
         }
         // Level 0: the system itself, renumbered red first.
-        let uoc = &unknown_of_cell;
         let row = |u: usize, nb: &mut [u32], w: &mut [f64]| -> Option<f64> {
             let r = row_of_unknown[u] as usize;
             let ci = sys.cell_of_row[r] as isize;
@@ -385,7 +398,7 @@ impl<const D: usize> Multigrid<D> {
                     let cj = sys.cell_of_row[j] as isize;
                     let a = (0..D).find(|&a| grid.n[a] > 1 && (cj - ci).unsigned_abs() == stride[a])?;
                     let slot = 2 * a + usize::from(cj > ci);
-                    let uj = uoc[cj as usize] as usize;
+                    let uj = unknown_of_row[j] as usize;
                     if (uj < nr) == (u < nr) || w[slot] != 0.0 {
                         return None;
                     }
@@ -395,18 +408,38 @@ impl<const D: usize> Multigrid<D> {
             }
             Some(d)
         };
+        if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("  l0num {:.3}", t0.elapsed().as_secs_f64()*1e3); }
         if !fine.build_matrix(row) {
             return Ok(None);
         }
         if let Some(u) = fine.diag.iter().position(|&d| d <= 0.0) {
             return Err(PressureError::NotPositiveDefinite(format!("diagonal {} of row {}", fine.diag[u], row_of_unknown[u])));
         }
+        if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("  l0mat {:.3}", t0.elapsed().as_secs_f64()*1e3); }
         let mut levels = vec![fine];
-        while levels.last().unwrap().n > COARSEST_MAX && levels.last().unwrap().dims.iter().any(|&d| d > 1) {
-            let coarse = coarsen(levels.last_mut().unwrap(), &mut unknown_of_cell);
+        let mut unknown_of_cell = Vec::new();
+        if levels[0].n > COARSEST_MAX && levels[0].dims.iter().any(|&d| d > 1) {
+            let uor = &unknown_of_row;
+            let roc = &sys.row_of_cell;
+            let lookup = |c: usize| {
+                let r = roc[c];
+                if r == crate::pressure::NOT_UNKNOWN {
+                    NONE
+                } else {
+                    uor[r as usize]
+                }
+            };
+            let coarse = coarsen(&mut levels[0], lookup, &mut unknown_of_cell);
             levels.push(coarse);
         }
+        while levels.last().unwrap().n > COARSEST_MAX && levels.last().unwrap().dims.iter().any(|&d| d > 1) {
+            let fine_uoc = std::mem::take(&mut unknown_of_cell);
+            let coarse = coarsen(levels.last_mut().unwrap(), |c| fine_uoc[c], &mut unknown_of_cell);
+            levels.push(coarse);
+        }
+        if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("  coarse {:.3}", t0.elapsed().as_secs_f64()*1e3); }
         let coarse_l = dense_cholesky(levels.last().unwrap())?;
+        if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("  chol {:.3}", t0.elapsed().as_secs_f64()*1e3); }
         Ok(Some(Multigrid { levels, row_of_unknown, coarse_l }))
     }
 
@@ -425,12 +458,16 @@ impl<const D: usize> Multigrid<D> {
         self.levels[0].n == 0
     }
 
-    /// One symmetric V-cycle: `work.x[0] ~= A^{-1} work.b[0]`.
-    fn vcycle(&self, work: &mut Work) {
+    /// One symmetric V-cycle: `work.x[0] ~= A^{-1} b0`.
+    fn vcycle(&self, work: &mut Work, b0: &[f64]) {
         let last = self.levels.len() - 1;
+        if last == 0 {
+            work.b[0].copy_from_slice(b0);
+        }
         for l in 0..last {
             let lev = &self.levels[l];
-            let (x, b, r) = (&mut work.x[l], &work.b[l], &mut work.r[l]);
+            let (x, r) = (&mut work.x[l], &mut work.r[l]);
+            let b = if l == 0 { b0 } else { &work.b[l] };
             let nr = lev.nr;
             // From x = 0 the first red update reads no black value.
             let inv = &lev.inv_diag;
@@ -484,7 +521,7 @@ impl<const D: usize> Multigrid<D> {
                 }
                 s
             });
-            let b = &work.b[l];
+            let b = if l == 0 { b0 } else { &work.b[l] };
             for _ in 0..SWEEPS {
                 lev.relax(x, b, false);
                 lev.relax(x, b, true);
@@ -508,17 +545,14 @@ impl<const D: usize> Multigrid<D> {
         update(&mut r, |u, _| b[rou[u] as usize]);
         let mut x = vec![0.0; n];
         let mut q = vec![0.0; n];
-        work.b[0].copy_from_slice(&r);
-        self.vcycle(&mut work);
+        self.vcycle(&mut work, &r);
         let mut s = work.x[0].clone();
-        let mut sigma = deterministic_sum(n, |i| s[i] * r[i]);
+        let mut sigma = dot(&s, &r);
         let max_iterations = 1000;
         let mut residual = 1.0;
         for it in 1..=max_iterations {
             let alpha = sigma / fine.multiply(&s, &mut q);
-            update(&mut x, |i, v| v + alpha * s[i]);
-            update(&mut r, |i, v| v - alpha * q[i]);
-            residual = max_abs(&r) / scale;
+            residual = step(&mut x, &mut r, &s, &q, alpha) / scale;
             if residual <= tolerance {
                 let mut out = vec![0.0; n];
                 for (u, &row) in rou.iter().enumerate() {
@@ -526,15 +560,44 @@ impl<const D: usize> Multigrid<D> {
                 }
                 return Ok((out, it));
             }
-            work.b[0].copy_from_slice(&r);
-            self.vcycle(&mut work);
+            self.vcycle(&mut work, &r);
             let z = &work.x[0];
-            let sigma_new = deterministic_sum(n, |i| z[i] * r[i]);
+            let sigma_new = dot(z, &r);
             let beta = sigma_new / sigma;
             update(&mut s, |i, v| z[i] + beta * v);
             sigma = sigma_new;
         }
         Err(PressureError::NotConverged { iterations: max_iterations, residual })
+    }
+}
+
+/// `a . b`, added up in fixed chunks (bit-identical whatever the thread count).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let chunk = |(x, y): (&[f64], &[f64])| x.iter().zip(y).map(|(u, v)| u * v).sum::<f64>();
+    let partial: Vec<f64> = if a.len() >= PAR_MIN {
+        a.par_chunks(CHUNK).zip(b.par_chunks(CHUNK)).map(chunk).collect()
+    } else {
+        a.chunks(CHUNK).zip(b.chunks(CHUNK)).map(chunk).collect()
+    };
+    partial.iter().sum()
+}
+
+/// The CG update `x += alpha s`, `r -= alpha q` in one pass; returns `max |r|`.
+fn step(x: &mut [f64], r: &mut [f64], s: &[f64], q: &[f64], alpha: f64) -> f64 {
+    let chunk = |((x, r), (s, q)): ((&mut [f64], &mut [f64]), (&[f64], &[f64]))| {
+        let mut m = 0.0f64;
+        for i in 0..x.len() {
+            x[i] += alpha * s[i];
+            r[i] -= alpha * q[i];
+            m = m.max(r[i].abs());
+        }
+        m
+    };
+    // max is exact and order-independent, hence deterministic.
+    if x.len() >= PAR_MIN {
+        x.par_chunks_mut(CHUNK).zip(r.par_chunks_mut(CHUNK)).zip(s.par_chunks(CHUNK).zip(q.par_chunks(CHUNK))).map(chunk).reduce(|| 0.0, f64::max)
+    } else {
+        x.chunks_mut(CHUNK).zip(r.chunks_mut(CHUNK)).zip(s.chunks(CHUNK).zip(q.chunks(CHUNK))).map(chunk).fold(0.0, f64::max)
     }
 }
 
@@ -552,9 +615,10 @@ impl Work {
 }
 
 /// The next coarser level of `fine`, whose unknown of each cell is
-/// `unknown_of_cell` (replaced by the coarse level's); fills `fine`'s
-/// prolongation and restriction.
-fn coarsen<const D: usize>(fine: &mut Level<D>, unknown_of_cell: &mut Vec<u32>) -> Level<D> {
+/// `fine_uoc(cell)` (or `NONE`); fills `unknown_of_cell` with the coarse
+/// level's and `fine`'s prolongation and restriction.
+fn coarsen<const D: usize>(fine: &mut Level<D>, fine_uoc: impl Fn(usize) -> u32 + Sync, unknown_of_cell: &mut Vec<u32>) -> Level<D> {
+    let t0 = std::time::Instant::now();
     let k = 2 * D;
     let m = 1usize << D;
     let dims: [usize; D] = std::array::from_fn(|a| fine.dims[a].div_ceil(2));
@@ -566,64 +630,71 @@ fn coarsen<const D: usize>(fine: &mut Level<D>, unknown_of_cell: &mut Vec<u32>) 
     for &c in &fine.xyz {
         active[linear(parent(c), &cstride)] = true;
     }
-    let fine_uoc = std::mem::take(unknown_of_cell);
-    let mut coarse = Level::<D>::numbered(dims, |c| active[c], unknown_of_cell);
+    if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("    c-active {:.3}", t0.elapsed().as_secs_f64()*1e3); }
+    let mut cells = Vec::new();
+    let mut coords = Vec::new();
+    scan(dims, |c| active[c], |cell, c| {
+        cells.push(cell as u32);
+        coords.push(c);
+    });
     drop(active);
+    if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("    c-scan {:.3}", t0.elapsed().as_secs_f64()*1e3); }
+    let (mut coarse, order) = Level::<D>::numbered(dims, &coords);
+    drop(coords);
+    unknown_of_cell.clear();
+    unknown_of_cell.resize(dims.iter().product(), NONE);
+    for (u, &t) in order.iter().enumerate() {
+        unknown_of_cell[cells[t as usize] as usize] = u as u32;
+    }
     let uoc = &*unknown_of_cell;
     let (n, nr) = (coarse.n, coarse.nr);
+    if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("    c-uoc {:.3}", t0.elapsed().as_secs_f64()*1e3); }
     let agg: Vec<u32> = fine.xyz.par_iter().map(|&c| uoc[linear(parent(c), &cstride)]).collect();
-    // Coarse operator: COARSE_SCALE * P0^T A P0, gathered over the children.
-    let fine_ref = &*fine;
-    let cxyz_owned = std::mem::take(&mut coarse.xyz);
-    let cxyz = &cxyz_owned;
-    coarse.build_matrix(|big, nb, wt| {
-            let cc = cxyz[big];
-            let mut d = 0.0;
-            let mut acc = [0.0; MAX_K];
-            let mut who = [NONE; MAX_K];
-            for o in 0..m {
-                let child: [u32; D] = std::array::from_fn(|a| 2 * cc[a] + ((o >> a) & 1) as u32);
-                if (0..D).any(|a| child[a] as usize >= fine_ref.dims[a]) {
-                    continue;
-                }
-                let i = fine_uoc[linear(child, &fstride)];
-                if i == NONE {
-                    continue;
-                }
-                let i = i as usize;
-                d += fine_ref.diag[i];
-                for s in 0..k {
-                    let w = fine_ref.off[i * k + s];
-                    if w == 0.0 {
-                        continue;
-                    }
-                    let j = agg[fine_ref.neighbour(i, s)];
-                    if j as usize == big {
-                        d += w;
-                    } else {
-                        // Slots are directions: the coarse neighbour lies
-                        // the same way as the fine one.
-                        acc[s] += w;
-                        who[s] = j;
-                    }
-                }
-            }
+    // Coarse operator: COARSE_SCALE * P0^T A P0, added up over the fine
+    // unknowns in order (serial, so deterministic). Slots are directions:
+    // the coarse neighbour lies the same way as the fine one.
+    {
+        let mut diag = vec![0.0; n];
+        let mut nbr = vec![0u32; n * k];
+        let mut off = vec![0.0; n * k];
+        for i in 0..fine.n {
+            let p = agg[i] as usize;
+            let mut d = fine.diag[i];
+            let row_w = &fine.off[i * k..(i + 1) * k];
+            let row_n = &fine.nbr[i * k..(i + 1) * k];
+            let shift = if i < fine.nr { fine.nr } else { 0 };
             for s in 0..k {
-                if who[s] != NONE {
-                    let j = who[s] as usize;
-                    nb[s] = if big < nr { (j - nr) as u32 } else { j as u32 };
-                    wt[s] = COARSE_SCALE * acc[s];
+                let w = row_w[s];
+                if w == 0.0 {
+                    continue;
+                }
+                let j = agg[row_n[s] as usize + shift] as usize;
+                if j == p {
+                    d += w;
+                } else {
+                    off[p * k + s] += w;
+                    nbr[p * k + s] = if p < nr { (j - nr) as u32 } else { j as u32 };
                 }
             }
-            Some(COARSE_SCALE * d)
-        });
-    coarse.xyz = cxyz_owned;
+            diag[p] += d;
+        }
+        for v in diag.iter_mut().chain(off.iter_mut()) {
+            *v *= COARSE_SCALE;
+        }
+        coarse.inv_diag = diag.iter().map(|d| 1.0 / d).collect();
+        coarse.diag = diag;
+        coarse.nbr = nbr;
+        coarse.off = off;
+    }
     // Prolongation onto the fine reds: cell-centred multilinear
     // interpolation, renormalised where a coarse neighbour is not an unknown.
-    let weights: Vec<([u32; 8], [f64; 8])> = fine.xyz[..fine.nr]
-        .par_iter()
-        .map(|&c| {
-            let (mut idx, mut wt) = ([0u32; 8], [0.0; 8]);
+    if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("    c-cmat {:.3}", t0.elapsed().as_secs_f64()*1e3); }
+    let mut p_idx = vec![0u32; fine.nr * m];
+    let mut p_w = vec![0.0; fine.nr * m];
+    let fxyz = &fine.xyz[..fine.nr];
+    let weights = |c0: usize, idx_c: &mut [u32], w_c: &mut [f64]| {
+        for (t, (idx, wt)) in idx_c.chunks_exact_mut(m).zip(w_c.chunks_exact_mut(m)).enumerate() {
+            let c = fxyz[c0 + t];
             let mut total = 0.0;
             for o in 0..m {
                 let mut w = 1.0;
@@ -655,15 +726,19 @@ fn coarsen<const D: usize>(fine: &mut Level<D>, unknown_of_cell: &mut Vec<u32>) 
                 wt[o] = w;
                 total += w;
             }
-            for w in &mut wt[..m] {
+            for w in wt.iter_mut() {
                 *w /= total;
             }
-            (idx, wt)
-        })
-        .collect();
-    fine.p_idx = weights.iter().flat_map(|r| r.0[..m].iter().copied()).collect();
-    fine.p_w = weights.iter().flat_map(|r| r.1[..m].iter().copied()).collect();
-    drop(weights);
+        }
+    };
+    if fine.nr >= PAR_MIN {
+        p_idx.par_chunks_mut(CHUNK * m).zip(p_w.par_chunks_mut(CHUNK * m)).enumerate().for_each(|(c, (i, w))| weights(c * CHUNK, i, w));
+    } else {
+        weights(0, &mut p_idx, &mut p_w);
+    }
+    fine.p_idx = p_idx;
+    fine.p_w = p_w;
+    if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("    c-weights {:.3}", t0.elapsed().as_secs_f64()*1e3); }
     let mut counts = vec![0usize; n + 1];
     for (e, &w) in fine.p_w.iter().enumerate() {
         if w != 0.0 {
@@ -690,6 +765,7 @@ fn coarsen<const D: usize>(fine: &mut Level<D>, unknown_of_cell: &mut Vec<u32>) 
     fine.r_ptr = counts;
     fine.r_idx = r_idx;
     fine.r_w = r_w;
+    if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("    c-end {:.3}", t0.elapsed().as_secs_f64()*1e3); }
     coarse
 }
 
@@ -1007,6 +1083,37 @@ mod tests {
         eprintln!("  Cholesky        {tc:8.2} ms (first, with symbolic analysis: {first:.2} ms)");
         eprintln!("  MIC(0)-PCG      {tm:8.2} ms ({itm} iterations)");
         eprintln!("  MG-PCG          {tg:8.2} ms ({itg} iterations; hierarchy {tb:.2} ms + solve {ts:.2} ms); max diff vs Cholesky {:.1e} relative", rel_diff(&xg, &xc));
+    }
+
+    fn profile<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, what: &str) {
+        let b = smooth_rhs(grid, sys);
+        let reps = 30;
+        let (tb, mg) = time(reps, || Multigrid::new(grid, sys).unwrap().unwrap());
+        let (ts, (x, it)) = time(reps, || mg.solve(&b, 1e-8).unwrap());
+        let (tg, _) = time(reps, || pcg_multigrid(grid, sys, &b, 1e-8).unwrap());
+        let n = sys.len();
+        let mut work = Work::new(&mg.levels);
+        let rb: Vec<f64> = (0..n).map(|u| b[mg.row_of_unknown[u] as usize]).collect();
+        let (tv, _) = time(reps, || { mg.vcycle(&mut work, &rb); });
+        let mut q = vec![0.0; n];
+        let (tm, _) = time(reps, || mg.levels[0].multiply(&rb, &mut q));
+        PROF.store(true, std::sync::atomic::Ordering::Relaxed);
+        for _ in 0..3 { let _ = Multigrid::new(grid, sys); }
+        PROF.store(false, std::sync::atomic::Ordering::Relaxed);
+        eprintln!("PROFILE {what}: n {n}, {it} it, total {tg:.3} ms = new {tb:.3} + solve {ts:.3}; vcycle {tv:.3}, matvec {tm:.3}; x[0] {:e}", x[0]);
+    }
+
+    #[test]
+    #[ignore]
+    fn profile_mg() {
+        let grid = Grid::<2>::new([597, 298], 1.0 / 298.0, Vector::<2>::zeros());
+        let (liquid, phi) = block(&grid, [112, 224]);
+        let sys = assemble(&grid, &liquid, &phi, &FaceField::open_tank(&grid));
+        profile(&grid, &sys, "2D");
+        let g3 = Grid::<3>::new([159, 40, 106], 1.0 / 106.0, Vector::<3>::zeros());
+        let (l3, p3) = block(&g3, [40, 40, 79]);
+        let sys3 = assemble(&g3, &l3, &p3, &FaceField::open_tank(&g3));
+        profile(&g3, &sys3, "3D");
     }
 
     #[test]

@@ -345,8 +345,7 @@ impl<const D: usize> Simulation<D> {
         self.transfer_to_grid(dt, true);
         if self.scene.fluid.viscosity > 0.0 {
             let t = Instant::now();
-            let unknown = self.viscous_unknowns();
-            diffuse(&self.grid, &mut self.velocity, &unknown, self.scene.fluid.viscosity, dt).map_err(|e: ViscosityError| self.unstable(e.to_string()))?;
+            diffuse(&self.grid, &mut self.velocity, &self.liquid, self.scene.fluid.viscosity, dt).map_err(|e: ViscosityError| self.unstable(e.to_string()))?;
             self.phases.add("viscosity", t);
         }
         let t = Instant::now();
@@ -360,26 +359,6 @@ impl<const D: usize> Simulation<D> {
         self.steps += 1;
         self.last_dt = dt;
         self.check_health(dt)
-    }
-
-    /// Faces of each axis next to a liquid cell, walls excluded.
-    fn viscous_unknowns(&self) -> [Vec<bool>; D] {
-        std::array::from_fn(|a| {
-            let stride = self.grid.cell_stride(a);
-            (0..self.grid.num_faces(a))
-                .into_par_iter()
-                .map(|f| {
-                    let c = self.grid.face_coords(a, f);
-                    if c[a] == 0 || c[a] == self.grid.n[a] {
-                        return false;
-                    }
-                    let mut below = c;
-                    below[a] -= 1;
-                    let lo = self.grid.cell_index(below);
-                    self.liquid[lo] || self.liquid[lo + stride]
-                })
-                .collect()
-        })
     }
 
     /// Stop on non-finite or absurd velocities before they spread.
