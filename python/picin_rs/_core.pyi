@@ -41,3 +41,6 @@ class Simulation:
         self,
     ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
         """Last pressure system as full symmetric CSC: (indptr, indices, data, rhs)."""
+    def time_pressure_solve(self, solver: str) -> list[tuple[str, float, int]]:
+        """Re-solve the last pressure system with ``solver`` ("cholesky", "multigrid", "pcg"),
+        timed in the core: (label, seconds, iterations) per timing."""

@@ -43,8 +43,6 @@ const COARSE_SCALE: f64 = 0.5;
 const NONE: u32 = u32::MAX;
 static PROF: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
-/// Widest stencil handled: `2 D` neighbours for `D <= 3`.
-const MAX_K: usize = 6;
 
 /// One level of the hierarchy: the unknowns, red (`0..nr`) then black, each
 /// colour in ascending cell order.
@@ -418,23 +416,8 @@ impl<const D: usize> Multigrid<D> {
         if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("  l0mat {:.3}", t0.elapsed().as_secs_f64()*1e3); }
         let mut levels = vec![fine];
         let mut unknown_of_cell = Vec::new();
-        if levels[0].n > COARSEST_MAX && levels[0].dims.iter().any(|&d| d > 1) {
-            let uor = &unknown_of_row;
-            let roc = &sys.row_of_cell;
-            let lookup = |c: usize| {
-                let r = roc[c];
-                if r == crate::pressure::NOT_UNKNOWN {
-                    NONE
-                } else {
-                    uor[r as usize]
-                }
-            };
-            let coarse = coarsen(&mut levels[0], lookup, &mut unknown_of_cell);
-            levels.push(coarse);
-        }
         while levels.last().unwrap().n > COARSEST_MAX && levels.last().unwrap().dims.iter().any(|&d| d > 1) {
-            let fine_uoc = std::mem::take(&mut unknown_of_cell);
-            let coarse = coarsen(levels.last_mut().unwrap(), |c| fine_uoc[c], &mut unknown_of_cell);
+            let coarse = coarsen(levels.last_mut().unwrap(), &mut unknown_of_cell);
             levels.push(coarse);
         }
         if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("  coarse {:.3}", t0.elapsed().as_secs_f64()*1e3); }
@@ -614,16 +597,15 @@ impl Work {
     }
 }
 
-/// The next coarser level of `fine`, whose unknown of each cell is
-/// `fine_uoc(cell)` (or `NONE`); fills `unknown_of_cell` with the coarse
-/// level's and `fine`'s prolongation and restriction.
-fn coarsen<const D: usize>(fine: &mut Level<D>, fine_uoc: impl Fn(usize) -> u32 + Sync, unknown_of_cell: &mut Vec<u32>) -> Level<D> {
+/// The next coarser level of `fine`; fills `fine`'s prolongation and
+/// restriction, and `unknown_of_cell` (scratch) with the coarse level's
+/// unknown of each coarse cell (or `NONE`).
+fn coarsen<const D: usize>(fine: &mut Level<D>, unknown_of_cell: &mut Vec<u32>) -> Level<D> {
     let t0 = std::time::Instant::now();
     let k = 2 * D;
     let m = 1usize << D;
     let dims: [usize; D] = std::array::from_fn(|a| fine.dims[a].div_ceil(2));
     let cstride = strides(&dims);
-    let fstride = strides(&fine.dims);
     let parent = |c: [u32; D]| -> [u32; D] { std::array::from_fn(|a| c[a] >> 1) };
     // Coarse unknowns: the parents of fine unknowns.
     let mut active = vec![false; dims.iter().product()];
