@@ -41,8 +41,6 @@ const SWEEPS: usize = 2;
 const COARSE_SCALE: f64 = 0.5;
 
 const NONE: u32 = u32::MAX;
-static PROF: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
-
 
 /// One level of the hierarchy: the unknowns, red (`0..nr`) then black, each
 /// colour in ascending cell order.
@@ -367,13 +365,11 @@ impl<const D: usize> Multigrid<D> {
             return Err(PressureError::Faer(format!("pressure system has {} cells but the grid {}", sys.row_of_cell.len(), grid.num_cells())));
         }
         // Level 0: the liquid cells, listed by the system in cell order.
-        let t0 = std::time::Instant::now();
         let coords: Vec<[u32; D]> = if n >= PAR_MIN {
             sys.cell_of_row.par_iter().map(|&c| grid.cell_coords(c as usize).map(|v| v as u32)).collect()
         } else {
             sys.cell_of_row.iter().map(|&c| grid.cell_coords(c as usize).map(|v| v as u32)).collect()
         };
-        if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("  coords {:.3}", t0.elapsed().as_secs_f64()*1e3); }
         let (mut fine, row_of_unknown) = Level::<D>::numbered(grid.n, &coords);
         drop(coords);
         let nr = fine.nr;
@@ -406,23 +402,19 @@ impl<const D: usize> Multigrid<D> {
             }
             Some(d)
         };
-        if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("  l0num {:.3}", t0.elapsed().as_secs_f64()*1e3); }
         if !fine.build_matrix(row) {
             return Ok(None);
         }
         if let Some(u) = fine.diag.iter().position(|&d| d <= 0.0) {
             return Err(PressureError::NotPositiveDefinite(format!("diagonal {} of row {}", fine.diag[u], row_of_unknown[u])));
         }
-        if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("  l0mat {:.3}", t0.elapsed().as_secs_f64()*1e3); }
         let mut levels = vec![fine];
         let mut unknown_of_cell = Vec::new();
         while levels.last().unwrap().n > COARSEST_MAX && levels.last().unwrap().dims.iter().any(|&d| d > 1) {
             let coarse = coarsen(levels.last_mut().unwrap(), &mut unknown_of_cell);
             levels.push(coarse);
         }
-        if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("  coarse {:.3}", t0.elapsed().as_secs_f64()*1e3); }
         let coarse_l = dense_cholesky(levels.last().unwrap())?;
-        if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("  chol {:.3}", t0.elapsed().as_secs_f64()*1e3); }
         Ok(Some(Multigrid { levels, row_of_unknown, coarse_l }))
     }
 
@@ -601,7 +593,6 @@ impl Work {
 /// restriction, and `unknown_of_cell` (scratch) with the coarse level's
 /// unknown of each coarse cell (or `NONE`).
 fn coarsen<const D: usize>(fine: &mut Level<D>, unknown_of_cell: &mut Vec<u32>) -> Level<D> {
-    let t0 = std::time::Instant::now();
     let k = 2 * D;
     let m = 1usize << D;
     let dims: [usize; D] = std::array::from_fn(|a| fine.dims[a].div_ceil(2));
@@ -612,7 +603,6 @@ fn coarsen<const D: usize>(fine: &mut Level<D>, unknown_of_cell: &mut Vec<u32>) 
     for &c in &fine.xyz {
         active[linear(parent(c), &cstride)] = true;
     }
-    if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("    c-active {:.3}", t0.elapsed().as_secs_f64()*1e3); }
     let mut cells = Vec::new();
     let mut coords = Vec::new();
     scan(dims, |c| active[c], |cell, c| {
@@ -620,7 +610,6 @@ fn coarsen<const D: usize>(fine: &mut Level<D>, unknown_of_cell: &mut Vec<u32>) 
         coords.push(c);
     });
     drop(active);
-    if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("    c-scan {:.3}", t0.elapsed().as_secs_f64()*1e3); }
     let (mut coarse, order) = Level::<D>::numbered(dims, &coords);
     drop(coords);
     unknown_of_cell.clear();
@@ -630,7 +619,6 @@ fn coarsen<const D: usize>(fine: &mut Level<D>, unknown_of_cell: &mut Vec<u32>) 
     }
     let uoc = &*unknown_of_cell;
     let (n, nr) = (coarse.n, coarse.nr);
-    if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("    c-uoc {:.3}", t0.elapsed().as_secs_f64()*1e3); }
     let agg: Vec<u32> = fine.xyz.par_iter().map(|&c| uoc[linear(parent(c), &cstride)]).collect();
     // Coarse operator: COARSE_SCALE * P0^T A P0, added up over the fine
     // unknowns in order (serial, so deterministic). Slots are directions:
@@ -670,7 +658,6 @@ fn coarsen<const D: usize>(fine: &mut Level<D>, unknown_of_cell: &mut Vec<u32>) 
     }
     // Prolongation onto the fine reds: cell-centred multilinear
     // interpolation, renormalised where a coarse neighbour is not an unknown.
-    if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("    c-cmat {:.3}", t0.elapsed().as_secs_f64()*1e3); }
     let mut p_idx = vec![0u32; fine.nr * m];
     let mut p_w = vec![0.0; fine.nr * m];
     let fxyz = &fine.xyz[..fine.nr];
@@ -720,7 +707,6 @@ fn coarsen<const D: usize>(fine: &mut Level<D>, unknown_of_cell: &mut Vec<u32>) 
     }
     fine.p_idx = p_idx;
     fine.p_w = p_w;
-    if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("    c-weights {:.3}", t0.elapsed().as_secs_f64()*1e3); }
     let mut counts = vec![0usize; n + 1];
     for (e, &w) in fine.p_w.iter().enumerate() {
         if w != 0.0 {
@@ -747,7 +733,6 @@ fn coarsen<const D: usize>(fine: &mut Level<D>, unknown_of_cell: &mut Vec<u32>) 
     fine.r_ptr = counts;
     fine.r_idx = r_idx;
     fine.r_w = r_w;
-    if PROF.load(std::sync::atomic::Ordering::Relaxed) { eprintln!("    c-end {:.3}", t0.elapsed().as_secs_f64()*1e3); }
     coarse
 }
 
@@ -1067,7 +1052,9 @@ mod tests {
         eprintln!("  MG-PCG          {tg:8.2} ms ({itg} iterations; hierarchy {tb:.2} ms + solve {ts:.2} ms); max diff vs Cholesky {:.1e} relative", rel_diff(&xg, &xc));
     }
 
-    fn profile<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, what: &str) {
+    /// Multigrid alone (no Cholesky reference): hierarchy, solve, one
+    /// V-cycle and one matrix-vector product, fastest of 30 runs.
+    fn breakdown<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, what: &str) {
         let b = smooth_rhs(grid, sys);
         let reps = 30;
         let (tb, mg) = time(reps, || Multigrid::new(grid, sys).unwrap().unwrap());
@@ -1076,26 +1063,24 @@ mod tests {
         let n = sys.len();
         let mut work = Work::new(&mg.levels);
         let rb: Vec<f64> = (0..n).map(|u| b[mg.row_of_unknown[u] as usize]).collect();
-        let (tv, _) = time(reps, || { mg.vcycle(&mut work, &rb); });
+        let (tv, _) = time(reps, || mg.vcycle(&mut work, &rb));
         let mut q = vec![0.0; n];
         let (tm, _) = time(reps, || mg.levels[0].multiply(&rb, &mut q));
-        PROF.store(true, std::sync::atomic::Ordering::Relaxed);
-        for _ in 0..3 { let _ = Multigrid::new(grid, sys); }
-        PROF.store(false, std::sync::atomic::Ordering::Relaxed);
-        eprintln!("PROFILE {what}: n {n}, {it} it, total {tg:.3} ms = new {tb:.3} + solve {ts:.3}; vcycle {tv:.3}, matvec {tm:.3}; x[0] {:e}", x[0]);
+        assert!(x.iter().all(|v| v.is_finite()));
+        eprintln!("{what}: {n} unknowns, {it} iterations: MG-PCG {tg:.3} ms = hierarchy {tb:.3} + solve {ts:.3}; V-cycle {tv:.3}, matvec {tm:.3} ms");
     }
 
     #[test]
     #[ignore]
-    fn profile_mg() {
+    fn timing_multigrid_breakdown() {
         let grid = Grid::<2>::new([597, 298], 1.0 / 298.0, Vector::<2>::zeros());
         let (liquid, phi) = block(&grid, [112, 224]);
         let sys = assemble(&grid, &liquid, &phi, &FaceField::open_tank(&grid));
-        profile(&grid, &sys, "2D");
+        breakdown(&grid, &sys, "2D dam break");
         let g3 = Grid::<3>::new([159, 40, 106], 1.0 / 106.0, Vector::<3>::zeros());
         let (l3, p3) = block(&g3, [40, 40, 79]);
         let sys3 = assemble(&g3, &l3, &p3, &FaceField::open_tank(&g3));
-        profile(&g3, &sys3, "3D");
+        breakdown(&g3, &sys3, "3D dam break");
     }
 
     #[test]

@@ -72,31 +72,48 @@ impl<const D: usize> Particles<D> {
 
     /// Reorder the particles by cell (stable counting sort) and return the
     /// offsets: the particles of cell `i` are `start[i]..start[i + 1]`.
-    pub fn sort_by_cell(&mut self, grid: &Grid<D>, start: &mut Vec<u32>) {
-        let n = self.len();
-        let cells: Vec<u32> = self.pos.par_iter().map(|x| grid.cell_index(grid.cell_of(x)) as u32).collect();
+    /// `scratch` keeps the buffers from one step to the next.
+    pub fn sort_by_cell(&mut self, grid: &Grid<D>, start: &mut Vec<u32>, scratch: &mut SortScratch<D>) {
+        let ncells = grid.num_cells();
+        let SortScratch { cells, order, pos, vel } = scratch;
+        cells.clear();
+        self.pos.par_iter().map(|x| grid.cell_index(grid.cell_of(x)) as u32).collect_into_vec(cells);
         start.clear();
-        start.resize(grid.num_cells() + 1, 0);
-        for &c in &cells {
+        start.resize(ncells + 1, 0);
+        for &c in cells.iter() {
             start[c as usize + 1] += 1;
         }
-        for i in 0..grid.num_cells() {
+        for i in 0..ncells {
             start[i + 1] += start[i];
         }
-        let mut next: Vec<u32> = start[..grid.num_cells()].to_vec();
-        let mut order = vec![0u32; n];
+        // Scatter with start[c] as the running slot, then shift back.
+        order.resize(self.len(), 0);
         for (p, &c) in cells.iter().enumerate() {
-            let slot = &mut next[c as usize];
+            let slot = &mut start[c as usize];
             order[*slot as usize] = p as u32;
             *slot += 1;
         }
-        let gather = |v: &Vec<Vector<D>>| -> Vec<Vector<D>> { order.par_iter().map(|&p| v[p as usize]).collect() };
-        self.pos = gather(&self.pos);
-        self.vel = gather(&self.vel);
+        for i in (1..=ncells).rev() {
+            start[i] = start[i - 1];
+        }
+        start[0] = 0;
+        order.par_iter().map(|&p| self.pos[p as usize]).collect_into_vec(pos);
+        order.par_iter().map(|&p| self.vel[p as usize]).collect_into_vec(vel);
+        std::mem::swap(&mut self.pos, pos);
+        std::mem::swap(&mut self.vel, vel);
         if !self.affine.is_empty() {
             self.affine = order.par_iter().map(|&p| self.affine[p as usize]).collect();
         }
     }
+}
+
+/// Buffers of [`Particles::sort_by_cell`], kept between steps.
+#[derive(Clone, Debug, Default)]
+pub struct SortScratch<const D: usize> {
+    cells: Vec<u32>,
+    order: Vec<u32>,
+    pos: Vec<Vector<D>>,
+    vel: Vec<Vector<D>>,
 }
 
 #[cfg(test)]
@@ -122,7 +139,7 @@ mod tests {
         let mut p = Particles::seed(&g, 2, 0, false, |_| true);
         p.pos.reverse();
         let mut start = Vec::new();
-        p.sort_by_cell(&g, &mut start);
+        p.sort_by_cell(&g, &mut start, &mut SortScratch::default());
         for cell in 0..g.num_cells() {
             assert_eq!(start[cell + 1] - start[cell], 8);
             for i in start[cell]..start[cell + 1] {

@@ -4,7 +4,7 @@
 use crate::extrapolate::extrapolate;
 use crate::grid::{deterministic_sum, FaceField, Grid, Vector};
 use crate::levelset::{cell_liquid_fraction, level_set};
-use crate::particles::Particles;
+use crate::particles::{Particles, SortScratch};
 use crate::pressure::{apply_gradient, assemble, divergence_rhs, PressureError, PressureSolver, PressureSystem};
 use crate::probes::{pressure_at, surface_height};
 use crate::scene::{Region, Scene, SceneError, Transfer};
@@ -58,6 +58,7 @@ pub struct Simulation<const D: usize> {
     particles: Particles<D>,
     particles_per_cell: usize,
     cell_start: Vec<u32>,
+    sort_scratch: SortScratch<D>,
     velocity: FaceField<D>,
     velocity_before_forces: FaceField<D>,
     /// `velocity` interpolated at the particles, kept from grid-to-particle.
@@ -125,6 +126,7 @@ impl<const D: usize> Simulation<D> {
             particles,
             particles_per_cell: ppc,
             cell_start: Vec::new(),
+            sort_scratch: SortScratch::default(),
             velocity: FaceField::zeros(&grid),
             velocity_before_forces: FaceField::zeros(&grid),
             velocity_at_particles: Vec::new(),
@@ -284,7 +286,7 @@ impl<const D: usize> Simulation<D> {
     /// P2G, level set and body forces (steps 4 and 5).
     fn transfer_to_grid(&mut self, dt: f64, timed: bool) {
         let t0 = Instant::now();
-        self.particles.sort_by_cell(&self.grid, &mut self.cell_start);
+        self.particles.sort_by_cell(&self.grid, &mut self.cell_start, &mut self.sort_scratch);
         let t0 = if timed { self.phases.add("sort", t0) } else { t0 };
         particles_to_grid(&self.grid, &self.particles, &self.cell_start, &mut self.velocity, &mut self.weight);
         self.velocity.enforce_walls(&self.grid);

@@ -287,7 +287,7 @@ mod tests {
         let grid = Grid::<D>::new(n, 0.1, Vector::<D>::zeros());
         let mut parts = random_particles(&grid, 400, false);
         let mut start = Vec::new();
-        parts.sort_by_cell(&grid, &mut start);
+        parts.sort_by_cell(&grid, &mut start, &mut crate::particles::SortScratch::default());
         let mut u = FaceField::zeros(&grid);
         let mut w = FaceField::zeros(&grid);
         particles_to_grid(&grid, &parts, &start, &mut u, &mut w);
@@ -328,7 +328,7 @@ mod tests {
             *c = gradient;
         }
         let mut start = Vec::new();
-        parts.sort_by_cell(&grid, &mut start);
+        parts.sort_by_cell(&grid, &mut start, &mut crate::particles::SortScratch::default());
         let mut u = FaceField::zeros(&grid);
         let mut w = FaceField::zeros(&grid);
         particles_to_grid(&grid, &parts, &start, &mut u, &mut w);
@@ -357,7 +357,7 @@ mod tests {
         let grid = Grid::<2>::new([6, 5], 0.2, Vector::<2>::zeros());
         let mut parts = Particles::seed(&grid, 2, 0, false, |_| true);
         let mut start = Vec::new();
-        parts.sort_by_cell(&grid, &mut start);
+        parts.sort_by_cell(&grid, &mut start, &mut crate::particles::SortScratch::default());
         let mut frac = vec![0.0; grid.num_cells()];
         volume_fraction(&grid, &parts, &start, 4, &mut frac);
         // Jitter makes single cells noisy (about 10%); the mean, walls and
