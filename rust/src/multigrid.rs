@@ -561,10 +561,10 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 fn step(x: &mut [f64], r: &mut [f64], s: &[f64], q: &[f64], alpha: f64) -> f64 {
     let chunk = |((x, r), (s, q)): ((&mut [f64], &mut [f64]), (&[f64], &[f64]))| {
         let mut m = 0.0f64;
-        for i in 0..x.len() {
-            x[i] += alpha * s[i];
-            r[i] -= alpha * q[i];
-            m = m.max(r[i].abs());
+        for ((x, r), (s, q)) in x.iter_mut().zip(r.iter_mut()).zip(s.iter().zip(q)) {
+            *x += alpha * s;
+            *r -= alpha * q;
+            m = m.max(r.abs());
         }
         m
     };
@@ -633,12 +633,11 @@ fn coarsen<const D: usize>(fine: &mut Level<D>, unknown_of_cell: &mut Vec<u32>) 
             let row_w = &fine.off[i * k..(i + 1) * k];
             let row_n = &fine.nbr[i * k..(i + 1) * k];
             let shift = if i < fine.nr { fine.nr } else { 0 };
-            for s in 0..k {
-                let w = row_w[s];
+            for (s, (&w, &jn)) in row_w.iter().zip(row_n).enumerate() {
                 if w == 0.0 {
                     continue;
                 }
-                let j = agg[row_n[s] as usize + shift] as usize;
+                let j = agg[jn as usize + shift] as usize;
                 if j == p {
                     d += w;
                 } else {
