@@ -1,7 +1,7 @@
 //! Speed benchmark: particle-steps per second and time per phase for the
 //! dam breaks of BENCHMARKS.md, at 1 and 2 threads.
 //!
-//! `cargo run --release --bin picin-bench -- [2d|3d|all] [--steps N] [--threads T] [--solver auto|cholesky|pcg]`
+//! `cargo run --release --bin picin-bench -- [2d|3d|all|sizes] [--steps N] [--threads T] [--solver auto|cholesky|pcg]`
 
 use picin::scene::Scene;
 use picin::sim::Simulation;
@@ -66,6 +66,12 @@ fn main() {
         let scene = dam_break(2, 0.00268, solver);
         for &t in &threads {
             run::<2>(&scene, t, 10, steps);
+        }
+    }
+    if which == "sizes" {
+        // Scaling with size: 2D dam breaks of about 25k, 50k, 100k and 200k particles.
+        for refine in [2.0, std::f64::consts::SQRT_2, 1.0, std::f64::consts::FRAC_1_SQRT_2] {
+            run::<2>(&dam_break(2, 0.00268 * refine, solver), 2, 10, steps);
         }
     }
     if which == "3d" || which == "all" {
