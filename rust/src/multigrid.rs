@@ -791,17 +791,9 @@ pub fn pcg_multigrid<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, b: &[
 mod tests {
     use super::*;
     use crate::grid::{FaceField, Vector};
+    use crate::pressure::tests::disc;
     use crate::pressure::{assemble, PressureSolver};
     use crate::scene::PressureSolverKind;
-
-    /// A liquid disc (2D) of radius `r` centred in the unit square.
-    fn disc(n: usize, r: f64) -> (Grid<2>, Vec<bool>, Vec<f64>) {
-        let grid = Grid::<2>::new([n, n], 1.0 / n as f64, Vector::<2>::zeros());
-        let centre = Vector::<2>::new(0.5, 0.5);
-        let phi: Vec<f64> = (0..grid.num_cells()).map(|i| (grid.cell_center(grid.cell_coords(i)) - centre).norm() - r).collect();
-        let liquid = phi.iter().map(|&p| p < 0.0).collect();
-        (grid, liquid, phi)
-    }
 
     /// A liquid ball (3D) of radius `r` centred in the unit cube.
     fn ball(n: usize, r: f64) -> (Grid<3>, Vec<bool>, Vec<f64>) {

@@ -453,12 +453,12 @@ pub fn pcg_mic0(sys: &PressureSystem, b: &[f64], tolerance: f64) -> Result<(Vec<
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::grid::Vector;
 
     /// A liquid disc (2D) of radius `r` centred in the unit square.
-    fn disc(n: usize, r: f64) -> (Grid<2>, Vec<bool>, Vec<f64>) {
+    pub(crate) fn disc(n: usize, r: f64) -> (Grid<2>, Vec<bool>, Vec<f64>) {
         let grid = Grid::<2>::new([n, n], 1.0 / n as f64, Vector::<2>::zeros());
         let centre = Vector::<2>::new(0.5, 0.5);
         let phi: Vec<f64> = (0..grid.num_cells()).map(|i| (grid.cell_center(grid.cell_coords(i)) - centre).norm() - r).collect();

@@ -6,7 +6,7 @@
 //! fixed, so results are bit-identical on any number of threads.
 
 use crate::grid::{FaceField, Grid, Vector};
-use crate::particles::{Affine, Particles};
+use crate::particles::Particles;
 use crate::scene::Transfer;
 use rayon::prelude::*;
 
@@ -253,24 +253,16 @@ pub fn advect<const D: usize>(grid: &Grid<D>, parts: &mut Particles<D>, vel: &Fa
     });
 }
 
-/// Total particle momentum per unit density and particle volume.
-pub fn particle_momentum<const D: usize>(parts: &Particles<D>) -> Vector<D> {
-    parts.vel.iter().fold(Vector::<D>::zeros(), |m, v| m + v)
-}
-
-/// Keep the affine matrices only for APIC, as zeros on entry.
-pub fn affine_storage<const D: usize>(transfer: Transfer, n: usize) -> Vec<Affine<D>> {
-    if transfer == Transfer::Apic {
-        vec![Affine::<D>::zeros(); n]
-    } else {
-        Vec::new()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::particles::Affine;
     use crate::rng::uniform;
+
+    /// Total particle momentum per unit density and particle volume.
+    fn particle_momentum<const D: usize>(parts: &Particles<D>) -> Vector<D> {
+        parts.vel.iter().fold(Vector::<D>::zeros(), |m, v| m + v)
+    }
 
     fn random_particles<const D: usize>(grid: &Grid<D>, n: usize, apic: bool) -> Particles<D> {
         let lo = grid.origin;
