@@ -76,6 +76,8 @@ pub struct Simulation<const D: usize> {
     time: f64,
     steps: u64,
     last_dt: f64,
+    /// Largest particle speed at the end of the last step (particles start at rest).
+    max_particle_speed: f64,
     phases: Phases,
     pool: rayon::ThreadPool,
 }
@@ -143,6 +145,7 @@ impl<const D: usize> Simulation<D> {
             time: 0.0,
             steps: 0,
             last_dt: 0.0,
+            max_particle_speed: 0.0,
             phases: Phases::default(),
             pool,
             scene: scene.clone(),
@@ -245,7 +248,7 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// Largest particle speed.
-    fn max_speed(&self) -> f64 {
+    fn measure_max_speed(&self) -> f64 {
         self.particles.vel.par_iter().map(|v| v.norm()).reduce(|| 0.0, f64::max)
     }
 
@@ -253,7 +256,7 @@ impl<const D: usize> Simulation<D> {
     /// bounds the step in still water and covers acceleration within a step.
     fn stable_dt(&self) -> f64 {
         let dx = self.grid.dx;
-        let speed = self.max_speed() + (self.gravity.norm() * dx).sqrt();
+        let speed = self.max_particle_speed + (self.gravity.norm() * dx).sqrt();
         let dt = self.scene.simulation.cfl * dx / speed.max(1e-12);
         dt.min(self.scene.output.interval)
     }
@@ -364,8 +367,9 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// Stop on non-finite or absurd velocities before they spread.
-    fn check_health(&self, dt: f64) -> Result<(), SimError> {
-        let speed = self.max_speed();
+    fn check_health(&mut self, dt: f64) -> Result<(), SimError> {
+        let speed = self.measure_max_speed();
+        self.max_particle_speed = speed;
         if !speed.is_finite() {
             return Err(self.unstable("a particle velocity is not finite; reduce simulation.cfl or simulation.dx"));
         }
