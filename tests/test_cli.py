@@ -127,3 +127,29 @@ def test_fake_run_in_process(fake_core, write_scene, tmp_path, capsys) -> None:
     out = capsys.readouterr().out
     assert out.startswith("picin: ") and "-> " in out
     assert (tmp_path / "out" / "timeseries.csv").read_text().splitlines()[0] == COLUMNS
+
+
+def test_ctrl_c_stops_a_long_interval_and_keeps_outputs(tmp_path) -> None:
+    """SIGINT is seen between slices of one long output interval: exit 130, status kept."""
+    pytest.importorskip("picin_rs._core")
+    import signal
+    import time
+
+    case = Path(__file__).resolve().parents[1] / "cases" / "standing_wave.toml"
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "picin_rs.cli", "run", str(case), "--out", str(out), "--quiet",
+         "--set", "simulation.dx=0.005", "--set", "output.interval=5"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    # Wait for the run to start writing, then interrupt it mid-interval.
+    deadline = time.monotonic() + 60
+    while not (out / "timeseries.csv").exists() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    time.sleep(1.0)
+    started = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    print(f"\nstopped {time.monotonic() - started:.2f} s after SIGINT")
+    assert proc.returncode == 130, err
+    assert time.monotonic() - started < 5
+    assert json.loads((out / "summary.json").read_text())["status"] == "interrupted"

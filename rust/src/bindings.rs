@@ -90,8 +90,15 @@ impl PySimulation {
         if !t.is_finite() {
             return Err(pyo3::exceptions::PyValueError::new_err(format!("advance_to: t must be finite, got {t}")));
         }
-        let inner = &mut self.inner;
-        guarded(py, move || with_sim!(inner, s => s.advance_to(t)))
+        // Slices of a quarter second, so Ctrl-C is seen between them.
+        let slice = Some(std::time::Duration::from_millis(250));
+        loop {
+            let inner = &mut self.inner;
+            if guarded(py, move || with_sim!(inner, s => s.advance_toward(t, slice)))? {
+                return Ok(());
+            }
+            py.check_signals()?;
+        }
     }
 
     /// Diagnostics as ordered `(column, value)` pairs.

@@ -263,8 +263,20 @@ impl<const D: usize> Simulation<D> {
 
     /// Step until `t_end`, landing exactly on it.
     pub fn advance_to(&mut self, t_end: f64) -> Result<(), SimError> {
+        self.advance_toward(t_end, None).map(|_| ())
+    }
+
+    /// Step toward `t_end` for at most about `budget` of wall time (None: no
+    /// limit); true once `t_end` is reached. Lets a caller check for an
+    /// interrupt between slices of a long interval.
+    pub fn advance_toward(&mut self, t_end: f64, budget: Option<std::time::Duration>) -> Result<bool, SimError> {
+        let started = Instant::now();
+        let reached = |sim: &Self| sim.time >= t_end - 1e-12 * t_end.max(1.0);
         self.pool_install(|sim| {
-            while sim.time < t_end - 1e-12 * t_end.max(1.0) {
+            while !reached(sim) {
+                if budget.is_some_and(|b| started.elapsed() >= b) {
+                    return Ok(false);
+                }
                 let mut dt = sim.stable_dt();
                 let left = t_end - sim.time;
                 if dt >= left {
@@ -274,11 +286,11 @@ impl<const D: usize> Simulation<D> {
                     dt = 0.5 * left;
                 }
                 sim.step_here(dt)?;
-                if sim.time > t_end - 1e-12 * t_end.max(1.0) {
+                if reached(sim) {
                     sim.time = t_end;
                 }
             }
-            Ok(())
+            Ok(true)
         })
     }
 
