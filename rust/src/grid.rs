@@ -85,13 +85,8 @@ impl<const D: usize> Grid<D> {
 
     /// Integer coordinates of cell `i`.
     #[inline]
-    pub fn cell_coords(&self, mut i: usize) -> [usize; D] {
-        let mut c = [0; D];
-        for a in 0..D {
-            c[a] = i % self.n[a];
-            i /= self.n[a];
-        }
-        c
+    pub fn cell_coords(&self, i: usize) -> [usize; D] {
+        unravel(self.n, i)
     }
 
     /// Linear index of face `c` normal to axis `a`.
@@ -102,13 +97,8 @@ impl<const D: usize> Grid<D> {
 
     /// Integer coordinates of face `f` normal to axis `a`.
     #[inline]
-    pub fn face_coords(&self, a: usize, mut f: usize) -> [usize; D] {
-        let mut c = [0; D];
-        for b in 0..D {
-            c[b] = f % self.face_dims[a][b];
-            f /= self.face_dims[a][b];
-        }
-        c
+    pub fn face_coords(&self, a: usize, f: usize) -> [usize; D] {
+        unravel(self.face_dims[a], f)
     }
 
     /// Visit the faces of axis `a` that lie on the tank's two walls normal to `a`.
@@ -172,6 +162,23 @@ impl<const D: usize> Grid<D> {
         }
         (lo, t)
     }
+}
+
+/// Integer coordinates of linear index `i` in a box of `dims` (axis 0 fastest).
+#[inline]
+pub fn unravel<const D: usize>(dims: [usize; D], mut i: usize) -> [usize; D] {
+    let mut c = [0; D];
+    for k in 0..D {
+        c[k] = i % dims[k];
+        i /= dims[k];
+    }
+    c
+}
+
+/// Linear index of coordinates `c` in a box of `dims` (axis 0 fastest).
+#[inline]
+pub fn ravel<const D: usize>(dims: [usize; D], c: [usize; D]) -> usize {
+    (0..D).rev().fold(0, |i, k| i * dims[k] + c[k])
 }
 
 /// A velocity field on the faces of a MAC grid: one array per axis.

@@ -11,7 +11,7 @@
 //! system `(I + dt nu G^T W G) u = u*` is solved by Jacobi-preconditioned CG,
 //! matrix-free.
 
-use crate::grid::{deterministic_sum, FaceField, Grid};
+use crate::grid::{deterministic_sum, ravel, unravel, FaceField, Grid};
 use rayon::prelude::*;
 
 /// Failure of the viscous solve.
@@ -41,7 +41,7 @@ impl<'a, const D: usize> Strains<'a, D> {
                 let w: Vec<f64> = (0..dims.iter().product::<usize>())
                     .into_par_iter()
                     .map(|e| {
-                        let c = decode(dims, e);
+                        let c = unravel(dims, e);
                         if c[a] == 0 || c[a] == grid.n[a] || c[b] == 0 || c[b] == grid.n[b] {
                             return 0.0;
                         }
@@ -93,7 +93,7 @@ impl<'a, const D: usize> Strains<'a, D> {
                         if w == 0.0 {
                             return 0.0;
                         }
-                        let c = decode(dims, e);
+                        let c = unravel(dims, e);
                         let fa = g.face_index(a, c);
                         let fb = g.face_index(b, c);
                         let s = (u.comp[a][fa] - u.comp[a][fa - g.face_stride(a, b)] + u.comp[b][fb] - u.comp[b][fb - g.face_stride(b, a)]) * inv_dx;
@@ -105,7 +105,7 @@ impl<'a, const D: usize> Strains<'a, D> {
         for a in 0..D {
             let dims = g.face_dims(a);
             out.comp[a].par_iter_mut().enumerate().for_each(|(f, o)| {
-                let c = decode(dims, f);
+                let c = unravel(dims, f);
                 let mut sum = 0.0;
                 // d_a of the cells below (f = c + e_a: +1/dx) and above (f = c: -1/dx).
                 if c[a] > 0 {
@@ -122,12 +122,12 @@ impl<'a, const D: usize> Strains<'a, D> {
                     let edims = edge_dims(g, *p, *q);
                     // As u_a[e] (e = f): +1/dx; as u_a[e - e_other] (e = f + e_other): -1/dx.
                     if c[other] < g.n[other] {
-                        sum += shear[k][encode(edims, c)] * inv_dx;
+                        sum += shear[k][ravel(edims, c)] * inv_dx;
                     }
                     let mut up = c;
                     up[other] += 1;
                     if up[other] <= g.n[other] {
-                        sum -= shear[k][encode(edims, up)] * inv_dx;
+                        sum -= shear[k][ravel(edims, up)] * inv_dx;
                     }
                 }
                 *o = scale * sum;
@@ -143,7 +143,7 @@ impl<'a, const D: usize> Strains<'a, D> {
         for a in 0..D {
             let dims = g.face_dims(a);
             diag.comp[a].par_iter_mut().enumerate().for_each(|(f, o)| {
-                let c = decode(dims, f);
+                let c = unravel(dims, f);
                 let mut sum = 0.0;
                 if c[a] > 0 {
                     let mut below = c;
@@ -157,12 +157,12 @@ impl<'a, const D: usize> Strains<'a, D> {
                     let other = if *p == a { *q } else if *q == a { *p } else { continue };
                     let edims = edge_dims(g, *p, *q);
                     if c[other] < g.n[other] {
-                        sum += w[encode(edims, c)];
+                        sum += w[ravel(edims, c)];
                     }
                     let mut up = c;
                     up[other] += 1;
                     if up[other] <= g.n[other] {
-                        sum += w[encode(edims, up)];
+                        sum += w[ravel(edims, up)];
                     }
                 }
                 *o = scale * sum * inv_dx2;
@@ -180,25 +180,6 @@ fn edge_dims<const D: usize>(grid: &Grid<D>, a: usize, b: usize) -> [usize; D] {
     d
 }
 
-#[inline]
-fn decode<const D: usize>(dims: [usize; D], mut i: usize) -> [usize; D] {
-    let mut c = [0; D];
-    for k in 0..D {
-        c[k] = i % dims[k];
-        i /= dims[k];
-    }
-    c
-}
-
-#[inline]
-fn encode<const D: usize>(dims: [usize; D], c: [usize; D]) -> usize {
-    let mut i = 0;
-    for k in (0..D).rev() {
-        i = i * dims[k] + c[k];
-    }
-    i
-}
-
 /// Diffuse `vel` over `dt` with kinematic viscosity `nu` in the liquid
 /// cells. Unknowns are the faces next to liquid, walls excluded; other faces
 /// keep their values. Returns the CG iterations.
@@ -210,7 +191,7 @@ pub fn diffuse<const D: usize>(grid: &Grid<D>, vel: &mut FaceField<D>, liquid: &
         (0..grid.num_faces(a))
             .into_par_iter()
             .map(|f| {
-                let c = decode(dims, f);
+                let c = unravel(dims, f);
                 if c[a] == 0 || c[a] == grid.n[a] {
                     return false;
                 }
