@@ -154,6 +154,185 @@ fn default_density() -> f64 {
     1000.0
 }
 
+/// Geometry of a `[[solid]]`: a box, a 2D polygon or a 3D STL mesh, in world coordinates.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Solid {
+    /// Name, used by `body.friction.against`.
+    pub name: String,
+    /// Axis-aligned box.
+    #[serde(default, rename = "box")]
+    pub box_: Option<BoxShape>,
+    /// 2D polygon, vertices `[x, z]`, counter-clockwise.
+    #[serde(default)]
+    pub polygon: Option<Vec<Vec<f64>>>,
+    /// 3D triangle mesh (STL), absolute path (the loader resolves it).
+    #[serde(default)]
+    pub mesh: Option<String>,
+}
+
+/// Kind of wave paddle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PaddleKind {
+    /// A vertical wall translating along x.
+    Piston,
+    /// A wall rotating about a horizontal hinge at `hinge_z`.
+    Flap,
+}
+
+/// A regular wave asked of a paddle.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WaveSpec {
+    /// Wave height (crest to trough), m.
+    pub height: f64,
+    /// Period, s.
+    pub period: f64,
+}
+
+/// `[[paddle]]`: a moving wall that makes waves.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Paddle {
+    /// Column-name prefix.
+    pub name: String,
+    /// Piston or flap.
+    pub kind: PaddleKind,
+    /// Rest position of the face, m; the water is on its +x side.
+    pub x: f64,
+    /// Flap hinge height, m; default the tank floor.
+    #[serde(default)]
+    pub hinge_z: Option<f64>,
+    /// Regular wave by linear wavemaker theory.
+    #[serde(default)]
+    pub wave: Option<WaveSpec>,
+    /// Stroke time series, absolute path of a CSV with columns t, displacement (flap: angle).
+    #[serde(default)]
+    pub stroke: Option<String>,
+    /// Smooth start, s.
+    #[serde(default)]
+    pub ramp: f64,
+}
+
+/// `[[absorber]]`: a damping zone between `x_min` and `x_max`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Absorber {
+    /// Start of the zone, m.
+    pub x_min: f64,
+    /// End of the zone, m.
+    pub x_max: f64,
+    /// Damping rate at the far end, 1/s; default from the zone length.
+    #[serde(default)]
+    pub strength: Option<f64>,
+}
+
+/// Body box: its size, centred on the body's centre.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodyBox {
+    /// Edge lengths.
+    pub size: Vec<f64>,
+}
+
+/// A circle (2D) or sphere (3D).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ball {
+    /// Radius, m.
+    pub radius: f64,
+}
+
+/// Coulomb friction of a body against a named solid (Rogers et al. 2010).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Friction {
+    /// Name of the solid.
+    pub against: String,
+    /// Static coefficient.
+    #[serde(rename = "static")]
+    pub static_: f64,
+    /// Dynamic coefficient.
+    pub dynamic: f64,
+    /// Below this sliding speed friction is static, m/s.
+    #[serde(default = "default_threshold_velocity")]
+    pub threshold_velocity: f64,
+}
+
+fn default_threshold_velocity() -> f64 {
+    1e-3
+}
+
+/// How a body's motion is coupled to the pressure solve.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Coupling {
+    /// The body's density in the pressure solve (variable-density DLM): stable for any density.
+    Density,
+    /// The paper's explicit correction: solve as fluid, scale the impulse by rho_f / rho_s.
+    Explicit,
+}
+
+/// `[[body]]`: a rigid body, two-way coupled with the fluid.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Body {
+    /// Column-name prefix.
+    pub name: String,
+    /// Box shape.
+    #[serde(default, rename = "box")]
+    pub box_: Option<BodyBox>,
+    /// 2D circle.
+    #[serde(default)]
+    pub circle: Option<Ball>,
+    /// 3D sphere.
+    #[serde(default)]
+    pub sphere: Option<Ball>,
+    /// 2D polygon, vertices `[x, z]`; its centroid is moved to `center`.
+    #[serde(default)]
+    pub polygon: Option<Vec<Vec<f64>>>,
+    /// 3D mesh (STL), absolute path; its centroid is moved to `center`.
+    #[serde(default)]
+    pub mesh: Option<String>,
+    /// Initial centroid.
+    pub center: Vec<f64>,
+    /// Density, kg/m^3 (one of density or mass).
+    #[serde(default)]
+    pub density: Option<f64>,
+    /// Mass, kg (per m in 2D).
+    #[serde(default)]
+    pub mass: Option<f64>,
+    /// Initial velocity.
+    #[serde(default)]
+    pub velocity: Option<Vec<f64>>,
+    /// Initial angular velocity: 2D a number (rad/s, counter-clockwise in x-z), 3D `[wx, wy, wz]`.
+    #[serde(default)]
+    pub angular_velocity: Option<Vec<f64>>,
+    /// 2D initial rotation, rad.
+    #[serde(default)]
+    pub angle: f64,
+    /// 3D initial orientation, unit quaternion `[w, x, y, z]`.
+    #[serde(default)]
+    pub orientation: Option<Vec<f64>>,
+    /// Free degrees of freedom; default all.
+    #[serde(default)]
+    pub dofs: Option<Vec<String>>,
+    /// Friction against a solid.
+    #[serde(default)]
+    pub friction: Option<Friction>,
+    /// Constant external force on the centroid besides gravity and the fluid, N (per m in 2D).
+    #[serde(default)]
+    pub force: Option<Vec<f64>>,
+    /// Coupling scheme.
+    #[serde(default = "default_coupling")]
+    pub coupling: Coupling,
+}
+
+fn default_coupling() -> Coupling {
+    Coupling::Density
+}
+
 /// `[[gauge]]`: free-surface height at a horizontal position.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -209,6 +388,18 @@ pub struct Scene {
     pub domain: DomainSection,
     /// `[fluid]`.
     pub fluid: FluidSection,
+    /// `[[solid]]`.
+    #[serde(default)]
+    pub solid: Vec<Solid>,
+    /// `[[paddle]]`.
+    #[serde(default)]
+    pub paddle: Vec<Paddle>,
+    /// `[[absorber]]`.
+    #[serde(default)]
+    pub absorber: Vec<Absorber>,
+    /// `[[body]]`.
+    #[serde(default)]
+    pub body: Vec<Body>,
     /// `[[gauge]]`.
     #[serde(default)]
     pub gauge: Vec<Gauge>,
