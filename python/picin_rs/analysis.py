@@ -14,6 +14,12 @@ __all__ = [
     "front_position_dimensionless",
     "validation_dir",
     "load_reference",
+    "wave_number",
+    "wavelength",
+    "biesel_stroke",
+    "wave_height",
+    "reflection_coefficient",
+    "standing_wave_force_amplitude",
 ]
 
 
@@ -150,3 +156,335 @@ def load_reference(name: str) -> dict[str, NDArray[np.float64]]:
     data = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]], dtype=float)
     data = data.reshape(len(lines) - 1, len(header))
     return {h: data[:, i] for i, h in enumerate(header)}
+
+
+# --- Linear waves, wavemakers and wave records ------------------------------------
+
+
+def wave_number(period: ArrayLike, depth: ArrayLike, g: float = 9.81) -> float | NDArray[np.float64]:
+    """Wave number k (rad/m) of linear waves, from w^2 = g k tanh(k h), w = 2 pi / T.
+
+    Newton's method on y tanh y = w^2 h / g (y = k h) from Eckart's approximation,
+    to 1e-14 relative, from shallow to deep water (the same as the Rust core).
+
+    Parameters
+    ----------
+    period : array_like
+        Wave period T, s (> 0).
+    depth : array_like
+        Still-water depth h, m (> 0).
+    g : float
+        Magnitude of gravity, m/s^2.
+
+    Returns
+    -------
+    float or ndarray
+        k, rad/m; a float for scalar arguments.
+
+    Examples
+    --------
+    >>> round(2 * np.pi / wave_number(1.3, 0.4), 2)
+    2.17
+    """
+    T = np.asarray(period, dtype=float)
+    h = np.asarray(depth, dtype=float)
+    if np.any(~(T > 0)) or np.any(~(h > 0)) or not g > 0:
+        raise ValueError(f"period, depth and g must be positive, got {period!r}, {depth!r}, {g!r}")
+    omega = 2.0 * np.pi / T
+    x0 = omega**2 * h / g
+    y = x0 / np.sqrt(np.tanh(x0))
+    for _ in range(100):
+        th = np.tanh(y)
+        with np.errstate(over="ignore"):
+            sech = 1.0 / np.cosh(y)
+        dy = (y * th - x0) / (th + y * sech**2)
+        y = y - dy
+        if np.all(np.abs(dy) <= 1e-14 * y):
+            break
+    k = y / h
+    return float(k) if k.ndim == 0 else k
+
+
+def wavelength(period: ArrayLike, depth: ArrayLike, g: float = 9.81) -> float | NDArray[np.float64]:
+    """Wavelength L = 2 pi / k (m) of linear waves of period T (s) in depth h (m).
+
+    Examples
+    --------
+    >>> round(wavelength(1.3, 0.5), 2)
+    2.31
+    """
+    return 2.0 * np.pi / wave_number(period, depth, g)
+
+
+def _x_over_sinh(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    with np.errstate(over="ignore", invalid="ignore"):
+        return np.where(x == 0, 1.0, x / np.sinh(np.where(x == 0, 1.0, x)))
+
+
+def biesel_stroke(
+    height: ArrayLike, period: ArrayLike, depth: ArrayLike, kind: str = "piston", g: float = 9.81
+) -> float | NDArray[np.float64]:
+    """Paddle stroke S (m) that makes a regular wave of height H, by Biesel's linear theory.
+
+    - piston: H/S = 2 (cosh 2kh - 1) / (sinh 2kh + 2kh)
+    - flap hinged at the floor, S at the still-water level:
+      H/S = 4 (sinh kh / kh) (kh sinh kh - cosh kh + 1) / (sinh 2kh + 2kh)
+
+    Both are evaluated in forms that neither overflow nor cancel.
+
+    Parameters
+    ----------
+    height : array_like
+        Wave height H (crest to trough), m.
+    period : array_like
+        Period T, s.
+    depth : array_like
+        Still-water depth h at the paddle, m.
+    kind : {"piston", "flap"}
+        Paddle type.
+    g : float
+        Magnitude of gravity, m/s^2.
+
+    Returns
+    -------
+    float or ndarray
+        Stroke S (peak to peak), m.
+
+    Examples
+    --------
+    >>> round(biesel_stroke(0.15, 1.3, 0.4), 3)
+    0.133
+    """
+    y = np.asarray(wave_number(period, depth, g) * np.asarray(depth, dtype=float))
+    if kind == "piston":
+        ratio = 2.0 * np.tanh(y) / (1.0 + _x_over_sinh(2.0 * y))
+    elif kind == "flap":
+        # (cosh kh - 1) / cosh kh = (1 - e^-kh)^2 / (1 + e^-2kh)
+        q = (-np.expm1(-y)) ** 2 / (1.0 + np.exp(-2.0 * y))
+        ratio = 2.0 * (y * np.tanh(y) - q) / (y * (1.0 + _x_over_sinh(2.0 * y)))
+    else:
+        raise ValueError(f"kind must be 'piston' or 'flap', got {kind!r}")
+    s = np.asarray(height, dtype=float) / ratio
+    return float(s) if s.ndim == 0 else s
+
+
+def _window(
+    t: ArrayLike, y: ArrayLike, t_start: float | None, t_end: float | None, name: str = "eta"
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if t.ndim != 1 or t.shape != y.shape:
+        raise ValueError(f"t and {name} must be 1D arrays of one length, got {t.shape} and {y.shape}")
+    a = t[0] if t_start is None else t_start
+    b = t[-1] if t_end is None else t_end
+    m = (t >= a) & (t <= b)
+    return t[m], y[m]
+
+
+def wave_height(
+    t: ArrayLike,
+    eta: ArrayLike,
+    t_start: float | None = None,
+    t_end: float | None = None,
+    method: str = "zero_crossing",
+    period: float | None = None,
+    hysteresis: float = 0.2,
+) -> float:
+    """Mean wave height (m) of a surface record over a time window.
+
+    Parameters
+    ----------
+    t : array_like
+        Times, s, increasing.
+    eta : array_like
+        Surface elevation (e.g. a gauge's ``G.surface``), m; any mean level.
+    t_start, t_end : float, optional
+        The window, s; default the whole record.
+    method : {"zero_crossing", "crest_trough"}
+        ``"zero_crossing"``: waves run from one up-crossing of the window's mean
+        level to the next; each wave's height is its largest minus its smallest
+        sample; the partial waves at the window's ends are dropped. To ignore
+        noise about the mean level, an up-crossing counts only once the signal has
+        been below ``-hysteresis * a`` since the last one and then rises above
+        ``+hysteresis * a`` (``a = sqrt(2) * std``, the amplitude of a sine).
+        ``"crest_trough"``: max minus min in each whole period ``[t_start + n T,
+        t_start + (n + 1) T)`` inside the window (``period`` needed).
+    period : float, optional
+        Wave period T, s, for ``"crest_trough"``.
+    hysteresis : float
+        Dead band of the zero-crossing method, as a fraction of the amplitude.
+
+    Returns
+    -------
+    float
+        Mean height, m.
+
+    Raises
+    ------
+    ValueError
+        The window holds less than one full wave, or a bad argument.
+
+    Examples
+    --------
+    >>> t = np.linspace(0, 10, 2001)
+    >>> round(wave_height(t, 0.3 + 0.05 * np.sin(2 * np.pi * t / 1.3)), 3)
+    0.1
+    """
+    tw, y = _window(t, eta, t_start, t_end)
+    if len(tw) < 3:
+        raise ValueError(f"the window [{t_start}, {t_end}] holds {len(tw)} samples: less than one full wave")
+    if method == "crest_trough":
+        if period is None or not period > 0:
+            raise ValueError(f"method='crest_trough' needs a positive period, got {period!r}")
+        a = tw[0] if t_start is None else t_start
+        b = tw[-1] if t_end is None else t_end
+        n = int(np.floor((b - a) / period + 1e-9))
+        if n < 1:
+            raise ValueError(
+                f"the window [{a}, {b}] is shorter than one period ({period} s): less than one full wave"
+            )
+        heights = []
+        for j in range(n):
+            m = (tw >= a + j * period) & (tw < a + (j + 1) * period)
+            if m.sum() < 2:
+                raise ValueError(f"period {j} of the window holds fewer than 2 samples")
+            heights.append(np.ptp(y[m]))
+        return float(np.mean(heights))
+    if method != "zero_crossing":
+        raise ValueError(f"method must be 'zero_crossing' or 'crest_trough', got {method!r}")
+    y0 = y - y.mean()
+    band = hysteresis * np.sqrt(2.0) * y0.std()
+    ups: list[int] = []  # sample index i with y0[i] < 0 <= y0[i+1]
+    armed = False
+    last_up = -1
+    for i in range(len(y0) - 1):
+        if y0[i] < 0 <= y0[i + 1]:
+            last_up = i
+        if y0[i] < -band:
+            armed = True
+        elif armed and y0[i] > band and last_up >= 0:
+            ups.append(last_up)
+            armed = False
+    if len(ups) < 2:
+        raise ValueError(
+            f"the window [{tw[0]}, {tw[-1]}] holds {max(len(ups) - 1, 0)} full waves "
+            "(between zero up-crossings); need at least one"
+        )
+    heights = [np.ptp(y[a + 1 : b + 1]) for a, b in zip(ups[:-1], ups[1:])]
+    return float(np.mean(heights))
+
+
+def _harmonic_fit(t: NDArray[np.float64], y: NDArray[np.float64], omega: float) -> complex:
+    """Least-squares c + a cos(w t) + b sin(w t); returns Z = a - i b, y ~ Re(Z e^{i w t})."""
+    A = np.column_stack([np.ones_like(t), np.cos(omega * t), np.sin(omega * t)])
+    (c, a, b), *_ = np.linalg.lstsq(A, y, rcond=None)
+    return complex(a, -b)
+
+
+def reflection_coefficient(
+    t: ArrayLike,
+    eta1: ArrayLike,
+    eta2: ArrayLike,
+    x1: float,
+    x2: float,
+    period: float,
+    depth: float,
+    t_start: float,
+    t_end: float,
+    g: float = 9.81,
+) -> tuple[float, float, float]:
+    """Reflection coefficient by the two-gauge method of Goda & Suzuki (1976).
+
+    Each gauge's record in the window is fitted, by least squares, with a mean plus
+    a cos(w t) + b sin(w t) at the wave frequency w = 2 pi / T. With k from the
+    dispersion relation, the two complex amplitudes Z_j = A_I e^{-i k x_j} +
+    A_R e^{i k x_j} give the incident wave A_I (travelling toward +x, away from a
+    paddle on the left) and the reflected one A_R (toward -x).
+
+    Parameters
+    ----------
+    t : array_like
+        Times, s.
+    eta1, eta2 : array_like
+        Surface elevation at the two gauges, m.
+    x1, x2 : float
+        Gauge positions along the flume, m.
+    period : float
+        Wave period T, s.
+    depth : float
+        Still-water depth at the gauges, m.
+    t_start, t_end : float
+        Analysis window, s: at least one period of steady waves.
+    g : float
+        Magnitude of gravity, m/s^2.
+
+    Returns
+    -------
+    (K_r, a_incident, a_reflected) : tuple of float
+        K_r = a_reflected / a_incident, and the two amplitudes, m.
+
+    Raises
+    ------
+    ValueError
+        The window is shorter than one period, or the gauge spacing is within
+        0.05 L of a multiple of L/2, where the method is singular (Goda & Suzuki
+        recommend 0.05 < dx/L < 0.45).
+
+    Examples
+    --------
+    >>> t = np.linspace(0, 20, 4001); k = wave_number(1.3, 0.4); w = 2 * np.pi / 1.3
+    >>> eta = lambda x: 0.05 * np.cos(w * t - k * x) + 0.01 * np.cos(w * t + k * x)
+    >>> [round(v, 4) for v in reflection_coefficient(t, eta(2.0), eta(2.5), 2.0, 2.5, 1.3, 0.4, 5, 20)]
+    [0.2, 0.05, 0.01]
+    """
+    tw, y1 = _window(t, eta1, t_start, t_end, "eta1")
+    _, y2 = _window(t, eta2, t_start, t_end, "eta2")
+    if len(tw) < 3 or tw[-1] - tw[0] < period:
+        raise ValueError(f"the window [{t_start}, {t_end}] is shorter than one period ({period} s)")
+    k = wave_number(period, depth, g)
+    dx = x2 - x1
+    s = np.sin(k * dx)
+    if abs(s) < np.sin(2.0 * np.pi * 0.05):
+        raise ValueError(
+            f"gauge spacing {dx} m is {abs(dx) * k / (2 * np.pi):.3f} wavelengths, too near a multiple "
+            "of half a wavelength for the two-gauge method (keep 0.05 < dx/L < 0.45)"
+        )
+    omega = 2.0 * np.pi / period
+    z1 = _harmonic_fit(tw, y1, omega)
+    z2 = _harmonic_fit(tw, y2, omega)
+    e = lambda x: np.exp(1j * k * x)  # noqa: E731
+    a_i = (z1 * e(x2) - z2 * e(x1)) / (2j * s)
+    a_r = (z2 * e(-x1) - z1 * e(-x2)) / (2j * s)
+    ai, ar = float(abs(a_i)), float(abs(a_r))
+    return ar / ai, ai, ar
+
+
+def standing_wave_force_amplitude(
+    height: float, period: float, depth: float, rho: float = 1000.0, g: float = 9.81
+) -> float:
+    """Linear dynamic horizontal wave force amplitude on a vertical wall, N per metre.
+
+    rho g H tanh(kh) / k for an incident regular wave of height H fully reflected
+    into a standing wave of height 2H (``shared/validation/README.md``); the
+    hydrostatic rho g h^2 / 2 comes on top.
+
+    Parameters
+    ----------
+    height : float
+        Incident wave height H, m.
+    period : float
+        Period T, s.
+    depth : float
+        Depth h at the wall, m.
+    rho : float
+        Water density, kg/m^3.
+    g : float
+        Magnitude of gravity, m/s^2.
+
+    Examples
+    --------
+    >>> round(standing_wave_force_amplitude(0.15, 1.3, 0.35), -1)
+    380.0
+    """
+    k = wave_number(period, depth, g)
+    return float(rho * g * height * np.tanh(k * depth) / k)

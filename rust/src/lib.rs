@@ -19,6 +19,7 @@ pub mod scene;
 pub mod sim;
 pub mod transfer;
 pub mod viscosity;
+pub mod waves;
 
 #[cfg(feature = "python")]
 mod bindings;

@@ -1,0 +1,884 @@
+//! Wavemakers and absorbers: linear dispersion, Biesel's transfer functions, the
+//! motion of a piston or flap paddle (regular wave or stroke file), and the
+//! damping rate of an absorbing zone.
+//!
+//! Conventions: `x` along the flume, `z` up (3D: `x`, `y`, `z`); a point is a
+//! slice whose first entry is x and last is z. A paddle's water is on its +x side.
+
+use std::f64::consts::PI;
+use std::path::Path;
+
+use crate::scene::{Absorber, Paddle, PaddleKind};
+
+/// What can go wrong building a paddle's motion from the scene.
+#[derive(Debug, thiserror::Error)]
+pub enum WavesError {
+    /// The stroke file cannot be opened or read.
+    #[error("paddle.{paddle}.stroke: cannot read {path}: {source}")]
+    StrokeRead {
+        /// Paddle name.
+        paddle: String,
+        /// The file as given.
+        path: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// A row of the stroke file is not two finite numbers (or is out of range).
+    #[error("paddle.{paddle}.stroke: {path}, line {line}: {problem}")]
+    StrokeRow {
+        /// Paddle name.
+        paddle: String,
+        /// The file as given.
+        path: String,
+        /// 1-based line number in the file.
+        line: usize,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// Times in the stroke file must increase strictly.
+    #[error("paddle.{paddle}.stroke: {path}, line {line}: time {t} does not increase (previous row has {prev})")]
+    TimesNotIncreasing {
+        /// Paddle name.
+        paddle: String,
+        /// The file as given.
+        path: String,
+        /// 1-based line number of the offending row.
+        line: usize,
+        /// Its time, s.
+        t: f64,
+        /// The previous row's time, s.
+        prev: f64,
+    },
+    /// Fewer than two data rows in the stroke file.
+    #[error("paddle.{paddle}.stroke: {path}: needs at least 2 rows of `t, displacement`, found {rows}")]
+    TooFewRows {
+        /// Paddle name.
+        paddle: String,
+        /// The file as given.
+        path: String,
+        /// Data rows found.
+        rows: usize,
+    },
+    /// Neither `wave` nor `stroke` is given.
+    #[error("paddle.{paddle}: needs a `wave` or a `stroke` to move")]
+    NoMotion {
+        /// Paddle name.
+        paddle: String,
+    },
+    /// Both `wave` and `stroke` are given.
+    #[error("paddle.{paddle}: give `wave` or `stroke`, not both")]
+    BothMotions {
+        /// Paddle name.
+        paddle: String,
+    },
+    /// A value is out of range; `key` is its dotted path.
+    #[error("{key}: {problem}")]
+    Invalid {
+        /// Dotted key path, e.g. `paddle.left.wave.period`.
+        key: String,
+        /// What is wrong, with the value.
+        problem: String,
+    },
+}
+
+/// Wave number k (rad/m) of the linear dispersion relation ω² = g k tanh(k h).
+///
+/// Newton's method on y tanh y = ω² h / g (y = k h) from Eckart's (1952)
+/// approximation, to 1e-14 relative; y tanh y is convex, so it converges from
+/// shallow (k → ω / √(g h)) to deep water (k → ω² / g). `depth = ∞` gives the
+/// deep-water value; ω = 0 gives 0; a non-positive depth or g gives NaN.
+pub fn wave_number(omega: f64, depth: f64, g: f64) -> f64 {
+    let omega = omega.abs();
+    if !(omega.is_finite() && depth > 0.0 && g > 0.0 && g.is_finite()) {
+        return f64::NAN;
+    }
+    if omega == 0.0 {
+        return 0.0;
+    }
+    if depth.is_infinite() {
+        return omega * omega / g;
+    }
+    let x0 = omega * omega * depth / g;
+    let mut y = x0 / x0.tanh().sqrt();
+    for _ in 0..100 {
+        let th = y.tanh();
+        let sech = 1.0 / y.cosh();
+        let dy = (y * th - x0) / (th + y * sech * sech);
+        y -= dy;
+        if dy.abs() <= 1e-14 * y {
+            break;
+        }
+    }
+    y / depth
+}
+
+/// x / sinh x, 1 at x = 0 and 0 (not NaN) for x beyond sinh's range.
+fn x_over_sinh(x: f64) -> f64 {
+    if x == 0.0 {
+        1.0
+    } else {
+        x / x.sinh()
+    }
+}
+
+/// Biesel's piston transfer function H/S = 2 (cosh 2kh − 1) / (sinh 2kh + 2kh).
+///
+/// Evaluated as 2 tanh kh / (1 + 2kh / sinh 2kh), which cannot overflow:
+/// → kh in shallow water, → 2 in deep water.
+pub fn piston_height_to_stroke(kh: f64) -> f64 {
+    2.0 * kh.tanh() / (1.0 + x_over_sinh(2.0 * kh))
+}
+
+/// Biesel's bottom-hinged flap transfer function
+/// H/S = 4 (sinh kh / kh) (kh sinh kh − cosh kh + 1) / (sinh 2kh + 2kh),
+/// with S the stroke at the still-water level: → kh/2 in shallow water, → 2 in deep.
+pub fn flap_height_to_stroke(kh: f64) -> f64 {
+    flap_height_to_stroke_hinged(kh, 0.0)
+}
+
+/// Biesel's transfer function for a flap hinged at height l above the floor
+/// (l < 0: below it), S the stroke at the still-water level, d = h − l:
+///
+/// H/S = 4 sinh kh (k d sinh kh − cosh kh + cosh kl⁺) / (k d (sinh 2kh + 2kh)),
+///
+/// from H/S = 4 sinh kh ∫₀ʰ f(z) k cosh kz dz / (sinh 2kh + 2kh) with the face's
+/// shape f = (z − l)/d above the hinge, 0 below (l⁺ = max(l, 0)). For l = 0 it is
+/// [`flap_height_to_stroke`]. Arguments are kh and kl; needs kl < kh.
+pub fn flap_height_to_stroke_hinged(kh: f64, kl: f64) -> f64 {
+    let kd = kh - kl;
+    if kh <= 0.0 || kd <= 0.0 {
+        return 0.0;
+    }
+    let km = kl.max(0.0);
+    // (cosh kh − cosh km) / cosh kh in product form: no cancellation for small kh,
+    // no overflow for large.
+    let q = (-(-(kh + km)).exp_m1()) * (-(-(kh - km)).exp_m1()) / (1.0 + (-2.0 * kh).exp());
+    2.0 * (kd * kh.tanh() - q) / (kd * (1.0 + x_over_sinh(2.0 * kh)))
+}
+
+/// Smooth start 0.5 (1 − cos(π t / ramp)) for 0 ≤ t < ramp, 1 after; 0 before t = 0.
+/// Returns (value, time derivative). `ramp = 0` means none.
+fn ramp_factor(t: f64, ramp: f64) -> (f64, f64) {
+    if ramp <= 0.0 {
+        (1.0, 0.0)
+    } else if t <= 0.0 {
+        (0.0, 0.0)
+    } else if t < ramp {
+        let a = PI * t / ramp;
+        (0.5 * (1.0 - a.cos()), 0.5 * PI / ramp * a.sin())
+    } else {
+        (1.0, 0.0)
+    }
+}
+
+/// A stroke time series interpolated by cubic Hermite segments: C1, with the
+/// three-point (parabolic, "Bessel") slope at interior samples, third-order
+/// accurate for a smooth signal, and zero slope at both ends so that the paddle
+/// starts and stops at rest and the rate stays continuous where the value is held.
+#[derive(Clone, Debug)]
+struct StrokeTable {
+    t: Vec<f64>,
+    v: Vec<f64>,
+    m: Vec<f64>,
+}
+
+impl StrokeTable {
+    fn new(t: Vec<f64>, v: Vec<f64>) -> Self {
+        let n = t.len();
+        let mut m = vec![0.0; n];
+        for i in 1..n.saturating_sub(1) {
+            let (h0, h1) = (t[i] - t[i - 1], t[i + 1] - t[i]);
+            let (d0, d1) = ((v[i] - v[i - 1]) / h0, (v[i + 1] - v[i]) / h1);
+            m[i] = (h1 * d0 + h0 * d1) / (h0 + h1);
+        }
+        Self { t, v, m }
+    }
+
+    /// Segment index i (t_i ≤ t < t_{i+1}) or None outside [t_0, t_last).
+    fn segment(&self, t: f64) -> Option<usize> {
+        let n = self.t.len();
+        if !(t >= self.t[0] && t < self.t[n - 1]) {
+            return None;
+        }
+        Some(self.t.partition_point(|&ti| ti <= t) - 1)
+    }
+
+    /// Coefficients of the segment's cubic in s = (t − t_i)/h: a + b s + c s² + d s³, and h.
+    fn cubic(&self, i: usize) -> ([f64; 4], f64) {
+        let h = self.t[i + 1] - self.t[i];
+        let (p0, p1) = (self.v[i], self.v[i + 1]);
+        let (m0, m1) = (h * self.m[i], h * self.m[i + 1]);
+        ([p0, m0, -3.0 * p0 - 2.0 * m0 + 3.0 * p1 - m1, 2.0 * p0 + m0 - 2.0 * p1 + m1], h)
+    }
+
+    fn eval(&self, t: f64) -> (f64, f64) {
+        match self.segment(t) {
+            None if t < self.t[0] => (self.v[0], 0.0),
+            None => (self.v[self.v.len() - 1], 0.0),
+            Some(i) => {
+                let ([a, b, c, d], h) = self.cubic(i);
+                let s = (t - self.t[i]) / h;
+                (a + s * (b + s * (c + s * d)), (b + s * (2.0 * c + s * 3.0 * d)) / h)
+            }
+        }
+    }
+
+    /// Exact max |value| and max |rate| of the interpolant.
+    fn bounds(&self) -> (f64, f64) {
+        let (mut vmax, mut rmax) = (0.0f64, 0.0f64);
+        for i in 0..self.t.len() - 1 {
+            let ([a, b, c, d], h) = self.cubic(i);
+            let p = |s: f64| a + s * (b + s * (c + s * d));
+            let dp = |s: f64| b + s * (2.0 * c + s * 3.0 * d);
+            let mut vs = vec![0.0, 1.0];
+            vs.extend(quadratic_roots(3.0 * d, 2.0 * c, b));
+            for s in vs.into_iter().filter(|s| (0.0..=1.0).contains(s)) {
+                vmax = vmax.max(p(s).abs());
+            }
+            let mut rs = vec![0.0, 1.0];
+            if d != 0.0 {
+                rs.push(-c / (3.0 * d));
+            }
+            for s in rs.into_iter().filter(|s| (0.0..=1.0).contains(s)) {
+                rmax = rmax.max(dp(s).abs() / h);
+            }
+        }
+        (vmax, rmax)
+    }
+}
+
+/// Real roots of A s² + B s + C (the linear case when A = 0), without cancellation.
+fn quadratic_roots(a: f64, b: f64, c: f64) -> Vec<f64> {
+    if a == 0.0 {
+        return if b != 0.0 { vec![-c / b] } else { vec![] };
+    }
+    let disc = b * b - 4.0 * a * c;
+    if disc < 0.0 {
+        return vec![];
+    }
+    let q = -0.5 * (b + b.signum() * disc.sqrt());
+    if q == 0.0 {
+        return vec![0.0];
+    }
+    vec![q / a, c / q]
+}
+
+#[derive(Clone, Debug)]
+enum Base {
+    /// amplitude · sin(ω t)
+    Regular { amplitude: f64, omega: f64 },
+    Table(StrokeTable),
+}
+
+/// Motion of one paddle: built from the scene's [`Paddle`], the still-water depth
+/// at the paddle, the floor height and |g|.
+///
+/// The motion variable X(t) is the face's displacement from its rest x (m) for a
+/// piston, and its angle from vertical (rad, positive with the top toward +x) for
+/// a flap. X(t) = ramp(t) · base(t), where base is A sin(ω t) for a regular wave
+/// and the interpolated stroke file otherwise. Nothing moves before t = 0 (a
+/// regular wave) or before the file's first time.
+#[derive(Clone, Debug)]
+pub struct PaddleMotion {
+    kind: PaddleKind,
+    x0: f64,
+    hinge_z: f64,
+    ramp: f64,
+    base: Base,
+    /// max |base| and max |d base / dt| over all t.
+    base_max: (f64, f64),
+    /// Stroke S at the still-water level (m), regular waves only.
+    stroke: Option<f64>,
+    /// Wave number (rad/m), regular waves only.
+    k: Option<f64>,
+}
+
+impl PaddleMotion {
+    /// Builds the motion. `depth`: still-water depth at the paddle, floor to still
+    /// surface (m); `z_floor`: the floor height (domain min along z); `g`: |g|.
+    ///
+    /// A regular wave of height H and period T is made by the stroke S = H / (H/S)
+    /// of Biesel's transfer function at k from the dispersion relation. For a flap,
+    /// S is measured at the still-water level and the angle amplitude is
+    /// atan((S/2) / d), d = still-water level − hinge_z, so the face at the still
+    /// surface moves by exactly ±S/2; the transfer function is the one for a hinge
+    /// at height hinge_z − z_floor ([`flap_height_to_stroke_hinged`]), which is the
+    /// bottom-hinged formula when the hinge is on the floor (the default).
+    pub fn new(p: &Paddle, depth: f64, z_floor: f64, g: f64) -> Result<Self, WavesError> {
+        let key = |k: &str| format!("paddle.{}.{k}", p.name);
+        let invalid = |k: &str, problem: String| WavesError::Invalid { key: key(k), problem };
+        if !(depth.is_finite() && depth > 0.0) {
+            return Err(invalid("x", format!("still-water depth at the paddle must be positive, got {depth}")));
+        }
+        if !(g.is_finite() && g > 0.0) {
+            return Err(invalid("x", format!("gravity magnitude must be positive, got {g}")));
+        }
+        if !z_floor.is_finite() {
+            return Err(invalid("x", format!("floor height must be finite, got {z_floor}")));
+        }
+        if !p.x.is_finite() {
+            return Err(invalid("x", format!("must be finite, got {}", p.x)));
+        }
+        if !(p.ramp.is_finite() && p.ramp >= 0.0) {
+            return Err(invalid("ramp", format!("must be a finite number >= 0 s, got {}", p.ramp)));
+        }
+        let hinge_z = match p.kind {
+            PaddleKind::Piston => z_floor,
+            PaddleKind::Flap => {
+                let h = p.hinge_z.unwrap_or(z_floor);
+                if !(h.is_finite() && h < z_floor + depth) {
+                    return Err(invalid(
+                        "hinge_z",
+                        format!("must be below the still-water level z = {}, got {h}", z_floor + depth),
+                    ));
+                }
+                h
+            }
+        };
+        let (base, stroke, k) = match (&p.wave, &p.stroke) {
+            (Some(_), Some(_)) => return Err(WavesError::BothMotions { paddle: p.name.clone() }),
+            (None, None) => return Err(WavesError::NoMotion { paddle: p.name.clone() }),
+            (Some(w), None) => {
+                if !(w.height.is_finite() && w.height > 0.0) {
+                    return Err(invalid("wave.height", format!("must be positive, got {}", w.height)));
+                }
+                if !(w.period.is_finite() && w.period > 0.0) {
+                    return Err(invalid("wave.period", format!("must be positive, got {}", w.period)));
+                }
+                let omega = 2.0 * PI / w.period;
+                let k = wave_number(omega, depth, g);
+                let (s, amplitude) = match p.kind {
+                    PaddleKind::Piston => {
+                        let s = w.height / piston_height_to_stroke(k * depth);
+                        (s, 0.5 * s)
+                    }
+                    PaddleKind::Flap => {
+                        let l = hinge_z - z_floor;
+                        let s = w.height / flap_height_to_stroke_hinged(k * depth, k * l);
+                        (s, (0.5 * s / (depth - l)).atan())
+                    }
+                };
+                if !(s.is_finite() && amplitude.is_finite()) {
+                    return Err(invalid("wave", format!("no finite stroke makes H = {} m, T = {} s here", w.height, w.period)));
+                }
+                (Base::Regular { amplitude, omega }, Some(s), Some(k))
+            }
+            (None, Some(path)) => (Base::Table(read_stroke(&p.name, path, p.kind)?), None, None),
+        };
+        let base_max = match &base {
+            Base::Regular { amplitude, omega } => (*amplitude, amplitude * omega),
+            Base::Table(tab) => tab.bounds(),
+        };
+        Ok(Self { kind: p.kind, x0: p.x, hinge_z, ramp: p.ramp, base, base_max, stroke, k })
+    }
+
+    /// Piston or flap.
+    pub fn kind(&self) -> PaddleKind {
+        self.kind
+    }
+
+    /// Rest x of the face, m.
+    pub fn rest_x(&self) -> f64 {
+        self.x0
+    }
+
+    /// Height of the flap's hinge, m (a piston: the floor).
+    pub fn hinge_z(&self) -> f64 {
+        self.hinge_z
+    }
+
+    /// Stroke S at the still-water level (m) of a regular wave; None for a stroke file.
+    pub fn stroke(&self) -> Option<f64> {
+        self.stroke
+    }
+
+    /// Wave number (rad/m) of a regular wave in the paddle's depth; None for a stroke file.
+    pub fn wave_number(&self) -> Option<f64> {
+        self.k
+    }
+
+    fn base(&self, t: f64) -> (f64, f64) {
+        match &self.base {
+            Base::Regular { .. } if t < 0.0 => (0.0, 0.0),
+            Base::Regular { amplitude, omega } => {
+                let (s, c) = (omega * t).sin_cos();
+                (amplitude * s, amplitude * omega * c)
+            }
+            Base::Table(tab) => tab.eval(t),
+        }
+    }
+
+    /// (X, dX/dt) at time t, ramp included.
+    fn state(&self, t: f64) -> (f64, f64) {
+        let (r, dr) = ramp_factor(t, self.ramp);
+        let (b, db) = self.base(t);
+        (r * b, dr * b + r * db)
+    }
+
+    /// Piston: displacement of the face from its rest x (m). Flap: angle from
+    /// vertical (rad), positive when the top moves toward +x. Ramp included.
+    pub fn displacement(&self, t: f64) -> f64 {
+        self.state(t).0
+    }
+
+    /// Time derivative of [`displacement`](Self::displacement) (m/s or rad/s),
+    /// the ramp's derivative included.
+    pub fn rate(&self, t: f64) -> f64 {
+        self.state(t).1
+    }
+
+    /// Amplitude of the motion variable: for a regular wave S/2 (piston, m) or
+    /// atan((S/2)/d) (flap, rad, S at the still-water level, d from hinge to still
+    /// surface); for a stroke file the largest |value| of its interpolant.
+    pub fn amplitude(&self) -> f64 {
+        self.base_max.0
+    }
+
+    /// Signed distance to the paddle's solid side at time t: negative behind the
+    /// wall, positive on the water side. Reads only x = `x[0]` and z = `x[last]`.
+    /// Piston: x − (x0 + X(t)). Flap: distance to the plane through the hinge
+    /// (x0, hinge_z) turned by the angle θ, (x − x0) cos θ − (z − hinge_z) sin θ;
+    /// below the hinge the wall is the fixed plane x = x0.
+    pub fn signed_distance(&self, x: &[f64], t: f64) -> f64 {
+        let (px, pz) = (x[0], x[x.len() - 1]);
+        let xd = self.displacement(t);
+        match self.kind {
+            PaddleKind::Piston => px - (self.x0 + xd),
+            PaddleKind::Flap if pz < self.hinge_z => px - self.x0,
+            PaddleKind::Flap => {
+                let (s, c) = xd.sin_cos();
+                (px - self.x0) * c - (pz - self.hinge_z) * s
+            }
+        }
+    }
+
+    /// Velocity (ux, uz) of the paddle's rigid motion at point `x` (x[0], x[last]):
+    /// piston (dX/dt, 0); flap θ' (z − hinge_z, −(x − x0)) above the hinge, 0 below.
+    pub fn wall_velocity(&self, x: &[f64], t: f64) -> (f64, f64) {
+        let (px, pz) = (x[0], x[x.len() - 1]);
+        let rate = self.rate(t);
+        match self.kind {
+            PaddleKind::Piston => (rate, 0.0),
+            PaddleKind::Flap if pz < self.hinge_z => (0.0, 0.0),
+            PaddleKind::Flap => (rate * (pz - self.hinge_z), -rate * (px - self.x0)),
+        }
+    }
+
+    /// Upper bound of the wall speed over the whole motion (m/s), for the CFL step.
+    /// |dX/dt| ≤ max|base'| + max|base| · π / (2 ramp); a flap's face reaching up to
+    /// `z_top` is at most (z_top − hinge_z) / cos θ_max from the hinge.
+    pub fn max_speed(&self, z_top: f64) -> f64 {
+        let (vmax, rmax) = self.base_max;
+        let rate = rmax + if self.ramp > 0.0 { vmax * 0.5 * PI / self.ramp } else { 0.0 };
+        match self.kind {
+            PaddleKind::Piston => rate,
+            PaddleKind::Flap => rate * (z_top - self.hinge_z).max(0.0) / vmax.min(0.5 * PI).cos(),
+        }
+    }
+}
+
+/// Reads a stroke CSV: comma-separated `t, displacement` rows (flap: angle, rad),
+/// a header line allowed first, blank lines and `#` comments skipped.
+fn read_stroke(paddle: &str, path: &str, kind: PaddleKind) -> Result<StrokeTable, WavesError> {
+    let text = std::fs::read_to_string(Path::new(path)).map_err(|source| WavesError::StrokeRead {
+        paddle: paddle.to_string(),
+        path: path.to_string(),
+        source,
+    })?;
+    let row_err = |line: usize, problem: String| WavesError::StrokeRow {
+        paddle: paddle.to_string(),
+        path: path.to_string(),
+        line,
+        problem,
+    };
+    let (mut ts, mut vs) = (Vec::new(), Vec::new());
+    let mut first = true;
+    for (i, raw) in text.lines().enumerate() {
+        let line = i + 1;
+        let s = raw.trim().trim_start_matches('\u{feff}');
+        if s.is_empty() || s.starts_with('#') {
+            continue;
+        }
+        let fields: Vec<&str> = s.split(',').map(str::trim).collect();
+        let is_header = first && fields[0].parse::<f64>().is_err();
+        first = false;
+        if is_header {
+            continue;
+        }
+        if fields.len() != 2 {
+            return Err(row_err(line, format!("expected 2 columns (t, displacement), found {}", fields.len())));
+        }
+        let num = |f: &str, what: &str| match f.parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            _ => Err(row_err(line, format!("{what} {f:?} is not a finite number"))),
+        };
+        let t = num(fields[0], "time")?;
+        let v = num(fields[1], "displacement")?;
+        if kind == PaddleKind::Flap && v.abs() >= 0.5 * PI {
+            return Err(row_err(line, format!("flap angle {v} rad is not within (-pi/2, pi/2)")));
+        }
+        if let Some(&prev) = ts.last() {
+            if t <= prev {
+                return Err(WavesError::TimesNotIncreasing {
+                    paddle: paddle.to_string(),
+                    path: path.to_string(),
+                    line,
+                    t,
+                    prev,
+                });
+            }
+        }
+        ts.push(t);
+        vs.push(v);
+    }
+    if ts.len() < 2 {
+        return Err(WavesError::TooFewRows { paddle: paddle.to_string(), path: path.to_string(), rows: ts.len() });
+    }
+    Ok(StrokeTable::new(ts, vs))
+}
+
+/// β in the default absorber strength β √(g h) / (x_max − x_min).
+///
+/// For the quadratic profile of [`absorber_rate`], linear shallow-water waves
+/// damped by −σ u and reflected by a wall at the zone's end give (computed for
+/// this choice) a reflection coefficient of about 2% for a zone one wavelength
+/// long, 0.3% for 1.5 to 4 wavelengths, and about 9% for 0.75 wavelength; a
+/// smaller β lets more of the wave through to the wall and back, a larger one
+/// reflects more off the rising damping. In shallow water the result depends only
+/// on σ L_z / c and L_z / L, hence a strength scaled by c / L_z, c = √(g h).
+pub const ABSORBER_BETA: f64 = 18.0;
+
+/// Default damping rate at an absorber's far end, 1/s: [`ABSORBER_BETA`] √(g h) / L_z.
+pub fn absorber_default_strength(a: &Absorber, depth: f64, g: f64) -> f64 {
+    let len = a.x_max - a.x_min;
+    if !(len > 0.0 && depth > 0.0 && g > 0.0) {
+        return 0.0;
+    }
+    ABSORBER_BETA * (g * depth).sqrt() / len
+}
+
+/// Damping rate σ(x) (1/s) of one absorber: 0 outside [x_min, x_max] and
+/// σ = strength · ξ², ξ = (x − x_min)/(x_max − x_min), inside: zero value and
+/// slope at the entry, so a wave meets no sudden change there (Israeli & Orszag
+/// 1981). `strength` None: [`absorber_default_strength`] from the depth h in
+/// the zone. Apply as u ← u · exp(−σ dt), stable for any step.
+pub fn absorber_rate(a: &Absorber, x: f64, depth: f64, g: f64) -> f64 {
+    let len = a.x_max - a.x_min;
+    // written so that NaN bounds or x give 0
+    let inside = len > 0.0 && x >= a.x_min && x <= a.x_max;
+    if !inside {
+        return 0.0;
+    }
+    let strength = a.strength.unwrap_or_else(|| absorber_default_strength(a, depth, g));
+    if !strength.is_finite() {
+        return 0.0;
+    }
+    let xi = (x - a.x_min) / len;
+    strength * xi * xi
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::WaveSpec;
+
+    const G: f64 = 9.81;
+
+    fn paddle(kind: PaddleKind, wave: Option<(f64, f64)>, stroke: Option<String>, ramp: f64) -> Paddle {
+        Paddle {
+            name: "p".into(),
+            kind,
+            x: 0.1,
+            hinge_z: None,
+            wave: wave.map(|(height, period)| WaveSpec { height, period }),
+            stroke,
+            ramp,
+        }
+    }
+
+    fn write_tmp(name: &str, text: &str) -> String {
+        let p = std::env::temp_dir().join(format!("picin_waves_{}_{name}.csv", std::process::id()));
+        std::fs::write(&p, text).unwrap();
+        p.to_string_lossy().into_owned()
+    }
+
+    fn residual(omega: f64, h: f64) -> f64 {
+        let k = wave_number(omega, h, G);
+        (G * k * (k * h).tanh() - omega * omega) / (omega * omega)
+    }
+
+    #[test]
+    fn dispersion_converges_from_shallow_to_deep() {
+        for &kh_target in &[1e-6, 1e-3, 0.05, 0.5, 1.0, 3.0, 10.0, 50.0, 500.0] {
+            let h = 0.4;
+            let k = kh_target / h;
+            let omega = (G * k * (kh_target).tanh()).sqrt();
+            let kk = wave_number(omega, h, G);
+            assert!(((kk - k) / k).abs() < 1e-13, "kh {kh_target}: k {kk} vs {k}");
+            assert!(residual(omega, h).abs() < 1e-13);
+        }
+        // limits
+        let omega = 0.01;
+        let h = 1.0;
+        assert!((wave_number(omega, h, G) / (omega / (G * h).sqrt()) - 1.0).abs() < 1e-5);
+        let omega = 20.0;
+        assert!((wave_number(omega, h, G) / (omega * omega / G) - 1.0).abs() < 1e-14);
+        assert_eq!(wave_number(omega, f64::INFINITY, G), omega * omega / G);
+        assert_eq!(wave_number(0.0, h, G), 0.0);
+        assert!(wave_number(1.0, 0.0, G).is_nan());
+    }
+
+    #[test]
+    fn dispersion_matches_validation_readme() {
+        let omega = 2.0 * PI / 1.3;
+        let l04 = 2.0 * PI / wave_number(omega, 0.4, G);
+        let l05 = 2.0 * PI / wave_number(omega, 0.5, G);
+        assert_eq!(format!("{l04:.2}"), "2.17", "L = {l04}");
+        assert_eq!(format!("{l05:.2}"), "2.31", "L = {l05}");
+    }
+
+    #[test]
+    fn biesel_piston_matches_readme_and_literal_formula() {
+        let omega = 2.0 * PI / 1.3;
+        for (h, s_ref) in [(0.4, "0.133"), (0.5, "0.116")] {
+            let kh = wave_number(omega, h, G) * h;
+            let s = 0.15 / piston_height_to_stroke(kh);
+            assert_eq!(format!("{s:.3}"), s_ref, "h {h}: S {s}");
+            let lit = 2.0 * ((2.0 * kh).cosh() - 1.0) / ((2.0 * kh).sinh() + 2.0 * kh);
+            assert!((piston_height_to_stroke(kh) - lit).abs() < 1e-14);
+            let m = paddle(PaddleKind::Piston, Some((0.15, 1.3)), None, 0.0);
+            let pm = PaddleMotion::new(&m, h, 0.0, G).unwrap();
+            assert!((pm.amplitude() - 0.5 * s).abs() < 1e-15);
+            assert!((pm.stroke().unwrap() - s).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn biesel_limits_and_flap_formula() {
+        for kh in [0.1_f64, 0.5, 1.0, 2.0, 5.0] {
+            let lit: f64 = 4.0 * (kh.sinh() / kh) * (kh * kh.sinh() - kh.cosh() + 1.0)
+                / ((2.0 * kh).sinh() + 2.0 * kh);
+            assert!((flap_height_to_stroke(kh) - lit).abs() < 1e-13, "kh {kh}");
+        }
+        // shallow: piston H/S -> kh, flap -> kh/2; deep: both -> 2
+        let kh = 1e-4;
+        assert!((piston_height_to_stroke(kh) / kh - 1.0).abs() < 1e-7);
+        assert!((flap_height_to_stroke(kh) / (0.5 * kh) - 1.0).abs() < 1e-7);
+        assert!((piston_height_to_stroke(1e3) - 2.0).abs() < 1e-14);
+        assert!((flap_height_to_stroke(1e3) - 2.0).abs() < 3e-3); // 2 (kh - 1) / kh
+        assert!((flap_height_to_stroke(1e6) - 2.0).abs() < 3e-6);
+        assert_eq!(piston_height_to_stroke(0.0), 0.0);
+        assert_eq!(flap_height_to_stroke(0.0), 0.0);
+        // a flap hinged far below the floor acts like a piston
+        let kh = 1.2;
+        assert!((flap_height_to_stroke_hinged(kh, -1e8) / piston_height_to_stroke(kh) - 1.0).abs() < 1e-7);
+        // hinge l above the floor: direct quadrature of Biesel's integral
+        let (kh, kl) = (1.3_f64, 0.4_f64);
+        let n = 20000;
+        let mut integral = 0.0;
+        for i in 0..n {
+            let kz = kl + (kh - kl) * (i as f64 + 0.5) / n as f64;
+            integral += (kz - kl) / (kh - kl) * kz.cosh() * (kh - kl) / n as f64;
+        }
+        let quad = 4.0 * kh.sinh() * integral / ((2.0 * kh).sinh() + 2.0 * kh);
+        assert!((flap_height_to_stroke_hinged(kh, kl) - quad).abs() < 1e-8);
+    }
+
+    fn check_rate(pm: &PaddleMotion, times: &[f64]) {
+        let dt = 1e-6;
+        for &t in times {
+            let fd = (pm.displacement(t + dt) - pm.displacement(t - dt)) / (2.0 * dt);
+            let r = pm.rate(t);
+            // O(dt |X''|) where X'' jumps (samples, ramp end), O(dt^2) elsewhere
+            assert!((fd - r).abs() < 1e-5 * (1.0 + r.abs()), "t {t}: rate {r} vs fd {fd}");
+        }
+    }
+
+    #[test]
+    fn regular_rate_is_derivative_across_ramp() {
+        for kind in [PaddleKind::Piston, PaddleKind::Flap] {
+            let pm = PaddleMotion::new(&paddle(kind, Some((0.15, 1.3)), None, 2.0), 0.4, 0.0, G).unwrap();
+            let times: Vec<f64> = (1..200).map(|i| i as f64 * 0.0213).collect();
+            check_rate(&pm, &times);
+            check_rate(&pm, &[1.999999, 2.0, 2.000001]);
+            assert_eq!(pm.displacement(0.0), 0.0);
+            assert_eq!(pm.displacement(-1.0), 0.0);
+            let a = pm.amplitude();
+            let t = 1.3 * 2.25;
+            assert!((pm.displacement(t) - a).abs() < 1e-12);
+            let vmax = (1..20000).map(|i| pm.rate(i as f64 * 1e-3).abs()).fold(0.0, f64::max);
+            let bound = pm.max_speed(0.4);
+            let scale = if kind == PaddleKind::Flap { 0.4 / a.cos() } else { 1.0 };
+            assert!(vmax * scale <= bound + 1e-12 && bound < 1.5 * vmax * scale, "{vmax} {bound}");
+        }
+    }
+
+    #[test]
+    fn flap_angle_amplitude_puts_half_stroke_at_still_surface() {
+        let mut p = paddle(PaddleKind::Flap, Some((0.1, 1.5)), None, 0.0);
+        p.hinge_z = Some(0.1);
+        let pm = PaddleMotion::new(&p, 0.5, 0.0, G).unwrap();
+        let s = pm.stroke().unwrap();
+        assert!((0.4 * pm.amplitude().tan() - 0.5 * s).abs() < 1e-14);
+        let k = pm.wave_number().unwrap();
+        assert!((0.1 / s - flap_height_to_stroke_hinged(0.5 * k, 0.1 * k)).abs() < 1e-14);
+        p.hinge_z = Some(0.5);
+        assert!(matches!(PaddleMotion::new(&p, 0.5, 0.0, G), Err(WavesError::Invalid { .. })));
+    }
+
+    #[test]
+    fn stroke_file_interpolates_c1_and_holds_ends() {
+        let mut text = String::from("t,x\n");
+        for i in 0..=60 {
+            let t = 0.5 + i as f64 * 0.05;
+            text += &format!("{t}, {}\n", 0.05 * (3.0 * t).sin());
+        }
+        let path = write_tmp("ok", &text);
+        let pm = PaddleMotion::new(&paddle(PaddleKind::Piston, None, Some(path.clone()), 1.0), 0.4, 0.0, G).unwrap();
+        // through the ramp, the samples, and the ends
+        let times: Vec<f64> = (0..400).map(|i| 0.3 + i as f64 * 0.0097).collect();
+        check_rate(&pm, &times);
+        check_rate(&pm, &[0.5, 0.55, 1.0, 3.5]);
+        // samples are hit exactly after the ramp; before the first time the ramp times the first value
+        assert!((pm.displacement(1.5) - 0.05 * 4.5_f64.sin()).abs() < 1e-15);
+        assert!((pm.displacement(1.525) - 0.05 * 4.575_f64.sin()).abs() < 1e-5);
+        assert_eq!(pm.displacement(0.2), 0.5 * (1.0 - (PI * 0.2).cos()) * 0.05 * 1.5_f64.sin());
+        assert_eq!(pm.displacement(10.0), 0.05 * 10.5_f64.sin());
+        assert_eq!(pm.rate(10.0), 0.0);
+        assert!(pm.amplitude() <= 0.05 * (1.0 + 1e-4) && pm.amplitude() > 0.0499);
+        let vmax = (0..40000).map(|i| pm.rate(i as f64 * 1e-4).abs()).fold(0.0, f64::max);
+        assert!(vmax <= pm.max_speed(1.0) + 1e-12);
+        // a flap reads angles; rate continuous across a sample
+        let path2 = write_tmp("flap", "# angles\n0.0,0\n1.0,0.1\n2.0,-0.05\n3.0,0.0\n");
+        let fm = PaddleMotion::new(&paddle(PaddleKind::Flap, None, Some(path2.clone()), 0.0), 0.4, 0.0, G).unwrap();
+        check_rate(&fm, &[0.5, 1.0, 1.0 + 1e-9, 2.0, 2.7, 3.0]);
+        assert!((fm.displacement(1.0) - 0.1).abs() < 1e-15);
+        let _ = std::fs::remove_file(path);
+        let _ = std::fs::remove_file(path2);
+    }
+
+    #[test]
+    fn stroke_file_errors_name_file_and_line() {
+        let p = |path: &str| paddle(PaddleKind::Piston, None, Some(path.to_string()), 0.0);
+        let missing = std::env::temp_dir().join("picin_waves_does_not_exist.csv");
+        let e = PaddleMotion::new(&p(&missing.to_string_lossy()), 0.4, 0.0, G).unwrap_err();
+        assert!(matches!(e, WavesError::StrokeRead { .. }));
+        assert!(e.to_string().contains("picin_waves_does_not_exist.csv"), "{e}");
+
+        let bad = write_tmp("bad", "t,x\n0,0\n0.1,abc\n");
+        let e = PaddleMotion::new(&p(&bad), 0.4, 0.0, G).unwrap_err();
+        assert!(matches!(e, WavesError::StrokeRow { line: 3, .. }), "{e:?}");
+        assert!(e.to_string().contains(&bad) && e.to_string().contains("line 3"), "{e}");
+
+        let cols = write_tmp("cols", "0,0\n0.1,0.2,0.3\n");
+        let e = PaddleMotion::new(&p(&cols), 0.4, 0.0, G).unwrap_err();
+        assert!(matches!(e, WavesError::StrokeRow { line: 2, .. }), "{e:?}");
+
+        let order = write_tmp("order", "t,x\n0,0\n0.2,0.1\n\n0.2,0.3\n");
+        let e = PaddleMotion::new(&p(&order), 0.4, 0.0, G).unwrap_err();
+        assert!(matches!(e, WavesError::TimesNotIncreasing { line: 5, .. }), "{e:?}");
+        assert!(e.to_string().contains("line 5"), "{e}");
+
+        let short = write_tmp("short", "t,x\n0,0\n");
+        let e = PaddleMotion::new(&p(&short), 0.4, 0.0, G).unwrap_err();
+        assert!(matches!(e, WavesError::TooFewRows { rows: 1, .. }), "{e:?}");
+
+        let nan = write_tmp("nan", "0,0\n1,NaN\n");
+        assert!(matches!(PaddleMotion::new(&p(&nan), 0.4, 0.0, G), Err(WavesError::StrokeRow { line: 2, .. })));
+
+        let angle = write_tmp("angle", "0,0\n1,2.0\n");
+        let mut f = p(&angle);
+        f.kind = PaddleKind::Flap;
+        assert!(matches!(PaddleMotion::new(&f, 0.4, 0.0, G), Err(WavesError::StrokeRow { line: 2, .. })));
+
+        for f in [bad, cols, order, short, nan, angle] {
+            let _ = std::fs::remove_file(f);
+        }
+    }
+
+    #[test]
+    fn paddle_needs_exactly_one_motion_and_valid_numbers() {
+        let none = paddle(PaddleKind::Piston, None, None, 0.0);
+        assert!(matches!(PaddleMotion::new(&none, 0.4, 0.0, G), Err(WavesError::NoMotion { .. })));
+        let both = paddle(PaddleKind::Piston, Some((0.1, 1.0)), Some("x.csv".into()), 0.0);
+        assert!(matches!(PaddleMotion::new(&both, 0.4, 0.0, G), Err(WavesError::BothMotions { .. })));
+        let e = PaddleMotion::new(&paddle(PaddleKind::Piston, Some((0.1, -1.0)), None, 0.0), 0.4, 0.0, G).unwrap_err();
+        assert!(e.to_string().starts_with("paddle.p.wave.period"), "{e}");
+        let e = PaddleMotion::new(&paddle(PaddleKind::Piston, Some((0.1, 1.0)), None, f64::NAN), 0.4, 0.0, G).unwrap_err();
+        assert!(e.to_string().starts_with("paddle.p.ramp"), "{e}");
+        assert!(PaddleMotion::new(&paddle(PaddleKind::Piston, Some((0.1, 1.0)), None, 0.0), 0.0, 0.0, G).is_err());
+    }
+
+    #[test]
+    fn piston_distance_and_velocity() {
+        let pm = PaddleMotion::new(&paddle(PaddleKind::Piston, Some((0.15, 1.3)), None, 0.0), 0.4, 0.0, G).unwrap();
+        let t = 0.3;
+        let (xd, r) = (pm.displacement(t), pm.rate(t));
+        assert!(xd > 0.0);
+        assert!((pm.signed_distance(&[0.5, 0.2], t) - (0.5 - 0.1 - xd)).abs() < 1e-15);
+        assert!((pm.signed_distance(&[0.5, 0.7, 0.2], t) - (0.5 - 0.1 - xd)).abs() < 1e-15);
+        assert!(pm.signed_distance(&[0.1, 0.2], t) < 0.0);
+        assert_eq!(pm.wall_velocity(&[0.3, 0.1], t), (r, 0.0));
+        assert_eq!(pm.wall_velocity(&[0.3, 0.0, 0.1], t), (r, 0.0));
+    }
+
+    #[test]
+    fn flap_distance_and_velocity() {
+        // angle 0.1 rad exactly at the sample time, hinge 0.1 m above a floor at z = -0.5
+        let path = write_tmp("flapgeo", "0,0\n1,0.1\n2,0.1\n");
+        let mut p = paddle(PaddleKind::Flap, None, Some(path.clone()), 0.0);
+        p.hinge_z = Some(-0.4);
+        let pm = PaddleMotion::new(&p, 0.4, -0.5, G).unwrap();
+        let th: f64 = 0.1;
+        assert!((pm.displacement(1.0) - th).abs() < 1e-15);
+        // a point on the rotated face is at distance 0; normal offset d gives d
+        let s = 0.3;
+        let on = [0.1 + s * th.sin(), -0.4 + s * th.cos()];
+        assert!(pm.signed_distance(&on, 1.0).abs() < 1e-15);
+        let d = 0.05;
+        let off = [on[0] + d * th.cos(), 0.0, on[1] - d * th.sin()];
+        assert!((pm.signed_distance(&off, 1.0) - d).abs() < 1e-15);
+        let behind = [on[0] - d * th.cos(), on[1] + d * th.sin()];
+        assert!((pm.signed_distance(&behind, 1.0) + d).abs() < 1e-15);
+        // below the hinge: the fixed plane x = x0
+        assert_eq!(pm.signed_distance(&[0.3, -0.45], 1.0), 0.3 - 0.1);
+        // rigid rotation about the hinge, tangent to the circle through the point
+        let t = 0.5;
+        let w = pm.rate(t);
+        assert!(w > 0.0);
+        let (ux, uz) = pm.wall_velocity(&[0.2, -0.1], t);
+        assert!((ux - w * 0.3).abs() < 1e-15 && (uz + w * 0.1).abs() < 1e-15);
+        assert!((ux * 0.1 + uz * 0.3).abs() < 1e-15);
+        assert_eq!(pm.wall_velocity(&[0.2, -0.45], t), (0.0, 0.0));
+        // the face point moves with the face: d(signed distance)/dt + u·n = 0 there
+        let dt = 1e-6;
+        let on_t = [0.1 + s * pm.displacement(t).sin(), -0.4 + s * pm.displacement(t).cos()];
+        let dd = (pm.signed_distance(&on_t, t + dt) - pm.signed_distance(&on_t, t - dt)) / (2.0 * dt);
+        let th_t = pm.displacement(t);
+        let (ux, uz) = pm.wall_velocity(&on_t, t);
+        assert!((dd + ux * th_t.cos() - uz * th_t.sin()).abs() < 1e-8);
+        let _ = std::fs::remove_file(path);
+    }
+
+    #[test]
+    fn absorber_profile() {
+        let a = Absorber { x_min: 9.0, x_max: 10.0, strength: Some(5.0) };
+        assert_eq!(absorber_rate(&a, 8.99, 0.4, G), 0.0);
+        assert_eq!(absorber_rate(&a, 10.01, 0.4, G), 0.0);
+        assert_eq!(absorber_rate(&a, 9.0, 0.4, G), 0.0);
+        assert_eq!(absorber_rate(&a, 10.0, 0.4, G), 5.0);
+        assert!((absorber_rate(&a, 9.5, 0.4, G) - 1.25).abs() < 1e-15);
+        let mut prev = 0.0;
+        for i in 0..=100 {
+            let r = absorber_rate(&a, 9.0 + i as f64 * 0.01, 0.4, G);
+            assert!(r >= prev);
+            prev = r;
+        }
+        let d = Absorber { strength: None, ..a.clone() };
+        let s = absorber_rate(&d, 10.0, 0.4, G);
+        assert!((s - ABSORBER_BETA * (G * 0.4).sqrt()).abs() < 1e-12);
+        assert_eq!(absorber_rate(&d, 8.0, 0.4, G), 0.0);
+        let empty = Absorber { x_min: 1.0, x_max: 1.0, strength: None };
+        assert_eq!(absorber_rate(&empty, 1.0, 0.4, G), 0.0);
+    }
+}
