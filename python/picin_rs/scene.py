@@ -19,6 +19,7 @@ import copy
 import difflib
 import json
 import math
+import os
 import re
 import sys
 from collections.abc import Mapping, Sequence
@@ -52,20 +53,47 @@ _SIM_DEFAULTS: dict[str, Any] = {
     "pressure_solver": "auto",
     "pressure_tolerance": 1e-8,
 }
-_SECTIONS = ("simulation", "domain", "fluid", "gauge", "probe", "output")
-# Sections of SCENE_FORMAT.md that a later version brings.
-_LATER = {"solid": "solids", "paddle": "paddles", "absorber": "absorbers", "body": "rigid bodies"}
+_SECTIONS = ("simulation", "domain", "fluid", "solid", "paddle", "absorber", "body",
+             "gauge", "probe", "output")
 
-# Key tree for --set: a dict is a table, a one-element list an array of tables, None a value.
+# Key tree for --set (and the allowed keys of each table): a dict is a table, a
+# one-element list an array of tables, None a value.
 _REGION_KEYS: dict[str, Any] = {"box": {"min": None, "max": None}, "polygon": None}
+_SOLID_KEYS: dict[str, Any] = {"name": None, "box": {"min": None, "max": None}, "polygon": None,
+                               "mesh": None}
+_PADDLE_KEYS: dict[str, Any] = {"name": None, "kind": None, "x": None, "hinge_z": None,
+                                "wave": {"height": None, "period": None}, "stroke": None,
+                                "ramp": None}
+_ABSORBER_KEYS: dict[str, Any] = {"x_min": None, "x_max": None, "strength": None}
+_FRICTION_KEYS: dict[str, Any] = dict.fromkeys(["against", "static", "dynamic", "threshold_velocity"])
+_BODY_KEYS: dict[str, Any] = {
+    "name": None, "box": {"size": None}, "circle": {"radius": None}, "sphere": {"radius": None},
+    "polygon": None, "mesh": None, "center": None, "density": None, "mass": None,
+    "velocity": None, "angular_velocity": None, "angle": None, "orientation": None,
+    "dofs": None, "friction": _FRICTION_KEYS, "force": None, "coupling": None,
+}
 _SCHEMA: dict[str, Any] = {
     "simulation": dict.fromkeys(_SIM_DEFAULTS),
     "domain": {"min": None, "max": None, "gravity": None},
     "fluid": {"density": None, "viscosity": None, "region": [_REGION_KEYS]},
+    "solid": [_SOLID_KEYS],
+    "paddle": [_PADDLE_KEYS],
+    "absorber": [_ABSORBER_KEYS],
+    "body": [_BODY_KEYS],
     "gauge": [{"name": None, "x": None, "position": None}],
     "probe": [{"name": None, "position": None}],
     "output": {"interval": None, "frames": None},
 }
+# Keys of which a table takes exactly one, by the table's schema path: a --set of one
+# replaces the others (``--set body.b.mass=500`` on a body given by density).
+_EXCLUSIVE: dict[str, tuple[tuple[str, ...], ...]] = {
+    "fluid.region": (("box", "polygon"),),
+    "solid": (("box", "polygon", "mesh"),),
+    "paddle": (("wave", "stroke"),),
+    "body": (("box", "circle", "sphere", "polygon", "mesh"), ("density", "mass")),
+}
+_BODY_SHAPES = ("box", "circle", "sphere", "polygon", "mesh")
+_DOFS = {2: ("x", "z", "rot"), 3: ("x", "y", "z", "rx", "ry", "rz")}
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
 Overrides = Union[Sequence[str], Mapping[str, Any], None]
@@ -163,12 +191,81 @@ def _vector(key: str, v: Any, n: int, what: str) -> list[float]:
 
 
 def _name(key: str, v: Any, used: dict[str, str]) -> str:
-    """A gauge/probe name: it becomes a CSV column prefix and a --set address."""
+    """A name: a CSV column prefix and a --set address, unique across the scene's named entries."""
     if not isinstance(v, str) or not _NAME.match(v):
         _fail(key, f"must be an identifier (letters, digits, _; not starting with a digit), {_got(v)}")
     if v in used:
         _fail(key, f"{_fmt(v)} is already the name of {used[v]}")
     return v
+
+
+def _one_of(key: str, table: Mapping[str, Any], options: Sequence[str]) -> str:
+    """The one key of ``options`` that ``table`` has; an error if it has none or several."""
+    present = [o for o in options if o in table]
+    if len(present) != 1:
+        want = ", ".join(options[:-1]) + " or " + options[-1]
+        got = ("neither" if len(options) == 2 else "none") if not present else \
+            "both" if len(options) == 2 else " and ".join(present)
+        _fail(key, f"needs exactly one of {want}, got {got}")
+    return present[0]
+
+
+def _file(key: str, v: Any, base: Path) -> str:
+    """A file path, relative to ``base`` (the scene file's folder), as an absolute path that exists."""
+    if not isinstance(v, str) or not v.strip():
+        _fail(key, f"expected a file path, {_got(v)}")
+    p = Path(v).expanduser()
+    p = Path(os.path.abspath(p if p.is_absolute() else base / p))
+    if not p.is_file():
+        _fail(key, f"file {_fmt(v)} not found (looked for {p})")
+    return str(p)
+
+
+def _polygon(key: str, poly: Any, d: int, dom: _Domain | None) -> list[list[float]]:
+    """A 2D polygon: at least 3 [x, z] vertices, counter-clockwise, inside ``dom`` if given."""
+    if d != 2:
+        _fail(key, "polygons are 2D only (dimension 3)")
+    if not isinstance(poly, list):
+        _fail(key, f"expected an array of [x, z] vertices, {_got(poly)}")
+    if len(poly) < 3:
+        _fail(key, f"needs at least 3 vertices, got {len(poly)}")
+    pts = [_vector(f"{key}[{i}]", p, 2, "[x, z]") for i, p in enumerate(poly)]
+    if dom is not None:
+        for i, p in enumerate(pts):
+            dom.check(f"{key}[{i}]", p)
+    area = _area(pts)
+    if area <= 0:
+        _fail(key, f"vertices must go counter-clockwise around a non-zero area, got signed area {area:g}")
+    return pts
+
+
+def _area(pts: Sequence[Sequence[float]]) -> float:
+    """Signed area of a polygon (shoelace), > 0 counter-clockwise."""
+    return 0.5 * sum(a[0] * b[1] - b[0] * a[1] for a, b in zip(pts, list(pts[1:]) + [pts[0]]))
+
+
+def _centroid(pts: Sequence[Sequence[float]]) -> list[float]:
+    """Area centroid of a polygon of non-zero area."""
+    a6 = 6.0 * _area(pts)
+    cx = cz = 0.0
+    for a, b in zip(pts, list(pts[1:]) + [pts[0]]):
+        w = a[0] * b[1] - b[0] * a[1]
+        cx, cz = cx + (a[0] + b[0]) * w, cz + (a[1] + b[1]) * w
+    return [cx / a6, cz / a6]
+
+
+def _box(key: str, raw: Any, d: int, dom: _Domain) -> dict[str, list[float]]:
+    """A world box ``{min, max}``, max > min, inside the domain."""
+    b = _table(key, raw)
+    _known(key, b, ["min", "max"])
+    what = f"(dimension {d})"
+    lo = _vector(key + ".min", _required(key, b, "min"), d, what)
+    hi = _vector(key + ".max", _required(key, b, "max"), d, what)
+    if any(h <= l for l, h in zip(lo, hi)):
+        _fail(key + ".max", f"must be > box.min on every axis, got {_fmt(hi)} (min {_fmt(lo)})")
+    dom.check(key + ".min", lo)
+    dom.check(key + ".max", hi)
+    return {"min": lo, "max": hi}
 
 
 class _Domain:
@@ -241,35 +338,10 @@ def _domain(raw: Any, sim: dict[str, Any]) -> dict[str, Any]:
 
 def _region(key: str, raw: Any, d: int, dom: _Domain) -> dict[str, Any]:
     r = _table(key, raw)
-    _known(key, r, ["box", "polygon"])
-    if ("box" in r) == ("polygon" in r):
-        _fail(key, f"needs exactly one of box or polygon, got {'both' if 'box' in r else 'neither'}")
-    if "box" in r:
-        b = _table(key + ".box", r["box"])
-        _known(key + ".box", b, ["min", "max"])
-        what = f"(dimension {d})"
-        lo = _vector(key + ".box.min", _required(key + ".box", b, "min"), d, what)
-        hi = _vector(key + ".box.max", _required(key + ".box", b, "max"), d, what)
-        if any(h <= l for l, h in zip(lo, hi)):
-            _fail(key + ".box.max", f"must be > box.min on every axis, got {_fmt(hi)} (min {_fmt(lo)})")
-        dom.check(key + ".box.min", lo)
-        dom.check(key + ".box.max", hi)
-        return {"box": {"min": lo, "max": hi}}
-    k = key + ".polygon"
-    poly = r["polygon"]
-    if d != 2:
-        _fail(k, "polygons are 2D only (dimension 3)")
-    if not isinstance(poly, list):
-        _fail(k, f"expected an array of [x, z] vertices, {_got(poly)}")
-    if len(poly) < 3:
-        _fail(k, f"needs at least 3 vertices, got {len(poly)}")
-    pts = [_vector(f"{k}[{i}]", p, 2, "[x, z]") for i, p in enumerate(poly)]
-    for i, p in enumerate(pts):
-        dom.check(f"{k}[{i}]", p)
-    area = 0.5 * sum(a[0] * b[1] - b[0] * a[1] for a, b in zip(pts, pts[1:] + pts[:1]))
-    if area <= 0:
-        _fail(k, f"vertices must go counter-clockwise around a non-zero area, got signed area {area:g}")
-    return {"polygon": pts}
+    _known(key, r, list(_REGION_KEYS))
+    if _one_of(key, r, ("box", "polygon")) == "box":
+        return {"box": _box(key + ".box", r["box"], d, dom)}
+    return {"polygon": _polygon(key + ".polygon", r["polygon"], d, dom)}
 
 
 def _fluid(raw: Any, d: int, dom: _Domain) -> dict[str, Any]:
@@ -334,6 +406,223 @@ def _probes(raw: Any, d: int, dom: _Domain, used: dict[str, str]) -> list[dict[s
     return out
 
 
+def _solids(raw: Any, d: int, dom: _Domain, base: Path, used: dict[str, str]) -> list[dict[str, Any]]:
+    out: list[dict[str, Any]] = []
+    for i, e in enumerate(_entries("solid", raw)):
+        t = _table(f"solid[{i}]", e)
+        _known(f"solid[{i}]", t, list(_SOLID_KEYS))
+        name = _name(f"solid[{i}].name", _required(f"solid[{i}]", t, "name"), used)
+        used[name] = f"solid[{i}]"
+        k = f"solid.{name}"
+        shape = _one_of(k, t, ("box", "polygon", "mesh"))
+        if shape == "box":
+            out.append({"name": name, "box": _box(k + ".box", t["box"], d, dom)})
+        elif shape == "polygon":
+            out.append({"name": name, "polygon": _polygon(k + ".polygon", t["polygon"], d, dom)})
+        else:
+            if d != 3:
+                _fail(k + ".mesh", "meshes are 3D only (dimension 2): use polygon")
+            out.append({"name": name, "mesh": _file(k + ".mesh", t["mesh"], base)})
+    return out
+
+
+def _region_x_min(r: Mapping[str, Any]) -> float:
+    return r["box"]["min"][0] if "box" in r else min(p[0] for p in r["polygon"])
+
+
+def _paddles(raw: Any, d: int, dom: _Domain, regions: list[dict[str, Any]], base: Path,
+             used: dict[str, str]) -> list[dict[str, Any]]:
+    entries = _entries("paddle", raw)
+    if len(entries) > 1:
+        _fail("paddle", f"at most one [[paddle]] is supported, got {len(entries)}")
+    out = []
+    for i, e in enumerate(entries):
+        t = _table(f"paddle[{i}]", e)
+        _known(f"paddle[{i}]", t, list(_PADDLE_KEYS))
+        name = _name(f"paddle[{i}].name", _required(f"paddle[{i}]", t, "name"), used)
+        used[name] = f"paddle[{i}]"
+        k = f"paddle.{name}"
+        kind = _choice(k + ".kind", _required(k, t, "kind"), ("piston", "flap"))
+        x = _number(k + ".x", _required(k, t, "x"))
+        dom.check(k + ".x", [x])
+        for j, r in enumerate(regions):
+            if x > _region_x_min(r) + dom.eps:
+                _fail(k + ".x", f"{_fmt(x)} is right of the start of fluid.region[{j}] "
+                                f"(x = {_fmt(_region_x_min(r))}): the water must be on the paddle's +x side")
+        p: dict[str, Any] = {"name": name, "kind": kind, "x": x}
+        if kind == "flap":
+            hinge = _number(k + ".hinge_z", t.get("hinge_z", dom.lo[-1]))
+            dom.check(k + ".hinge_z", [hinge], axes=(d - 1,))
+            p["hinge_z"] = hinge
+        elif "hinge_z" in t:
+            _fail(k + ".hinge_z", 'only a kind = "flap" paddle has a hinge')
+        if _one_of(k, t, ("wave", "stroke")) == "wave":
+            w = _table(k + ".wave", t["wave"])
+            _known(k + ".wave", w, list(_PADDLE_KEYS["wave"]))
+            p["wave"] = {"height": _number(k + ".wave.height", _required(k + ".wave", w, "height"), gt=0),
+                         "period": _number(k + ".wave.period", _required(k + ".wave", w, "period"), gt=0)}
+        else:
+            p["stroke"] = _file(k + ".stroke", t["stroke"], base)
+        p["ramp"] = _number(k + ".ramp", t.get("ramp", 0.0), ge=0)
+        out.append(p)
+    return out
+
+
+def _absorbers(raw: Any, dom: _Domain) -> list[dict[str, Any]]:
+    out = []
+    for i, e in enumerate(_entries("absorber", raw)):
+        k = f"absorber[{i}]"
+        t = _table(k, e)
+        _known(k, t, list(_ABSORBER_KEYS))
+        lo = _number(k + ".x_min", _required(k, t, "x_min"))
+        hi = _number(k + ".x_max", _required(k, t, "x_max"))
+        dom.check(k + ".x_min", [lo])
+        dom.check(k + ".x_max", [hi])
+        if hi <= lo:
+            _fail(k + ".x_max", f"must be > x_min, got {_fmt(hi)} (x_min {_fmt(lo)})")
+        a = {"x_min": lo, "x_max": hi}
+        if "strength" in t:
+            a["strength"] = _number(k + ".strength", t["strength"], gt=0)
+        out.append(a)
+    return out
+
+
+def _rotation(d: int, angle: float, q: Sequence[float]) -> list[list[float]]:
+    """Rotation matrix of a 2D angle (counter-clockwise in x-z) or a 3D unit quaternion [w, x, y, z]."""
+    if d == 2:
+        c, s = math.cos(angle), math.sin(angle)
+        return [[c, -s], [s, c]]
+    w, x, y, z = q
+    return [[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]]
+
+
+def _body_extent(b: Mapping[str, Any], d: int) -> tuple[list[float], list[float], float] | None:
+    """Bounding box (offsets from the centre, rotated) and bounding radius of a body; None for a mesh."""
+    rot = _rotation(d, b.get("angle", 0.0), b.get("orientation", [1.0, 0.0, 0.0, 0.0]))
+    if "box" in b:
+        h = [0.5 * s for s in b["box"]["size"]]
+        e = [sum(abs(rot[i][j]) * h[j] for j in range(d)) for i in range(d)]
+        return [-x for x in e], e, math.hypot(*h)
+    if "circle" in b or "sphere" in b:
+        r = b.get("circle", b.get("sphere"))["radius"]
+        return [-r] * d, [r] * d, r
+    if "polygon" in b:
+        c = _centroid(b["polygon"])
+        rel = [[p[0] - c[0], p[1] - c[1]] for p in b["polygon"]]
+        turned = [[rot[i][0] * v[0] + rot[i][1] * v[1] for i in range(2)] for v in rel]
+        return ([min(v[i] for v in turned) for i in range(2)], [max(v[i] for v in turned) for i in range(2)],
+                max(math.hypot(*v) for v in rel))
+    return None
+
+
+def _friction(key: str, raw: Any, solids: Sequence[str]) -> dict[str, Any]:
+    t = _table(key, raw)
+    _known(key, t, list(_FRICTION_KEYS))
+    against = _required(key, t, "against")
+    if not isinstance(against, str) or against not in solids:
+        have = ", ".join(solids) if solids else "none"
+        _fail(key + ".against", f"no [[solid]] named {_fmt(against)} (solids: {have})")
+    mu_s = _number(key + ".static", _required(key, t, "static"), ge=0)
+    mu_d = _number(key + ".dynamic", _required(key, t, "dynamic"), ge=0)
+    if mu_d > mu_s:
+        _fail(key + ".dynamic", f"must be <= static ({_fmt(mu_s)}), got {_fmt(mu_d)}")
+    v = _number(key + ".threshold_velocity", t.get("threshold_velocity", 1e-3), gt=0)
+    return {"against": against, "static": mu_s, "dynamic": mu_d, "threshold_velocity": v}
+
+
+def _body(i: int, t: dict[str, Any], d: int, dom: _Domain, solids: Sequence[str], base: Path,
+          used: dict[str, str]) -> dict[str, Any]:
+    _known(f"body[{i}]", t, list(_BODY_KEYS))
+    name = _name(f"body[{i}].name", _required(f"body[{i}]", t, "name"), used)
+    used[name] = f"body[{i}]"
+    k = f"body.{name}"
+    what = f"(dimension {d})"
+    b: dict[str, Any] = {"name": name}
+    shape = _one_of(k, t, _BODY_SHAPES)
+    if shape == "box":
+        bx = _table(k + ".box", t["box"])
+        _known(k + ".box", bx, ["size"])
+        size = _vector(k + ".box.size", _required(k + ".box", bx, "size"), d, what)
+        for j, s in enumerate(size):
+            _number(f"{k}.box.size[{j}]", s, gt=0)
+        b["box"] = {"size": size}
+    elif shape in ("circle", "sphere"):
+        if (shape == "circle") != (d == 2):
+            _fail(f"{k}.{shape}", f"{shape}s are {'2D' if d == 3 else '3D'} only (dimension {d}): "
+                                  f"use {'sphere' if d == 3 else 'circle'}")
+        ball = _table(f"{k}.{shape}", t[shape])
+        _known(f"{k}.{shape}", ball, ["radius"])
+        b[shape] = {"radius": _number(f"{k}.{shape}.radius", _required(f"{k}.{shape}", ball, "radius"), gt=0)}
+    elif shape == "polygon":
+        b["polygon"] = _polygon(k + ".polygon", t["polygon"], d, None)
+    else:
+        if d != 3:
+            _fail(k + ".mesh", "meshes are 3D only (dimension 2): use polygon")
+        b["mesh"] = _file(k + ".mesh", t["mesh"], base)
+    b["center"] = _vector(k + ".center", _required(k, t, "center"), d, what)
+    if _one_of(k, t, ("density", "mass")) == "density":
+        b["density"] = _number(k + ".density", t["density"], gt=0)
+    else:
+        b["mass"] = _number(k + ".mass", t["mass"], gt=0)
+    b["velocity"] = _vector(k + ".velocity", t.get("velocity", [0.0] * d), d, what)
+    w = t.get("angular_velocity", [0.0] * (1 if d == 2 else 3))
+    if d == 2 and isinstance(w, (int, float)) and not isinstance(w, bool):
+        w = [w]
+    b["angular_velocity"] = _vector(k + ".angular_velocity", w, 1 if d == 2 else 3,
+                                    "(2D: [w] rad/s)" if d == 2 else "[wx, wy, wz] (3D)")
+    if d == 2:
+        if "orientation" in t:
+            _fail(k + ".orientation", "not used in 2D: a 2D body takes angle")
+        b["angle"] = _number(k + ".angle", t.get("angle", 0.0))
+    else:
+        if "angle" in t:
+            _fail(k + ".angle", "not used in 3D: a 3D body takes orientation = [w, x, y, z]")
+        q = _vector(k + ".orientation", t.get("orientation", [1.0, 0.0, 0.0, 0.0]), 4, "[w, x, y, z]")
+        norm = math.sqrt(sum(x * x for x in q))
+        if norm == 0:
+            _fail(k + ".orientation", "must be a non-zero quaternion [w, x, y, z], got [0, 0, 0, 0]")
+        b["orientation"] = [x / norm for x in q]
+    dofs = t.get("dofs", list(_DOFS[d]))
+    if not isinstance(dofs, list):
+        _fail(k + ".dofs", f"expected an array of {', '.join(map(json.dumps, _DOFS[d]))}, {_got(dofs)}")
+    for j, f in enumerate(dofs):
+        _choice(f"{k}.dofs[{j}]", f, _DOFS[d])
+        if f in dofs[:j]:
+            _fail(f"{k}.dofs[{j}]", f"{_fmt(f)} is listed twice")
+    b["dofs"] = dofs
+    if "friction" in t:
+        b["friction"] = _friction(k + ".friction", t["friction"], solids)
+    b["force"] = _vector(k + ".force", t.get("force", [0.0] * d), d, what)
+    b["coupling"] = _choice(k + ".coupling", t.get("coupling", "density"), ("density", "explicit"))
+    ext = _body_extent(b, d)
+    if ext is not None:
+        lo = [c + e for c, e in zip(b["center"], ext[0])]
+        hi = [c + e for c, e in zip(b["center"], ext[1])]
+        if any(l < dl - dom.eps or h > dh + dom.eps for l, h, dl, dh in zip(lo, hi, dom.lo, dom.hi)):
+            span = " to ".join("[" + ", ".join(f"{x:.6g}" for x in v) + "]" for v in (lo, hi))
+            _fail(k + ".center", f"the body about {_fmt(b['center'])} spans {span}, "
+                                 f"outside the domain (min {_fmt(dom.lo)}, max {_fmt(dom.hi)})")
+    return b
+
+
+def _bodies(raw: Any, d: int, dom: _Domain, solids: Sequence[str], base: Path,
+            used: dict[str, str]) -> list[dict[str, Any]]:
+    out: list[dict[str, Any]] = []
+    for i, e in enumerate(_entries("body", raw)):
+        out.append(_body(i, _table(f"body[{i}]", e), d, dom, solids, base, used))
+    # Bounding circles/spheres must not meet: conservative, so close-packed boxes are refused too.
+    spheres = [(b["name"], b["center"], ext[2]) for b in out if (ext := _body_extent(b, d)) is not None]
+    for j, (nb, cb, rb) in enumerate(spheres):
+        for na, ca, ra in spheres[:j]:
+            gap = math.dist(ca, cb)
+            if gap < ra + rb - dom.eps:
+                _fail(f"body.{nb}", f"overlaps body {na!r}: centres {gap:g} m apart, less than the sum "
+                                    f"of their bounding radii {ra:g} + {rb:g} m")
+    return out
+
+
 def _output(raw: Any) -> dict[str, Any]:
     t = _table("output", raw)
     _known("output", t, ["interval", "frames"])
@@ -343,12 +632,11 @@ def _output(raw: Any) -> dict[str, Any]:
     return {"interval": _number("output.interval", t.get("interval", 0.02), gt=0), "frames": frames}
 
 
-def _resolve(raw: Mapping[str, Any]) -> dict[str, Any]:
-    """Check every key of a raw scene and return it with the defaults filled in."""
-    for k in raw:
-        if k in _LATER:
-            _fail(k, f"{_LATER[k]} are not available in this version of picin "
-                     f"(it supports {', '.join(_SECTIONS)})")
+def _resolve(raw: Mapping[str, Any], base: Path) -> dict[str, Any]:
+    """Check every key of a raw scene and return it with the defaults filled in.
+
+    ``base`` is the folder that relative file paths (meshes, paddle strokes) start from.
+    """
     _known("", raw, list(_SECTIONS))
     if "simulation" not in raw:
         _fail("simulation.dimension", "missing required key")
@@ -357,11 +645,18 @@ def _resolve(raw: Mapping[str, Any]) -> dict[str, Any]:
         _fail("domain.min", "missing required key")
     domain = _domain(raw["domain"], sim)
     d, dom = sim["dimension"], _Domain(domain["min"], domain["max"])
+    # One namespace for every named entry: names are column prefixes and --set addresses.
     used: dict[str, str] = {}
+    fluid = _fluid(raw.get("fluid", {}), d, dom)
+    solids = _solids(raw.get("solid", []), d, dom, base, used)
     return {
         "simulation": sim,
         "domain": domain,
-        "fluid": _fluid(raw.get("fluid", {}), d, dom),
+        "fluid": fluid,
+        "solid": solids,
+        "paddle": _paddles(raw.get("paddle", []), d, dom, fluid["region"], base, used),
+        "absorber": _absorbers(raw.get("absorber", []), dom),
+        "body": _bodies(raw.get("body", []), d, dom, [s["name"] for s in solids], base, used),
         "gauge": _gauges(raw.get("gauge", []), d, dom, used),
         "probe": _probes(raw.get("probe", []), d, dom, used),
         "output": _output(raw.get("output", {})),
@@ -398,14 +693,19 @@ def _set(raw: dict[str, Any], path: str, value: Any) -> None:
     node: Any = raw
     schema: Any = _SCHEMA
     done: list[str] = []
+    table: list[str] = []  # schema path of `node`, without entry selectors
     i = 0
     while True:
         tok = tokens[i]
         if isinstance(tok, int) or tok not in schema:
-            if isinstance(tok, str) and not done and tok in _LATER:
-                _fail(where, f"{_LATER[tok]} are not available in this version of picin")
             _fail(where, f"no key {tok!r} in {'.'.join(done) or 'the scene'}")
+        for group in _EXCLUSIVE.get(".".join(table), ()):
+            if tok in group:
+                for other in group:
+                    if other != tok and isinstance(node, dict):
+                        node.pop(other, None)
         done.append(tok)
+        table.append(tok)
         sub = schema[tok]
         last = i == len(tokens) - 1
         if sub is None:
@@ -427,6 +727,8 @@ def _set(raw: dict[str, Any], path: str, value: Any) -> None:
         sel = tokens[i + 1]
         if not isinstance(entries, list):
             _fail(where, f"{'.'.join(done)} is not an array of tables in the scene")
+        if isinstance(sel, str) and "name" not in sub[0]:
+            _fail(where, f"{tok} entries have no name; address them by index, e.g. {tok}[0]")
         if isinstance(sel, int):
             if sel >= len(entries):
                 _fail(where, f"{'.'.join(done)} has {len(entries)} entries, no [{sel}]")
@@ -477,7 +779,8 @@ def _toml_value(v: Any) -> str:
 
 def _toml_table(lines: list[str], header: str | None, table: Mapping[str, Any], path: str) -> None:
     arrays = {k: v for k, v in table.items() if isinstance(v, list) and v and isinstance(v[0], dict)}
-    values = {k: v for k, v in table.items() if k not in arrays and v != []}
+    # An empty array of tables is left out; an empty value array (``dofs = []``) is kept.
+    values = {k: v for k, v in table.items() if k not in arrays and not (header is None and v == [])}
     if header is not None:
         lines += ["", header]
     lines += [f"{k} = {_toml_value(v)}" for k, v in values.items()]
@@ -496,8 +799,9 @@ class Scene:
     Parameters
     ----------
     data : dict
-        The resolved scene: sections ``simulation``, ``domain``, ``fluid``, ``gauge``,
-        ``probe``, ``output``, in SI units (m, s, kg). Treat it as read-only.
+        The resolved scene: sections ``simulation``, ``domain``, ``fluid``, ``solid``,
+        ``paddle``, ``absorber``, ``body``, ``gauge``, ``probe``, ``output``, in SI units
+        (m, s, kg); file paths (meshes, paddle strokes) are absolute. Treat it as read-only.
     source : Path or None
         The file it was loaded from, if any.
 
@@ -518,6 +822,9 @@ class Scene:
                   source: str | Path | None = None) -> Scene:
         """Validate a scene given as nested dicts (the TOML structure); ``d`` is not modified.
 
+        Relative file paths in the scene are taken from the folder of ``source``, or
+        from the working directory when there is no ``source``.
+
         Raises
         ------
         SceneError
@@ -525,7 +832,8 @@ class Scene:
         """
         raw = copy.deepcopy(dict(d))
         _apply_overrides(raw, overrides)
-        return cls(_resolve(raw), None if source is None else Path(source))
+        src = None if source is None else Path(source)
+        return cls(_resolve(raw, Path.cwd() if src is None else src.parent), src)
 
     @classmethod
     def from_toml(cls, text: str, overrides: Overrides = None, *,
@@ -572,7 +880,10 @@ def load_scene(path: str | Path, overrides: Overrides = None) -> Scene:
     overrides : list of str, dict or None
         ``["simulation.dx=0.02", "gauge.g1.x=2.5"]`` (values parsed as TOML; a bare
         word is a string), or ``{"simulation.dx": 0.02}`` (values taken as they are).
-        Array entries are addressed by name (``gauge.g1.x``) or index (``fluid.region[0].box.max``).
+        Array entries are addressed by name (``gauge.g1.x``, ``body.caisson.friction.static``)
+        or index (``fluid.region[0].box.max``, ``absorber[0].x_min``). Setting one of a set
+        of alternatives (``density``/``mass``, a body's or solid's shape, ``wave``/``stroke``)
+        removes the others from that entry.
 
     Returns
     -------
@@ -582,7 +893,7 @@ def load_scene(path: str | Path, overrides: Overrides = None) -> Scene:
     ------
     SceneError
         The file is missing or not TOML (file and line named), or a key is bad (its
-        dotted path named).
+        dotted path named), or a mesh or stroke file it names does not exist.
     """
     p = Path(path)
     try:

@@ -306,7 +306,7 @@ pub struct Body {
     /// Initial velocity.
     #[serde(default)]
     pub velocity: Option<Vec<f64>>,
-    /// Initial angular velocity: 2D a number (rad/s, counter-clockwise in x-z), 3D `[wx, wy, wz]`.
+    /// Initial angular velocity, rad/s: 2D `[w]` (counter-clockwise in x-z), 3D `[wx, wy, wz]`.
     #[serde(default)]
     pub angular_velocity: Option<Vec<f64>>,
     /// 2D initial rotation, rad.
@@ -428,6 +428,156 @@ fn positive(key: &str, v: f64) -> Result<(), SceneError> {
     Ok(())
 }
 
+fn non_negative(key: &str, v: f64) -> Result<(), SceneError> {
+    if !(v.is_finite() && v >= 0.0) {
+        return Err(invalid(key, format!("must be finite and >= 0, got {v}")));
+    }
+    Ok(())
+}
+
+/// Names are CSV column prefixes and `--set` addresses: identifiers, unique in the scene.
+fn check_name<'a>(key: &str, name: &'a str, used: &mut Vec<&'a str>) -> Result<(), SceneError> {
+    let mut chars = name.chars();
+    let ok = chars.next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_');
+    if !ok {
+        return Err(invalid(key, format!("{name:?} is not an identifier (letters, digits, _; not starting with a digit)")));
+    }
+    if used.contains(&name) {
+        return Err(invalid(key, format!("{name:?} is already the name of another entry")));
+    }
+    used.push(name);
+    Ok(())
+}
+
+/// The tank, for the "inside the domain" checks (with a relative tolerance of 1e-9).
+struct Bounds<'a> {
+    lo: &'a [f64],
+    hi: &'a [f64],
+    eps: f64,
+}
+
+impl Bounds<'_> {
+    fn contains(&self, axis: usize, x: f64) -> bool {
+        self.lo[axis] - self.eps <= x && x <= self.hi[axis] + self.eps
+    }
+
+    fn check(&self, key: &str, p: &[f64]) -> Result<(), SceneError> {
+        if p.iter().enumerate().any(|(a, &x)| !self.contains(a, x)) {
+            return Err(invalid(key, format!("{p:?} lies outside the domain")));
+        }
+        Ok(())
+    }
+
+    fn check_axis(&self, key: &str, axis: usize, x: f64) -> Result<(), SceneError> {
+        if !self.contains(axis, x) {
+            return Err(invalid(key, format!("{x} lies outside the domain along axis {axis}")));
+        }
+        Ok(())
+    }
+}
+
+fn check_box(key: &str, b: &BoxShape, d: usize, dom: &Bounds) -> Result<(), SceneError> {
+    finite_vec(&format!("{key}.min"), &b.min, d)?;
+    finite_vec(&format!("{key}.max"), &b.max, d)?;
+    if (0..d).any(|a| b.max[a] <= b.min[a]) {
+        return Err(invalid(format!("{key}.max"), "must be above box.min on every axis"));
+    }
+    dom.check(&format!("{key}.min"), &b.min)?;
+    dom.check(&format!("{key}.max"), &b.max)
+}
+
+/// Signed (shoelace) area, > 0 counter-clockwise.
+fn polygon_area(p: &[Vec<f64>]) -> f64 {
+    0.5 * (0..p.len()).map(|i| {
+        let (a, b) = (&p[i], &p[(i + 1) % p.len()]);
+        a[0] * b[1] - b[0] * a[1]
+    }).sum::<f64>()
+}
+
+/// Area centroid of a polygon of non-zero area.
+fn polygon_centroid(p: &[Vec<f64>]) -> [f64; 2] {
+    let a6 = 6.0 * polygon_area(p);
+    let (mut cx, mut cz) = (0.0, 0.0);
+    for i in 0..p.len() {
+        let (a, b) = (&p[i], &p[(i + 1) % p.len()]);
+        let w = a[0] * b[1] - b[0] * a[1];
+        cx += (a[0] + b[0]) * w;
+        cz += (a[1] + b[1]) * w;
+    }
+    [cx / a6, cz / a6]
+}
+
+fn check_polygon(key: &str, p: &[Vec<f64>], d: usize, dom: Option<&Bounds>) -> Result<(), SceneError> {
+    if d != 2 {
+        return Err(invalid(key, "polygons are 2D only"));
+    }
+    if p.len() < 3 {
+        return Err(invalid(key, "needs at least 3 vertices"));
+    }
+    for (k, v) in p.iter().enumerate() {
+        finite_vec(&format!("{key}[{k}]"), v, 2)?;
+        if let Some(dom) = dom {
+            dom.check(&format!("{key}[{k}]"), v)?;
+        }
+    }
+    if polygon_area(p) <= 0.0 {
+        return Err(invalid(key, "vertices must go counter-clockwise around a non-zero area"));
+    }
+    Ok(())
+}
+
+fn check_path(key: &str, path: &str) -> Result<(), SceneError> {
+    if path.trim().is_empty() {
+        return Err(invalid(key, "must be a file path, got an empty string"));
+    }
+    Ok(())
+}
+
+/// Rotation matrix (row major, D x D) of a 2D angle or a 3D unit quaternion `[w, x, y, z]`.
+fn rotation(d: usize, angle: f64, q: &[f64]) -> Vec<Vec<f64>> {
+    if d == 2 {
+        let (s, c) = angle.sin_cos();
+        return vec![vec![c, -s], vec![s, c]];
+    }
+    let (w, x, y, z) = (q[0], q[1], q[2], q[3]);
+    vec![
+        vec![1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+        vec![2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
+        vec![2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+    ]
+}
+
+/// A body's bounding box as offsets from its centre (rotated) and its bounding radius; None for a mesh.
+fn body_extent(b: &Body, d: usize) -> Option<(Vec<f64>, Vec<f64>, f64)> {
+    let q = b.orientation.clone().unwrap_or_else(|| vec![1.0, 0.0, 0.0, 0.0]);
+    let rot = rotation(d, b.angle, &q);
+    if let Some(bx) = &b.box_ {
+        let h: Vec<f64> = bx.size.iter().map(|s| 0.5 * s).collect();
+        let e: Vec<f64> = (0..d).map(|i| (0..d).map(|j| rot[i][j].abs() * h[j]).sum()).collect();
+        let r = h.iter().map(|x| x * x).sum::<f64>().sqrt();
+        return Some((e.iter().map(|x| -x).collect(), e, r));
+    }
+    if let Some(ball) = b.circle.as_ref().or(b.sphere.as_ref()) {
+        return Some((vec![-ball.radius; d], vec![ball.radius; d], ball.radius));
+    }
+    if let Some(p) = &b.polygon {
+        let c = polygon_centroid(p);
+        let (mut lo, mut hi, mut r) = (vec![f64::INFINITY; 2], vec![f64::NEG_INFINITY; 2], 0.0f64);
+        for v in p {
+            let rel = [v[0] - c[0], v[1] - c[1]];
+            r = r.max(rel[0].hypot(rel[1]));
+            for i in 0..2 {
+                let t = rot[i][0] * rel[0] + rot[i][1] * rel[1];
+                lo[i] = lo[i].min(t);
+                hi[i] = hi[i].max(t);
+            }
+        }
+        return Some((lo, hi, r));
+    }
+    None
+}
+
 impl Scene {
     /// Parse and check a scene given as JSON.
     pub fn from_json(text: &str) -> Result<Scene, SceneError> {
@@ -501,29 +651,26 @@ impl Scene {
         if !(self.fluid.viscosity.is_finite() && self.fluid.viscosity >= 0.0) {
             return Err(invalid("fluid.viscosity", format!("must be finite and >= 0, got {}", self.fluid.viscosity)));
         }
+        let span = (0..d).map(|a| self.domain.max[a] - self.domain.min[a]).fold(0.0, f64::max);
+        let dom = Bounds { lo: &self.domain.min, hi: &self.domain.max, eps: 1e-9 * span };
         for (i, r) in self.fluid.region.iter().enumerate() {
             let key = format!("fluid.region[{i}]");
             match (&r.box_, &r.polygon) {
-                (Some(b), None) => {
-                    finite_vec(&format!("{key}.box.min"), &b.min, d)?;
-                    finite_vec(&format!("{key}.box.max"), &b.max, d)?;
-                    if (0..d).any(|a| b.max[a] <= b.min[a]) {
-                        return Err(invalid(format!("{key}.box.max"), "must be above box.min on every axis"));
-                    }
-                }
-                (None, Some(p)) => {
-                    if d != 2 {
-                        return Err(invalid(format!("{key}.polygon"), "polygons are 2D only"));
-                    }
-                    if p.len() < 3 {
-                        return Err(invalid(format!("{key}.polygon"), "needs at least 3 vertices"));
-                    }
-                    for (k, v) in p.iter().enumerate() {
-                        finite_vec(&format!("{key}.polygon[{k}]"), v, 2)?;
-                    }
-                }
+                (Some(b), None) => check_box(&format!("{key}.box"), b, d, &dom)?,
+                (None, Some(p)) => check_polygon(&format!("{key}.polygon"), p, d, Some(&dom))?,
                 _ => return Err(invalid(key, "needs exactly one of `box` or `polygon`")),
             }
+        }
+        let mut used: Vec<&str> = Vec::new();
+        self.validate_solids(d, &dom, &mut used)?;
+        self.validate_paddles(d, &dom, &mut used)?;
+        self.validate_absorbers(&dom)?;
+        self.validate_bodies(d, &dom, &mut used)?;
+        for (i, g) in self.gauge.iter().enumerate() {
+            check_name(&format!("gauge[{i}].name"), &g.name, &mut used)?;
+        }
+        for (i, p) in self.probe.iter().enumerate() {
+            check_name(&format!("probe[{i}].name"), &p.name, &mut used)?;
         }
         for g in &self.gauge {
             let key = format!("gauge.{}", g.name);
@@ -538,6 +685,194 @@ impl Scene {
             finite_vec(&format!("probe.{}.position", p.name), &p.position, d)?;
         }
         positive("output.interval", self.output.interval)?;
+        Ok(())
+    }
+
+    fn validate_solids<'a>(&'a self, d: usize, dom: &Bounds, used: &mut Vec<&'a str>) -> Result<(), SceneError> {
+        for (i, s) in self.solid.iter().enumerate() {
+            check_name(&format!("solid[{i}].name"), &s.name, used)?;
+            let key = format!("solid.{}", s.name);
+            match (&s.box_, &s.polygon, &s.mesh) {
+                (Some(b), None, None) => check_box(&format!("{key}.box"), b, d, dom)?,
+                (None, Some(p), None) => check_polygon(&format!("{key}.polygon"), p, d, Some(dom))?,
+                (None, None, Some(m)) => {
+                    if d != 3 {
+                        return Err(invalid(format!("{key}.mesh"), "meshes are 3D only"));
+                    }
+                    check_path(&format!("{key}.mesh"), m)?;
+                }
+                _ => return Err(invalid(key, "needs exactly one of `box`, `polygon` or `mesh`")),
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_paddles<'a>(&'a self, d: usize, dom: &Bounds, used: &mut Vec<&'a str>) -> Result<(), SceneError> {
+        if self.paddle.len() > 1 {
+            return Err(invalid("paddle", format!("at most one paddle is supported, got {}", self.paddle.len())));
+        }
+        for (i, p) in self.paddle.iter().enumerate() {
+            check_name(&format!("paddle[{i}].name"), &p.name, used)?;
+            let key = format!("paddle.{}", p.name);
+            finite_vec(&format!("{key}.x"), &[p.x], 1)?;
+            dom.check_axis(&format!("{key}.x"), 0, p.x)?;
+            for (j, r) in self.fluid.region.iter().enumerate() {
+                let x0 = match (&r.box_, &r.polygon) {
+                    (Some(b), _) => b.min[0],
+                    (_, Some(poly)) => poly.iter().map(|v| v[0]).fold(f64::INFINITY, f64::min),
+                    _ => continue,
+                };
+                if p.x > x0 + dom.eps {
+                    return Err(invalid(
+                        format!("{key}.x"),
+                        format!("{} is right of the start of fluid.region[{j}] (x = {x0}): the water must be on the paddle's +x side", p.x),
+                    ));
+                }
+            }
+            match (p.kind, p.hinge_z) {
+                (PaddleKind::Flap, Some(h)) => {
+                    finite_vec(&format!("{key}.hinge_z"), &[h], 1)?;
+                    dom.check_axis(&format!("{key}.hinge_z"), d - 1, h)?;
+                }
+                (PaddleKind::Piston, Some(_)) => {
+                    return Err(invalid(format!("{key}.hinge_z"), "only a flap paddle has a hinge"));
+                }
+                (_, None) => {}
+            }
+            match (&p.wave, &p.stroke) {
+                (Some(w), None) => {
+                    positive(&format!("{key}.wave.height"), w.height)?;
+                    positive(&format!("{key}.wave.period"), w.period)?;
+                }
+                (None, Some(path)) => check_path(&format!("{key}.stroke"), path)?,
+                _ => return Err(invalid(key, "needs exactly one of `wave` or `stroke`")),
+            }
+            non_negative(&format!("{key}.ramp"), p.ramp)?;
+        }
+        Ok(())
+    }
+
+    fn validate_absorbers(&self, dom: &Bounds) -> Result<(), SceneError> {
+        for (i, a) in self.absorber.iter().enumerate() {
+            let key = format!("absorber[{i}]");
+            finite_vec(&format!("{key}.x_min"), &[a.x_min], 1)?;
+            finite_vec(&format!("{key}.x_max"), &[a.x_max], 1)?;
+            dom.check_axis(&format!("{key}.x_min"), 0, a.x_min)?;
+            dom.check_axis(&format!("{key}.x_max"), 0, a.x_max)?;
+            if a.x_max <= a.x_min {
+                return Err(invalid(format!("{key}.x_max"), format!("must be above x_min ({}), got {}", a.x_min, a.x_max)));
+            }
+            if let Some(s) = a.strength {
+                positive(&format!("{key}.strength"), s)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_bodies<'a>(&'a self, d: usize, dom: &Bounds, used: &mut Vec<&'a str>) -> Result<(), SceneError> {
+        let mut spheres: Vec<(&str, &[f64], f64)> = Vec::new();
+        for (i, b) in self.body.iter().enumerate() {
+            check_name(&format!("body[{i}].name"), &b.name, used)?;
+            let key = format!("body.{}", b.name);
+            let k = |sub: &str| format!("{key}.{sub}");
+            let shapes = [b.box_.is_some(), b.circle.is_some(), b.sphere.is_some(), b.polygon.is_some(), b.mesh.is_some()];
+            if shapes.iter().filter(|&&x| x).count() != 1 {
+                return Err(invalid(key, "needs exactly one of `box`, `circle`, `sphere`, `polygon` or `mesh`"));
+            }
+            if let Some(bx) = &b.box_ {
+                finite_vec(&k("box.size"), &bx.size, d)?;
+                for (j, &s) in bx.size.iter().enumerate() {
+                    positive(&k(&format!("box.size[{j}]")), s)?;
+                }
+            }
+            if let Some(c) = &b.circle {
+                if d != 2 {
+                    return Err(invalid(k("circle"), "circles are 2D only: use sphere"));
+                }
+                positive(&k("circle.radius"), c.radius)?;
+            }
+            if let Some(s) = &b.sphere {
+                if d != 3 {
+                    return Err(invalid(k("sphere"), "spheres are 3D only: use circle"));
+                }
+                positive(&k("sphere.radius"), s.radius)?;
+            }
+            if let Some(p) = &b.polygon {
+                check_polygon(&k("polygon"), p, d, None)?;
+            }
+            if let Some(m) = &b.mesh {
+                if d != 3 {
+                    return Err(invalid(k("mesh"), "meshes are 3D only"));
+                }
+                check_path(&k("mesh"), m)?;
+            }
+            finite_vec(&k("center"), &b.center, d)?;
+            match (b.density, b.mass) {
+                (Some(rho), None) => positive(&k("density"), rho)?,
+                (None, Some(m)) => positive(&k("mass"), m)?,
+                _ => return Err(invalid(key, "needs exactly one of `density` or `mass`")),
+            }
+            if let Some(v) = &b.velocity {
+                finite_vec(&k("velocity"), v, d)?;
+            }
+            if let Some(w) = &b.angular_velocity {
+                finite_vec(&k("angular_velocity"), w, if d == 2 { 1 } else { 3 })?;
+            }
+            if !b.angle.is_finite() {
+                return Err(invalid(k("angle"), format!("{} is not finite", b.angle)));
+            }
+            if d == 3 && b.angle != 0.0 {
+                return Err(invalid(k("angle"), "not used in 3D: a 3D body takes orientation"));
+            }
+            if let Some(q) = &b.orientation {
+                if d != 3 {
+                    return Err(invalid(k("orientation"), "not used in 2D: a 2D body takes angle"));
+                }
+                finite_vec(&k("orientation"), q, 4)?;
+                let norm = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+                if (norm - 1.0).abs() > 1e-6 {
+                    return Err(invalid(k("orientation"), format!("must be a unit quaternion [w, x, y, z], got length {norm}")));
+                }
+            }
+            if let Some(dofs) = &b.dofs {
+                let allowed: &[&str] = if d == 2 { &["x", "z", "rot"] } else { &["x", "y", "z", "rx", "ry", "rz"] };
+                for (j, f) in dofs.iter().enumerate() {
+                    if !allowed.contains(&f.as_str()) {
+                        return Err(invalid(k(&format!("dofs[{j}]")), format!("must be one of {allowed:?}, got {f:?}")));
+                    }
+                    if dofs[..j].contains(f) {
+                        return Err(invalid(k(&format!("dofs[{j}]")), format!("{f:?} is listed twice")));
+                    }
+                }
+            }
+            if let Some(f) = &b.friction {
+                if !self.solid.iter().any(|s| s.name == f.against) {
+                    return Err(invalid(k("friction.against"), format!("no solid named {:?}", f.against)));
+                }
+                non_negative(&k("friction.static"), f.static_)?;
+                non_negative(&k("friction.dynamic"), f.dynamic)?;
+                if f.dynamic > f.static_ {
+                    return Err(invalid(k("friction.dynamic"), format!("must be <= static ({}), got {}", f.static_, f.dynamic)));
+                }
+                positive(&k("friction.threshold_velocity"), f.threshold_velocity)?;
+            }
+            if let Some(force) = &b.force {
+                finite_vec(&k("force"), force, d)?;
+            }
+            if let Some((lo, hi, r)) = body_extent(b, d) {
+                let outside = (0..d).any(|a| !dom.contains(a, b.center[a] + lo[a]) || !dom.contains(a, b.center[a] + hi[a]));
+                if outside {
+                    return Err(invalid(k("center"), "the body reaches outside the domain"));
+                }
+                for &(other, c, ro) in &spheres {
+                    let gap = (0..d).map(|a| (c[a] - b.center[a]).powi(2)).sum::<f64>().sqrt();
+                    if gap < ro + r - dom.eps {
+                        return Err(invalid(key, format!("overlaps body {other:?} (bounding radii {ro} + {r} m, centres {gap} m apart)")));
+                    }
+                }
+                spheres.push((&b.name, &b.center, r));
+            }
+        }
         Ok(())
     }
 }
@@ -572,5 +907,120 @@ mod tests {
         assert!(e.starts_with("domain.max"), "{e}");
         let bad = minimal().replace("\"t_end\": 1.0", "\"t_end\": 1.0, \"particles_per_cell\": 5");
         assert!(Scene::from_json(&bad).is_err());
+    }
+
+    /// A 2D scene with every new section, as the Python loader writes it (defaults filled in).
+    fn full_2d() -> String {
+        r#"{"simulation": {"dimension": 2, "dx": 0.05, "t_end": 1.0},
+            "domain": {"min": [0, 0], "max": [10, 1]},
+            "fluid": {"region": [{"box": {"min": [0.2, 0], "max": [10, 0.45]}}]},
+            "solid": [{"name": "foundation", "box": {"min": [6, 0], "max": [7, 0.2]}},
+                      {"name": "beach", "polygon": [[8, 0], [10, 0], [10, 0.5]]}],
+            "paddle": [{"name": "paddle", "kind": "flap", "x": 0.1, "hinge_z": 0.0,
+                        "wave": {"height": 0.15, "period": 1.3}, "ramp": 2.6}],
+            "absorber": [{"x_min": 9.0, "x_max": 10.0}],
+            "body": [{"name": "caisson", "box": {"size": [0.4, 0.5]}, "center": [6.5, 0.45],
+                      "density": 1440.0, "velocity": [0, 0], "angular_velocity": [0], "angle": 0.0,
+                      "dofs": ["x"], "force": [0, 0], "coupling": "density",
+                      "friction": {"against": "foundation", "static": 0.6, "dynamic": 0.5,
+                                   "threshold_velocity": 0.001}},
+                     {"name": "log", "circle": {"radius": 0.1}, "center": [3, 0.6], "mass": 20.0}],
+            "gauge": [{"name": "g1", "x": 2.0}],
+            "probe": [{"name": "p1", "position": [6.3, 0.3]}]}"#
+            .to_string()
+    }
+
+    fn full_3d() -> String {
+        r#"{"simulation": {"dimension": 3, "dx": 0.1, "t_end": 1.0},
+            "domain": {"min": [0, 0, 0], "max": [4, 1, 1]},
+            "fluid": {"region": [{"box": {"min": [0.2, 0, 0], "max": [4, 1, 0.5]}}]},
+            "solid": [{"name": "reef", "mesh": "/data/reef.stl"}],
+            "paddle": [{"name": "pad", "kind": "piston", "x": 0.1, "stroke": "/data/stroke.csv"}],
+            "body": [{"name": "ball", "sphere": {"radius": 0.1}, "center": [2, 0.5, 0.6], "density": 500.0,
+                      "orientation": [0.7071067811865476, 0, 0, 0.7071067811865476],
+                      "angular_velocity": [0, 0, 1], "dofs": ["x", "z", "ry"]},
+                     {"name": "crate", "box": {"size": [0.2, 0.2, 0.2]}, "center": [3, 0.5, 0.6], "mass": 4.0}]}"#
+            .to_string()
+    }
+
+    fn error_of(json: &str) -> String {
+        Scene::from_json(json).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn new_sections_parse_with_their_defaults() {
+        let s = Scene::from_json(&full_2d()).unwrap();
+        assert_eq!(s.solid.len(), 2);
+        assert_eq!(s.paddle[0].kind, PaddleKind::Flap);
+        assert_eq!(s.absorber[0].strength, None);
+        assert_eq!(s.body[1].coupling, Coupling::Density);
+        assert_eq!(s.body[0].friction.as_ref().unwrap().static_, 0.6);
+        let s = Scene::from_json(&full_3d()).unwrap();
+        assert_eq!(s.paddle[0].ramp, 0.0);
+        assert_eq!(s.body[0].angle, 0.0);
+    }
+
+    #[test]
+    fn bad_new_sections_name_their_key() {
+        let cases: &[(&str, &str, &str)] = &[
+            ("\"density\": 1440.0", "\"density\": -1.0", "body.caisson.density"),
+            ("\"density\": 1440.0", "\"density\": 1440.0, \"mass\": 3.0", "body.caisson: needs exactly one of `density` or `mass`"),
+            ("\"threshold_velocity\": 0.001", "\"threshold_velocity\": 0.0", "body.caisson.friction.threshold_velocity"),
+            ("\"dynamic\": 0.5", "\"dynamic\": 0.7", "body.caisson.friction.dynamic: must be <="),
+            ("\"against\": \"foundation\"", "\"against\": \"rock\"", "body.caisson.friction.against: no solid named \"rock\""),
+            ("\"dofs\": [\"x\"]", "\"dofs\": [\"x\", \"y\"]", "body.caisson.dofs[1]"),
+            ("\"dofs\": [\"x\"]", "\"dofs\": [\"x\", \"x\"]", "body.caisson.dofs[1]: \"x\" is listed twice"),
+            ("\"angular_velocity\": [0]", "\"angular_velocity\": [0, 0, 0]", "body.caisson.angular_velocity"),
+            ("\"center\": [3, 0.6]", "\"center\": [6.6, 0.6]", "body.log: overlaps body \"caisson\""),
+            ("\"center\": [3, 0.6]", "\"center\": [3, 0.95]", "body.log.center: the body reaches outside"),
+            ("\"circle\": {\"radius\": 0.1}", "\"sphere\": {\"radius\": 0.1}", "body.log.sphere: spheres are 3D only"),
+            ("\"name\": \"log\"", "\"name\": \"g1\"", "gauge[0].name: \"g1\" is already"),
+            ("\"name\": \"log\"", "\"name\": \"foundation\"", "body[1].name: \"foundation\" is already"),
+            ("\"height\": 0.15", "\"height\": 0.0", "paddle.paddle.wave.height"),
+            ("\"ramp\": 2.6", "\"ramp\": -1.0", "paddle.paddle.ramp"),
+            ("\"ramp\": 2.6", "\"ramp\": 2.6, \"stroke\": \"/a.csv\"", "paddle.paddle: needs exactly one of `wave` or `stroke`"),
+            ("\"x\": 0.1,", "\"x\": 0.3,", "paddle.paddle.x: 0.3 is right of the start of fluid.region[0]"),
+            ("\"hinge_z\": 0.0", "\"hinge_z\": 1.5", "paddle.paddle.hinge_z"),
+            ("\"kind\": \"flap\"", "\"kind\": \"piston\"", "paddle.paddle.hinge_z: only a flap"),
+            ("\"x_max\": 10.0", "\"x_max\": 8.0", "absorber[0].x_max: must be above x_min"),
+            ("\"x_max\": 10.0", "\"x_max\": 11.0", "absorber[0].x_max: 11 lies outside"),
+            ("\"x_max\": 10.0}", "\"x_max\": 10.0, \"strength\": 0.0}", "absorber[0].strength"),
+            ("[[8, 0], [10, 0], [10, 0.5]]", "[[8, 0], [10, 0.5], [10, 0]]", "solid.beach.polygon: vertices must go counter-clockwise"),
+            ("\"max\": [7, 0.2]", "\"max\": [7, 1.2]", "solid.foundation.box.max"),
+            ("\"name\": \"beach\", \"polygon\"", "\"name\": \"beach\", \"mesh\": \"b.stl\", \"polygon\"", "solid.beach: needs exactly one of"),
+        ];
+        for (old, new, start) in cases {
+            assert!(full_2d().contains(old), "{old}");
+            let e = error_of(&full_2d().replacen(old, new, 1));
+            assert!(e.starts_with(start), "{start} -> {e}");
+        }
+        let cases3: &[(&str, &str, &str)] = &[
+            ("\"/data/reef.stl\"", "\"\"", "solid.reef.mesh: must be a file path"),
+            ("\"/data/stroke.csv\"", "\" \"", "paddle.pad.stroke"),
+            ("0.7071067811865476, 0, 0, 0.7071067811865476", "1, 0, 0, 1", "body.ball.orientation: must be a unit quaternion"),
+            ("\"mass\": 4.0", "\"mass\": 4.0, \"angle\": 0.5", "body.crate.angle: not used in 3D"),
+            ("\"dofs\": [\"x\", \"z\", \"ry\"]", "\"dofs\": [\"rot\"]", "body.ball.dofs[0]"),
+            ("\"center\": [3, 0.5, 0.6]", "\"center\": [2.2, 0.5, 0.6]", "body.crate: overlaps body \"ball\""),
+        ];
+        for (old, new, start) in cases3 {
+            assert!(full_3d().contains(old), "{old}");
+            let e = error_of(&full_3d().replacen(old, new, 1));
+            assert!(e.starts_with(start), "{start} -> {e}");
+        }
+    }
+
+    #[test]
+    fn rotated_box_bounds_use_the_rotated_extent() {
+        // A 0.9 x 0.1 slab with its centre 0.3 m up fits lying flat, not turned up by 90 degrees.
+        let flat = full_2d().replacen("\"size\": [0.4, 0.5]", "\"size\": [0.9, 0.1]", 1).replacen("[6.5, 0.45]", "[6.5, 0.3]", 1);
+        Scene::from_json(&flat).unwrap();
+        let e = error_of(&flat.replacen("\"angle\": 0.0", "\"angle\": 1.5707963", 1));
+        assert!(e.starts_with("body.caisson.center"), "{e}");
+    }
+
+    #[test]
+    fn two_paddles_are_refused() {
+        let two = full_2d().replacen("\"paddle\": [{", "\"paddle\": [{\"name\": \"p2\", \"kind\": \"piston\", \"x\": 0.05, \"stroke\": \"/s.csv\"}, {", 1);
+        assert!(error_of(&two).starts_with("paddle: at most one"));
     }
 }
