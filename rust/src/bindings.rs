@@ -21,6 +21,7 @@ fn map_error(py: Python<'_>, e: SimError) -> PyErr {
         SimError::Scene(e) => error(py, "SceneError", e.to_string()),
         SimError::Unstable { .. } => error(py, "UnstableError", e.to_string()),
         SimError::Threads(_) => error(py, "PicinError", e.to_string()),
+        SimError::Structure(_) => error(py, "SceneError", e.to_string()),
     }
 }
 

@@ -7,7 +7,10 @@
 //! only translate.
 #![warn(missing_docs)]
 
+pub mod bodies;
+pub mod coupling;
 pub mod extrapolate;
+pub mod geometry;
 pub mod grid;
 pub mod levelset;
 pub mod multigrid;
@@ -17,6 +20,7 @@ pub mod probes;
 pub mod rng;
 pub mod scene;
 pub mod sim;
+pub mod solids;
 pub mod transfer;
 pub mod viscosity;
 pub mod waves;

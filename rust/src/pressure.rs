@@ -190,7 +190,9 @@ fn pin_enclosed_components(sys: &mut PressureSystem, has_dirichlet: &[bool]) {
 
 /// Right-hand side: minus the open-fraction-weighted divergence of `vel`
 /// (times `dx`) over each liquid cell.
-pub fn divergence_rhs<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, open: &FaceField<D>, vel: &FaceField<D>) -> Vec<f64> {
+/// `wall_flux` adds the flux of moving walls through the closed part of
+/// each face, `(1 - open) u_wall`.
+pub fn divergence_rhs<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, open: &FaceField<D>, vel: &FaceField<D>, wall_flux: Option<&FaceField<D>>) -> Vec<f64> {
     sys.cell_of_row
         .par_iter()
         .map(|&cell| {
@@ -202,6 +204,9 @@ pub fn divergence_rhs<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, open
                 cu[a] += 1;
                 let hi = grid.face_index(a, cu);
                 div += open.comp[a][hi] * vel.comp[a][hi] - open.comp[a][lo] * vel.comp[a][lo];
+                if let Some(w) = wall_flux {
+                    div += w.comp[a][hi] - w.comp[a][lo];
+                }
             }
             -div
         })
@@ -212,7 +217,10 @@ pub fn divergence_rhs<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, open
 /// ghost values at the free surface; marks the updated faces with 1 in
 /// `updated` (others 0). Each face is owned by one liquid cell (the lower one
 /// if both are liquid), so the updates are computed in parallel without races.
-pub fn apply_gradient<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, q: &[f64], liquid: &[bool], phi: &[f64], open: &FaceField<D>, vel: &mut FaceField<D>, updated: &mut FaceField<D>) {
+/// `inv_density` scales the update by `rho_f / rho` on faces of another
+/// density (bodies solved with their own density).
+#[allow(clippy::too_many_arguments)]
+pub fn apply_gradient<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, q: &[f64], liquid: &[bool], phi: &[f64], open: &FaceField<D>, inv_density: Option<&FaceField<D>>, vel: &mut FaceField<D>, updated: &mut FaceField<D>) {
     let ghost = |air: usize, liquid_cell: usize, q_liquid: f64| -> f64 {
         let theta = ghost_fraction(phi[liquid_cell], phi[air]);
         q_liquid * (theta - 1.0) / theta
@@ -245,7 +253,7 @@ pub fn apply_gradient<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, q: &
         for (k, &(face, jump)) in change.iter().enumerate().take(2 * D) {
             if face != usize::MAX {
                 let a = k / 2;
-                vel.comp[a][face] -= jump;
+                vel.comp[a][face] -= inv_density.map_or(jump, |r| jump * r.comp[a][face]);
                 updated.comp[a][face] = 1.0;
             }
         }
@@ -544,14 +552,14 @@ pub(crate) mod tests {
         }
         vel.enforce_walls(&grid);
         let sys = assemble(&grid, &liquid, &phi, &open);
-        let b = divergence_rhs(&grid, &sys, &open, &vel);
+        let b = divergence_rhs(&grid, &sys, &open, &vel, None);
         for kind in [PressureSolverKind::Cholesky, PressureSolverKind::Pcg, PressureSolverKind::Multigrid] {
             let mut solver = PressureSolver::new(kind, 1e-10);
             let q = solver.solve(&grid, &sys, &b).unwrap();
             let mut v = vel.clone();
             let mut updated = FaceField::zeros(&grid);
-            apply_gradient(&grid, &sys, &q, &liquid, &phi, &open, &mut v, &mut updated);
-            let div = divergence_rhs(&grid, &sys, &open, &v);
+            apply_gradient(&grid, &sys, &q, &liquid, &phi, &open, None, &mut v, &mut updated);
+            let div = divergence_rhs(&grid, &sys, &open, &v, None);
             let worst = div.iter().fold(0.0f64, |m, d| m.max(d.abs()));
             let scale = b.iter().fold(0.0f64, |m, d| m.max(d.abs()));
             assert!(worst < 1e-8 * scale, "{kind:?}: divergence {worst:e} (rhs {scale:e})");

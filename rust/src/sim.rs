@@ -1,6 +1,7 @@
 //! The time step (`shared/DESIGN.md`, steps 1 to 9), assembled from the scene:
 //! work the scene does not need (viscosity, probes) is never done.
 
+use crate::coupling::{CouplingError, Structure};
 use crate::extrapolate::extrapolate;
 use crate::grid::{deterministic_sum, FaceField, Grid, Vector};
 use crate::levelset::{cell_liquid_fraction, level_set};
@@ -29,6 +30,9 @@ pub enum SimError {
         /// What went wrong and what to change.
         reason: String,
     },
+    /// A solid, paddle or body could not be built (bad geometry, stroke file).
+    #[error(transparent)]
+    Structure(#[from] CouplingError),
     /// The thread pool could not be built.
     #[error("could not start {0} threads")]
     Threads(usize),
@@ -80,6 +84,8 @@ pub struct Simulation<const D: usize> {
     max_particle_speed: f64,
     phases: Phases,
     pool: rayon::ThreadPool,
+    /// Solids, paddles, absorbers and bodies; `None` for a plain tank.
+    structure: Option<Structure<D>>,
 }
 
 fn region_contains<const D: usize>(region: &Region, x: &Vector<D>) -> bool {
@@ -117,7 +123,9 @@ impl<const D: usize> Simulation<D> {
         let ppc = scene.particles_per_cell();
         let per_axis = (ppc as f64).powf(1.0 / D as f64).round() as usize;
         let regions = &scene.fluid.region;
-        let particles = pool.install(|| Particles::seed(&grid, per_axis, s.seed, s.transfer == Transfer::Apic, |x| regions.iter().any(|r| region_contains(r, x))));
+        let structure = pool.install(|| Structure::new(scene, &grid))?;
+        let occupied = |x: &Vector<D>| structure.as_ref().is_some_and(|st| st.occupied_at(x));
+        let particles = pool.install(|| Particles::seed(&grid, per_axis, s.seed, s.transfer == Transfer::Apic, |x| regions.iter().any(|r| region_contains(r, x)) && !occupied(x)));
         if particles.is_empty() {
             return Err(SceneError::Invalid { key: "fluid.region".into(), problem: "the regions contain no particle at this dx".into() }.into());
         }
@@ -148,6 +156,7 @@ impl<const D: usize> Simulation<D> {
             max_particle_speed: 0.0,
             phases: Phases::default(),
             pool,
+            structure,
             scene: scene.clone(),
             grid,
         };
@@ -168,6 +177,9 @@ impl<const D: usize> Simulation<D> {
     /// projection of gravity over a nominal step that moves nothing.
     fn initial_state(&mut self) -> Result<(), SimError> {
         let dt = self.stable_dt();
+        if let Some(st) = &mut self.structure {
+            st.begin_step(&self.grid, 0.0, 0.0, &mut self.particles);
+        }
         self.transfer_to_grid(dt, false);
         self.project(dt)?;
         self.extrapolate_velocity();
@@ -256,7 +268,8 @@ impl<const D: usize> Simulation<D> {
     /// bounds the step in still water and covers acceleration within a step.
     fn stable_dt(&self) -> f64 {
         let dx = self.grid.dx;
-        let speed = self.max_particle_speed + (self.gravity.norm() * dx).sqrt();
+        let walls = self.structure.as_ref().map_or(0.0, |st| st.max_speed(&self.grid));
+        let speed = self.max_particle_speed.max(walls) + (self.gravity.norm() * dx).sqrt();
         let dt = self.scene.simulation.cfl * dx / speed.max(1e-12);
         dt.min(self.scene.output.interval)
     }
@@ -305,13 +318,25 @@ impl<const D: usize> Simulation<D> {
         let t0 = if timed { self.phases.add("sort", t0) } else { t0 };
         particles_to_grid(&self.grid, &self.particles, &self.cell_start, &mut self.velocity, &mut self.weight);
         self.velocity.enforce_walls(&self.grid);
+        if let Some(st) = &self.structure {
+            st.write_body_velocities(&self.grid, &mut self.velocity);
+        }
         if self.scene.simulation.transfer == Transfer::Flip {
             self.velocity_before_forces.comp.clone_from(&self.velocity.comp);
         }
         let t1 = if timed { self.phases.add("p2g", t0) } else { t0 };
-        volume_fraction(&self.grid, &self.particles, &self.cell_start, self.particles_per_cell, &mut self.fraction);
+        volume_fraction(&self.grid, &self.particles, &self.cell_start, self.particles_per_cell, self.structure.is_none(), &mut self.fraction);
+        if let Some(st) = &self.structure {
+            st.normalise_fraction(&self.grid, &mut self.fraction);
+        }
         level_set(&self.fraction, self.grid.dx, &mut self.phi);
-        self.liquid.par_iter_mut().zip(self.phi.par_iter()).for_each(|(l, &p)| *l = p < 0.0);
+        match &self.structure {
+            None => self.liquid.par_iter_mut().zip(self.phi.par_iter()).for_each(|(l, &p)| *l = p < 0.0),
+            Some(st) => {
+                let grid = &self.grid;
+                self.liquid.par_iter_mut().zip(self.phi.par_iter()).enumerate().for_each(|(i, (l, &p))| *l = p < 0.0 && st.has_open_face(grid, i));
+            }
+        }
         let t2 = if timed { self.phases.add("levelset", t1) } else { t1 };
         for a in 0..D {
             let g = self.gravity[a] * dt;
@@ -327,10 +352,14 @@ impl<const D: usize> Simulation<D> {
 
     /// Pressure projection (step 6); also fills the pressure field in Pa.
     fn project(&mut self, dt: f64) -> Result<(), SimError> {
-        self.system = assemble(&self.grid, &self.liquid, &self.phi, &self.open);
-        self.rhs = divergence_rhs(&self.grid, &self.system, &self.open, &self.velocity);
-        let q = self.solver.solve(&self.grid, &self.system, &self.rhs).map_err(|e: PressureError| self.unstable(format!("{e}; try a smaller simulation.cfl or simulation.pressure_solver = \"cholesky\"")))?;
-        apply_gradient(&self.grid, &self.system, &q, &self.liquid, &self.phi, &self.open, &mut self.velocity, &mut self.updated);
+        let (open, coef, wall_flux, inv_density) = match &self.structure {
+            None => (&self.open, &self.open, None, None),
+            Some(st) => (&st.open, &st.coef, Some(&st.wall_flux), st.inv_density.as_ref()),
+        };
+        self.system = assemble(&self.grid, &self.liquid, &self.phi, coef);
+        self.rhs = divergence_rhs(&self.grid, &self.system, open, &self.velocity, wall_flux);
+        let q = self.solver.solve(&self.grid, &self.system, &self.rhs).map_err(|e: PressureError| SimError::Unstable { time: self.time, step: self.steps, reason: format!("{e}; try a smaller simulation.cfl or simulation.pressure_solver = \"cholesky\"") })?;
+        apply_gradient(&self.grid, &self.system, &q, &self.liquid, &self.phi, open, inv_density, &mut self.velocity, &mut self.updated);
         let to_pascal = self.scene.fluid.density * self.grid.dx / dt;
         self.pressure.par_iter_mut().zip(self.system.row_of_cell.par_iter()).for_each(|(p, &row)| {
             *p = if row == crate::pressure::NOT_UNKNOWN { 0.0 } else { q[row as usize] * to_pascal };
@@ -358,7 +387,11 @@ impl<const D: usize> Simulation<D> {
     fn step_here(&mut self, dt: f64) -> Result<(), SimError> {
         let t0 = Instant::now();
         advect(&self.grid, &mut self.particles, &self.velocity, &self.velocity_at_particles, dt);
-        self.phases.add("advect", t0);
+        let t0 = self.phases.add("advect", t0);
+        if let Some(st) = &mut self.structure {
+            st.begin_step(&self.grid, dt, self.time + dt, &mut self.particles);
+            self.phases.add("structures", t0);
+        }
         self.transfer_to_grid(dt, true);
         if self.scene.fluid.viscosity > 0.0 {
             let t = Instant::now();
@@ -367,11 +400,19 @@ impl<const D: usize> Simulation<D> {
         }
         let t = Instant::now();
         self.project(dt)?;
-        let t = self.phases.add("pressure", t);
+        let mut t = self.phases.add("pressure", t);
+        if let Some(st) = &mut self.structure {
+            st.after_projection(&self.grid, &mut self.velocity, &self.pressure, dt);
+            t = self.phases.add("bodies", t);
+        }
         self.extrapolate_velocity();
         let t = self.phases.add("extrapolate", t);
         grid_to_particles(&self.grid, &mut self.particles, &self.velocity, &self.velocity_before_forces, self.scene.simulation.transfer, self.scene.simulation.flip_ratio, &mut self.velocity_at_particles);
-        self.phases.add("g2p", t);
+        let t = self.phases.add("g2p", t);
+        if let Some(st) = &self.structure {
+            st.damp(&mut self.particles, dt);
+            self.phases.add("structures", t);
+        }
         self.time += dt;
         self.steps += 1;
         self.last_dt = dt;
@@ -411,11 +452,12 @@ impl<const D: usize> Simulation<D> {
                 at_surface = true;
             }
         }
-        match (self.liquid[i], at_surface) {
+        let fraction = match (self.liquid[i], at_surface) {
             (true, false) => 1.0,
             (false, false) => 0.0,
             _ => cell_liquid_fraction(self.phi[i], self.grid.dx),
-        }
+        };
+        self.structure.as_ref().map_or(fraction, |st| fraction * st.open_volume(i))
     }
 
     /// Diagnostics in output order: fluid volume, kinetic energy, surge
@@ -430,6 +472,9 @@ impl<const D: usize> Simulation<D> {
         let kinetic = 0.5 * particle_mass * deterministic_sum(vel.len(), |p| vel[p].norm_squared());
         let x_max = self.particles.pos.par_iter().map(|x| x[0]).reduce(|| f64::NEG_INFINITY, f64::max);
         let mut out = vec![("fluid.volume".to_string(), volume), ("fluid.kinetic_energy".to_string(), kinetic), ("fluid.x_max".to_string(), x_max)];
+        if let Some(st) = &self.structure {
+            st.diagnostics(&mut out);
+        }
         let t1 = self.phases.add("diagnostics", t0);
         if self.scene.gauge.is_empty() && self.scene.probe.is_empty() {
             return out;

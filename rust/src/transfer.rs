@@ -138,7 +138,9 @@ pub fn particles_to_grid<const D: usize>(grid: &Grid<D>, parts: &Particles<D>, s
 /// Particle volume fraction at cell centres: sum of tent weights times the
 /// particle volume over the cell volume, normalised by the part of the kernel
 /// that lies inside the tank (so a full cell against a wall reads 1).
-pub fn volume_fraction<const D: usize>(grid: &Grid<D>, parts: &Particles<D>, start: &[u32], particles_per_cell: usize, fraction: &mut [f64]) {
+/// With `normalise_at_walls = false` the raw sum is left for the caller to
+/// normalise (solids change the kernel's open part).
+pub fn volume_fraction<const D: usize>(grid: &Grid<D>, parts: &Particles<D>, start: &[u32], particles_per_cell: usize, normalise_at_walls: bool, fraction: &mut [f64]) {
     let inv_dx = 1.0 / grid.dx;
     let per_particle = 1.0 / particles_per_cell as f64;
     let dims = grid.n;
@@ -161,7 +163,7 @@ pub fn volume_fraction<const D: usize>(grid: &Grid<D>, parts: &Particles<D>, sta
             // A tent centred half a cell from a wall has 1/8 of its mass beyond it.
             let mut inside = 1.0;
             for b in 0..D {
-                if c[b] == 0 || c[b] == dims[b] - 1 {
+                if normalise_at_walls && (c[b] == 0 || c[b] == dims[b] - 1) {
                     inside *= 0.875;
                 }
             }
@@ -351,7 +353,7 @@ mod tests {
         let mut start = Vec::new();
         parts.sort_by_cell(&grid, &mut start, &mut crate::particles::SortScratch::default());
         let mut frac = vec![0.0; grid.num_cells()];
-        volume_fraction(&grid, &parts, &start, 4, &mut frac);
+        volume_fraction(&grid, &parts, &start, 4, true, &mut frac);
         // Jitter makes single cells noisy (about 10%); the mean, walls and
         // corners included, must be one.
         let mean = frac.iter().sum::<f64>() / frac.len() as f64;

@@ -1,0 +1,447 @@
+//! Rigid bodies, two-way coupled by the Distributed Lagrange Multiplier
+//! method (Patankar 2001; `shared/DESIGN.md`, step 7).
+//!
+//! The body's cells are solved as fluid. With `coupling = "density"` they
+//! carry the body's own density in the pressure solve (the variable-density
+//! form of Patankar's formulation), so the projected momentum in them is the
+//! body's and any density ratio is stable. With `coupling = "explicit"` they
+//! are solved with the fluid's density and the impulse is scaled by
+//! `rho_f / rho_s` afterwards, as in the paper; that loses bodies much lighter
+//! than water. Either way the projected field is fitted with one rigid motion
+//! (least squares over the body's faces, so a rigid field is kept exactly)
+//! and the fluid force is the impulse that fit implies.
+//!
+//! Rotations are unit quaternions in both dimensions: a 2D body turns about
+//! the third axis, so 2D and 3D share every formula.
+
+use crate::geometry::{body_shape, GeometryError, Shape};
+use crate::grid::{FaceField, Grid, Vector};
+use crate::scene::{Body, Coupling};
+use crate::solids::CutCells;
+use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, UnitQuaternion, Vector3};
+
+/// Coulomb friction against a named solid (Rogers et al. 2010).
+#[derive(Clone, Debug)]
+pub struct FrictionLaw {
+    /// Index of the solid in the scene's `[[solid]]` list.
+    pub solid: usize,
+    /// Static coefficient.
+    pub static_coefficient: f64,
+    /// Dynamic coefficient.
+    pub dynamic_coefficient: f64,
+    /// Below this sliding speed the body may stick, m/s.
+    pub threshold_velocity: f64,
+}
+
+/// One rigid body and its state.
+#[derive(Clone, Debug)]
+pub struct RigidBody<const D: usize> {
+    /// Column-name prefix.
+    pub name: String,
+    /// Shape in the centroid frame.
+    pub shape: Shape<D>,
+    /// Volume (area in 2D), m^3.
+    pub volume: f64,
+    /// Mass, kg (per m in 2D).
+    pub mass: f64,
+    /// Density, kg/m^3.
+    pub density: f64,
+    /// Inertia about the centroid in the body frame (2D: entry (2, 2)).
+    pub inertia: Matrix3<f64>,
+    /// Centroid.
+    pub position: Vector<D>,
+    /// Orientation (2D: about the third axis).
+    pub orientation: UnitQuaternion<f64>,
+    /// Velocity of the centroid.
+    pub velocity: Vector<D>,
+    /// Angular velocity (2D: third entry only).
+    pub spin: Vector3<f64>,
+    /// Free translations per axis.
+    pub free_translation: [bool; D],
+    /// Free rotations about each axis (2D: the third only).
+    pub free_rotation: [bool; 3],
+    /// Friction, when the scene gives it.
+    pub friction: Option<FrictionLaw>,
+    /// Constant external force, N (per m in 2D).
+    pub external_force: Vector<D>,
+    /// Coupling scheme.
+    pub coupling: Coupling,
+    /// Held by static friction: solved as a fixed solid this step.
+    pub stuck: bool,
+    /// Fluid force over the last step, N (per m in 2D).
+    pub fluid_force: Vector<D>,
+    /// Fluid torque over the last step.
+    pub fluid_torque: Vector3<f64>,
+    /// Friction force along x over the last step.
+    pub friction_force: f64,
+    /// Surface sample points in the body frame, for contacts.
+    pub surface: Vec<Vector<D>>,
+    /// Largest distance of the surface from the centroid.
+    pub radius: f64,
+}
+
+/// Why a body could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum BodyError {
+    /// Bad shape.
+    #[error("body.{name}: {source}")]
+    Shape {
+        /// Body name.
+        name: String,
+        /// Cause.
+        source: GeometryError,
+    },
+    /// A key has a value the body cannot use.
+    #[error("body.{name}.{key}: {problem}")]
+    Invalid {
+        /// Body name.
+        name: String,
+        /// Key below the body.
+        key: String,
+        /// What is wrong.
+        problem: String,
+    },
+}
+
+/// Pad a `D`-vector to three components.
+#[inline]
+pub fn to3<const D: usize>(v: &Vector<D>) -> Vector3<f64> {
+    Vector3::from_fn(|i, _| if i < D { v[i] } else { 0.0 })
+}
+
+/// The first `D` components of a three-vector.
+#[inline]
+pub fn from3<const D: usize>(v: &Vector3<f64>) -> Vector<D> {
+    Vector::<D>::from_fn(|i, _| v[i])
+}
+
+impl<const D: usize> RigidBody<D> {
+    /// Build from the scene; `solids` are the names of the scene's solids,
+    /// `dx` sets the spacing of the contact sample points.
+    pub fn new(body: &Body, solids: &[String], dx: f64) -> Result<Self, BodyError> {
+        let name = body.name.clone();
+        let invalid = |key: &str, problem: String| BodyError::Invalid { name: name.clone(), key: key.into(), problem };
+        let shape = body_shape::<D>(body).map_err(|source| BodyError::Shape { name: name.clone(), source })?;
+        let props = shape.mass_properties();
+        let volume = props.volume;
+        let (mass, density) = match (body.density, body.mass) {
+            (Some(rho), None) => (rho * volume, rho),
+            (None, Some(m)) => (m, m / volume),
+            _ => return Err(invalid("density", "give exactly one of density or mass".into())),
+        };
+        if !(mass.is_finite() && mass > 0.0) {
+            return Err(invalid("density", format!("gives a mass of {mass}")));
+        }
+        let vec_or_zero = |v: &Option<Vec<f64>>| Vector::<D>::from_fn(|a, _| v.as_ref().map_or(0.0, |v| v[a]));
+        let orientation = if D == 2 {
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), body.angle)
+        } else {
+            match &body.orientation {
+                Some(q) => UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3])),
+                None => UnitQuaternion::identity(),
+            }
+        };
+        let spin = match &body.angular_velocity {
+            Some(w) if D == 2 => Vector3::new(0.0, 0.0, w[0]),
+            Some(w) => Vector3::new(w[0], w[1], w[2]),
+            None => Vector3::zeros(),
+        };
+        let (mut free_translation, mut free_rotation) = ([true; D], if D == 2 { [false, false, true] } else { [true; 3] });
+        if let Some(dofs) = &body.dofs {
+            free_translation = [false; D];
+            free_rotation = [false; 3];
+            for d in dofs {
+                match (D, d.as_str()) {
+                    (_, "x") => free_translation[0] = true,
+                    (2, "z") => free_translation[1] = true,
+                    (2, "rot") => free_rotation[2] = true,
+                    (3, "y") => free_translation[1] = true,
+                    (3, "z") => free_translation[2] = true,
+                    (3, "rx") => free_rotation[0] = true,
+                    (3, "ry") => free_rotation[1] = true,
+                    (3, "rz") => free_rotation[2] = true,
+                    _ => return Err(invalid("dofs", format!("unknown degree of freedom {d:?}"))),
+                }
+            }
+        }
+        let friction = match &body.friction {
+            Some(f) => Some(FrictionLaw {
+                solid: solids.iter().position(|s| *s == f.against).ok_or_else(|| invalid("friction.against", format!("no solid named {:?}", f.against)))?,
+                static_coefficient: f.static_,
+                dynamic_coefficient: f.dynamic,
+                threshold_velocity: f.threshold_velocity,
+            }),
+            None => None,
+        };
+        let surface = shape.surface_points(0.5 * dx);
+        let radius = surface.iter().map(|p| p.norm()).fold(0.0, f64::max);
+        let mut rb = RigidBody {
+            name: name.clone(),
+            shape,
+            volume,
+            mass,
+            density,
+            inertia: props.inertia * density,
+            position: Vector::<D>::from_fn(|a, _| body.center[a]),
+            orientation,
+            velocity: vec_or_zero(&body.velocity),
+            spin,
+            free_translation,
+            free_rotation,
+            friction,
+            external_force: vec_or_zero(&body.force),
+            coupling: body.coupling,
+            stuck: false,
+            fluid_force: Vector::<D>::zeros(),
+            fluid_torque: Vector3::zeros(),
+            friction_force: 0.0,
+            surface,
+            radius,
+        };
+        rb.apply_locks();
+        Ok(rb)
+    }
+
+    /// No degree of freedom is free: the body is a fixed structure that
+    /// reports the force on it.
+    pub fn is_fixed(&self) -> bool {
+        !self.free_translation.iter().any(|&f| f) && !self.free_rotation.iter().any(|&f| f)
+    }
+
+    /// Solved as a fixed solid this step (locked, or held by static friction).
+    pub fn is_held(&self) -> bool {
+        self.is_fixed() || self.stuck
+    }
+
+    /// Zero the velocity along every locked degree of freedom.
+    pub fn apply_locks(&mut self) {
+        for a in 0..D {
+            if !self.free_translation[a] {
+                self.velocity[a] = 0.0;
+            }
+        }
+        for a in 0..3 {
+            if !self.free_rotation[a] {
+                self.spin[a] = 0.0;
+            }
+        }
+    }
+
+    /// Rotation matrix, body to world.
+    pub fn rotation(&self) -> SMatrix<f64, D, D> {
+        let r = self.orientation.to_rotation_matrix();
+        SMatrix::<f64, D, D>::from_fn(|i, j| r[(i, j)])
+    }
+
+    /// A body-frame point in the world.
+    pub fn to_world(&self, local: &Vector<D>) -> Vector<D> {
+        self.position + self.rotation() * local
+    }
+
+    /// Signed distance to the body at a world point (negative inside).
+    pub fn signed_distance(&self, x: &Vector<D>) -> f64 {
+        self.shape.signed_distance(&(self.rotation().transpose() * (x - self.position)))
+    }
+
+    /// World box that holds the body.
+    pub fn bounds(&self) -> (Vector<D>, Vector<D>) {
+        let r = Vector::<D>::repeat(self.radius);
+        (self.position - r, self.position + r)
+    }
+
+    /// Rigid velocity at a world point.
+    #[inline]
+    pub fn velocity_at(&self, x: &Vector<D>) -> Vector<D> {
+        self.velocity + from3::<D>(&self.spin.cross(&to3(&(x - self.position))))
+    }
+
+    /// Fastest surface speed, m/s.
+    pub fn max_speed(&self) -> f64 {
+        self.velocity.norm() + self.spin.norm() * self.radius
+    }
+
+    /// Gravity and any external force over `dt` (no fluid).
+    pub fn free_flight(&mut self, gravity: &Vector<D>, dt: f64) {
+        self.velocity += (gravity + self.external_force / self.mass) * dt;
+        self.apply_locks();
+    }
+
+    /// Move to the pose at the end of a step of `dt` at the current velocity.
+    pub fn advance_pose(&mut self, dt: f64) {
+        self.position += self.velocity * dt;
+        self.orientation = UnitQuaternion::from_scaled_axis(self.spin * dt) * self.orientation;
+    }
+
+    /// 2D rotation angle, rad (counter-clockwise in the x-z plane).
+    pub fn angle(&self) -> f64 {
+        let q = self.orientation.quaternion();
+        2.0 * q.k.atan2(q.w)
+    }
+
+    /// Blend the rigid velocity into the body's faces,
+    /// `u = (1 - alpha) u + alpha (U + w x r)`.
+    pub fn write_velocity(&self, grid: &Grid<D>, cut: &CutCells<D>, vel: &mut FaceField<D>) {
+        for a in 0..D {
+            for &(f, alpha) in &cut.faces[a] {
+                let x = grid.face_center(a, grid.face_coords(a, f));
+                let u = &mut vel.comp[a][f];
+                *u = (1.0 - alpha) * *u + alpha * self.velocity_at(&x)[a];
+            }
+        }
+    }
+
+    /// After the projection: take the rigid motion of the projected field,
+    /// turn it into the body's new velocity under the coupling scheme, and
+    /// record the fluid force. `velocity` and `spin` must still hold the
+    /// values written before the projection.
+    pub fn take_projected_motion(&mut self, fit: (Vector<D>, Vector3<f64>), gravity: &Vector<D>, fluid_density: f64, dt: f64) {
+        let (u_fit, w_fit) = fit;
+        // The fit's impulse per unit of the mass that was solved in the body's cells.
+        let scale = match self.coupling {
+            Coupling::Density => 1.0,
+            Coupling::Explicit => fluid_density / self.density,
+        };
+        let du = (u_fit - self.velocity - gravity * dt) * scale;
+        let dw = (w_fit - self.spin) * scale;
+        self.fluid_force = du * (self.mass / dt);
+        let r = self.orientation.to_rotation_matrix();
+        let inertia = if D == 2 { Matrix3::from_diagonal_element(self.inertia[(2, 2)]) } else { r * self.inertia * r.transpose() };
+        self.fluid_torque = inertia * dw / dt;
+        self.velocity += gravity * dt + du + self.external_force * (dt / self.mass);
+        self.spin += dw;
+    }
+}
+
+/// Least-squares rigid motion `(U, w)` of the face velocities inside a body:
+/// minimises `sum_f alpha_f (u_f - (U + w x r_f) . e_a)^2` over the faces the
+/// body covers that are open to flow. Exact for a field that is already rigid.
+/// `None` when the body covers too few faces to fix every component.
+pub fn rigid_fit<const D: usize>(grid: &Grid<D>, cut: &CutCells<D>, vel: &FaceField<D>, open: &FaceField<D>, center: &Vector<D>) -> Option<(Vector<D>, Vector3<f64>)> {
+    let rotations = if D == 2 { 1 } else { 3 };
+    let n = D + rotations;
+    let mut normal = DMatrix::<f64>::zeros(n, n);
+    let mut rhs = DVector::<f64>::zeros(n);
+    let mut row = DVector::<f64>::zeros(n);
+    for a in 0..D {
+        for &(f, alpha) in &cut.faces[a] {
+            if open.comp[a][f] <= 0.0 {
+                continue;
+            }
+            let r = to3(&(grid.face_center(a, grid.face_coords(a, f)) - center));
+            row.fill(0.0);
+            row[a] = 1.0;
+            // (w x r)_a as a row over w.
+            let e = Vector3::from_fn(|i, _| if i == a { 1.0 } else { 0.0 });
+            let coeff = r.cross(&e); // (w x r) . e = w . (r x e)
+            if D == 2 {
+                row[D] = coeff[2];
+            } else {
+                for k in 0..3 {
+                    row[D + k] = coeff[k];
+                }
+            }
+            normal += &row * row.transpose() * alpha;
+            rhs += &row * (alpha * vel.comp[a][f]);
+        }
+    }
+    let chol = normal.clone().cholesky()?;
+    // Reject a nearly singular fit (too few faces along some direction).
+    let diag_max = (0..n).map(|i| normal[(i, i)]).fold(0.0, f64::max);
+    if (0..n).any(|i| chol.l()[(i, i)].powi(2) < 1e-10 * diag_max) {
+        return None;
+    }
+    let x = chol.solve(&rhs);
+    let u = Vector::<D>::from_fn(|a, _| x[a]);
+    let w = if D == 2 { Vector3::new(0.0, 0.0, x[D]) } else { Vector3::new(x[D], x[D + 1], x[D + 2]) };
+    Some((u, w))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solids::cut_cells;
+
+    fn body_json(extra: &str) -> Body {
+        serde_json::from_str(&format!(r#"{{"name": "b", "box": {{"size": [0.4, 0.2]}}, "center": [0.5, 0.5], "density": 500.0 {extra}}}"#)).unwrap()
+    }
+
+    #[test]
+    fn rigid_projection_keeps_a_rigid_field() {
+        let g = Grid::<2>::new([40, 40], 0.025, Vector::<2>::zeros());
+        let mut b = RigidBody::<2>::new(&body_json(r#", "angle": 0.3"#), &[], g.dx).unwrap();
+        b.velocity = Vector::<2>::new(0.3, -0.2);
+        b.spin = Vector3::new(0.0, 0.0, 1.7);
+        let (lo, hi) = b.bounds();
+        let cut = cut_cells(&g, &lo, &hi, |x| b.signed_distance(x));
+        let mut vel = FaceField::zeros(&g);
+        for a in 0..2 {
+            for f in 0..g.num_faces(a) {
+                vel.comp[a][f] = b.velocity_at(&g.face_center(a, g.face_coords(a, f)))[a];
+            }
+        }
+        let open = FaceField::open_tank(&g);
+        let (u, w) = rigid_fit(&g, &cut, &vel, &open, &b.position).unwrap();
+        assert!((u - b.velocity).norm() < 1e-12, "{u}");
+        assert!((w - b.spin).norm() < 1e-12, "{w}");
+    }
+
+    #[test]
+    fn rigid_projection_keeps_a_rigid_field_in_3d() {
+        let g = Grid::<3>::new([16, 16, 16], 0.0625, Vector::<3>::zeros());
+        let body: Body = serde_json::from_str(r#"{"name": "s", "sphere": {"radius": 0.25}, "center": [0.5, 0.5, 0.5], "density": 800.0}"#).unwrap();
+        let mut b = RigidBody::<3>::new(&body, &[], g.dx).unwrap();
+        b.velocity = Vector::<3>::new(0.1, -0.4, 0.2);
+        b.spin = Vector3::new(0.5, -1.0, 2.0);
+        let (lo, hi) = b.bounds();
+        let cut = cut_cells(&g, &lo, &hi, |x| b.signed_distance(x));
+        let mut vel = FaceField::zeros(&g);
+        for a in 0..3 {
+            for f in 0..g.num_faces(a) {
+                vel.comp[a][f] = b.velocity_at(&g.face_center(a, g.face_coords(a, f)))[a];
+            }
+        }
+        let (u, w) = rigid_fit(&g, &cut, &vel, &FaceField::open_tank(&g), &b.position).unwrap();
+        assert!((u - b.velocity).norm() < 1e-12 && (w - b.spin).norm() < 1e-12, "{u} {w}");
+    }
+
+    #[test]
+    fn quaternion_integration_turns_at_the_spin_rate() {
+        let body: Body = serde_json::from_str(r#"{"name": "s", "sphere": {"radius": 0.1}, "center": [0, 0, 0], "density": 800.0}"#).unwrap();
+        let mut b = RigidBody::<3>::new(&body, &[], 0.01).unwrap();
+        let axis = Vector3::new(1.0, 2.0, -0.5).normalize();
+        b.spin = axis * 0.7;
+        for _ in 0..1000 {
+            b.advance_pose(0.01);
+        }
+        // 7 rad about the axis: exact for a constant spin.
+        let expected = UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(axis), 7.0);
+        assert!(b.orientation.angle_to(&expected) < 1e-10, "{}", b.orientation.angle_to(&expected));
+        // 2D: the angle grows at the spin rate.
+        let mut b2 = RigidBody::<2>::new(&body_json(""), &[], 0.01).unwrap();
+        b2.spin = Vector3::new(0.0, 0.0, -0.4);
+        b2.advance_pose(0.5);
+        assert!((b2.angle() + 0.2).abs() < 1e-14);
+    }
+
+    #[test]
+    fn locked_degrees_of_freedom_stay_still() {
+        let mut b = RigidBody::<2>::new(&body_json(r#", "dofs": ["x"], "velocity": [0.5, 0.5]"#), &[], 0.01).unwrap();
+        assert_eq!(b.velocity, Vector::<2>::new(0.5, 0.0));
+        b.free_flight(&Vector::<2>::new(0.0, -9.81), 0.1);
+        assert_eq!(b.velocity, Vector::<2>::new(0.5, 0.0));
+        assert!(!b.is_fixed());
+        let fixed = RigidBody::<2>::new(&body_json(r#", "dofs": []"#), &[], 0.01).unwrap();
+        assert!(fixed.is_fixed());
+    }
+
+    #[test]
+    fn explicit_coupling_scales_the_impulse() {
+        let g = Vector::<2>::new(0.0, -9.81);
+        let mut a = RigidBody::<2>::new(&body_json(r#", "coupling": "explicit""#), &[], 0.01).unwrap();
+        // The fluid-density solve stopped the body falling: its impulse is
+        // rho_f V g dt, and scaled by rho_f / rho_s it is twice the weight's.
+        a.take_projected_motion((Vector::<2>::zeros(), Vector3::zeros()), &g, 1000.0, 0.01);
+        assert!((a.velocity[1] - 9.81 * 0.01).abs() < 1e-12, "{}", a.velocity);
+        assert!((a.fluid_force[1] - 2.0 * a.mass * 9.81).abs() < 1e-9);
+    }
+}

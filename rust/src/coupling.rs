@@ -1,0 +1,631 @@
+//! Everything in the tank besides water: fixed solids, paddles, absorbers and
+//! rigid bodies, and what they do to each step (`shared/DESIGN.md`, steps 2,
+//! 3, 6, 7). Built only when the scene has one of them, so a plain tank
+//! never touches this code.
+
+use crate::bodies::{rigid_fit, BodyError, RigidBody};
+use crate::geometry::{solid_shape, GeometryError, Shape};
+use crate::grid::{FaceField, Grid, Vector};
+use crate::particles::Particles;
+use crate::scene::{Absorber, Coupling, PaddleKind, Scene};
+use crate::solids::{add_kernel_volume, cell_box, close_faces, cut_cells, open_kernel_mass, pressure_force, CutCells};
+use crate::waves::{absorber_rate, PaddleMotion, WavesError};
+use rayon::prelude::*;
+
+/// Why the structures of a scene could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum CouplingError {
+    /// A solid's geometry.
+    #[error("solid.{name}: {source}")]
+    Solid {
+        /// Solid name.
+        name: String,
+        /// Cause.
+        source: GeometryError,
+    },
+    /// A paddle's motion.
+    #[error("paddle.{name}: {source}")]
+    Paddle {
+        /// Paddle name.
+        name: String,
+        /// Cause.
+        source: WavesError,
+    },
+    /// A body.
+    #[error(transparent)]
+    Body(#[from] BodyError),
+}
+
+struct SolidObject<const D: usize> {
+    shape: Shape<D>,
+    lo: Vector<D>,
+    hi: Vector<D>,
+}
+
+struct PaddleObject<const D: usize> {
+    name: String,
+    motion: PaddleMotion,
+    kind: PaddleKind,
+    x: f64,
+    hinge_z: f64,
+    cut: CutCells<D>,
+    force: f64,
+}
+
+/// Solids, paddles, absorbers and bodies, and the grid fields they shape.
+pub struct Structure<const D: usize> {
+    solids: Vec<SolidObject<D>>,
+    fixed_open: FaceField<D>,
+    fixed_solid: Vec<f64>,
+    /// Open fraction of each face (walls, solids, paddles, held bodies).
+    pub open: FaceField<D>,
+    /// Pressure-matrix weight of each face: `open rho_f / rho`.
+    pub coef: FaceField<D>,
+    /// `rho_f / rho` on each face, where a body is solved with its own density.
+    pub inv_density: Option<FaceField<D>>,
+    /// Flux of moving walls through the closed part of each face.
+    pub wall_flux: FaceField<D>,
+    solid: Vec<f64>,
+    occupied: Vec<f64>,
+    /// Tent-kernel mass of each cell that lies in open space.
+    pub kernel_mass: Vec<f64>,
+    touched_faces: [Vec<usize>; D],
+    touched_cells: Vec<usize>,
+    moving_boxes: Vec<([usize; D], [usize; D])>,
+    paddles: Vec<PaddleObject<D>>,
+    absorbers: Vec<(Absorber, f64)>,
+    /// The rigid bodies.
+    pub bodies: Vec<RigidBody<D>>,
+    body_cuts: Vec<CutCells<D>>,
+    fluid_density: f64,
+    gravity: Vector<D>,
+    time: f64,
+}
+
+/// Still-water depth above the floor at `x`, from the initial regions.
+fn still_depth(scene: &Scene, x: f64) -> f64 {
+    let d = scene.simulation.dimension;
+    let floor = scene.domain.min[d - 1];
+    let mut top = floor;
+    for r in &scene.fluid.region {
+        if let Some(b) = &r.box_ {
+            if b.min[0] <= x && x <= b.max[0] {
+                top = top.max(b.max[d - 1]);
+            }
+        }
+        if let Some(p) = &r.polygon {
+            let (lo, hi) = p.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v[0]), h.max(v[0])));
+            if lo <= x && x <= hi {
+                top = top.max(p.iter().map(|v| v[1]).fold(f64::NEG_INFINITY, f64::max));
+            }
+        }
+    }
+    top - floor
+}
+
+/// A solid that touches a tank wall, extended through it: the nearest
+/// surface of a point inside is then never the wall itself, so particles are
+/// pushed back into the tank, not out of it.
+fn reach_through_walls(solid: &crate::scene::Solid, scene: &Scene, by: f64) -> crate::scene::Solid {
+    let (lo, hi) = (&scene.domain.min, &scene.domain.max);
+    let eps = 1e-9 * (1.0 + by);
+    let push = |v: &mut Vec<f64>| {
+        for a in 0..v.len() {
+            if v[a] <= lo[a] + eps {
+                v[a] = lo[a] - by;
+            } else if v[a] >= hi[a] - eps {
+                v[a] = hi[a] + by;
+            }
+        }
+    };
+    let mut s = solid.clone();
+    if let Some(b) = &mut s.box_ {
+        push(&mut b.min);
+        push(&mut b.max);
+    }
+    if let Some(p) = &mut s.polygon {
+        p.iter_mut().for_each(push);
+    }
+    s
+}
+
+/// Signed-distance gradient by central differences.
+fn gradient<const D: usize>(sdf: &impl Fn(&Vector<D>) -> f64, x: &Vector<D>, h: f64) -> Vector<D> {
+    let g = Vector::<D>::from_fn(|a, _| {
+        let mut p = *x;
+        let mut m = *x;
+        p[a] += h;
+        m[a] -= h;
+        (sdf(&p) - sdf(&m)) / (2.0 * h)
+    });
+    let n = g.norm();
+    if n > 0.0 {
+        g / n
+    } else {
+        Vector::<D>::from_fn(|a, _| if a == D - 1 { 1.0 } else { 0.0 })
+    }
+}
+
+/// Push a particle out of an object and cancel its velocity into it.
+#[inline]
+fn push_out<const D: usize>(x: &mut Vector<D>, v: &mut Vector<D>, sdf: &impl Fn(&Vector<D>) -> f64, wall_velocity: impl Fn(&Vector<D>) -> Vector<D>, margin: f64, h: f64) {
+    let phi = sdf(x);
+    if phi >= 0.0 {
+        return;
+    }
+    let n = gradient(sdf, x, h);
+    *x += n * (margin - phi);
+    let w = wall_velocity(x);
+    let vn = (*v - w).dot(&n);
+    if vn < 0.0 {
+        *v -= n * vn;
+    }
+}
+
+impl<const D: usize> Structure<D> {
+    /// Build from the scene; `None` when the scene has no solid, paddle,
+    /// absorber or body.
+    pub fn new(scene: &Scene, grid: &Grid<D>) -> Result<Option<Self>, CouplingError> {
+        if scene.solid.is_empty() && scene.paddle.is_empty() && scene.absorber.is_empty() && scene.body.is_empty() {
+            return Ok(None);
+        }
+        let ncells = grid.num_cells();
+        let mut fixed_open = FaceField::open_tank(grid);
+        let mut fixed_solid = vec![0.0; ncells];
+        let mut solids = Vec::new();
+        for s in &scene.solid {
+            let s = &reach_through_walls(s, scene, 2.0 * grid.dx);
+            let shape = solid_shape::<D>(s).map_err(|source| CouplingError::Solid { name: s.name.clone(), source })?;
+            let (lo, hi) = shape.aabb();
+            let cut = cut_cells(grid, &lo, &hi, |x| shape.signed_distance(x));
+            close_faces(&cut, &mut fixed_open);
+            for &(c, beta) in &cut.cells {
+                fixed_solid[c] = (fixed_solid[c] + beta).min(1.0);
+            }
+            solids.push(SolidObject { shape, lo, hi });
+        }
+        let g = scene.gravity();
+        let gravity = Vector::<D>::from_fn(|a, _| g[a]);
+        let floor = scene.domain.min[D - 1];
+        let mut paddles = Vec::new();
+        for p in &scene.paddle {
+            let depth = still_depth(scene, p.x + grid.dx);
+            let motion = PaddleMotion::new(p, depth, floor, gravity.norm()).map_err(|source| CouplingError::Paddle { name: p.name.clone(), source })?;
+            paddles.push(PaddleObject { name: p.name.clone(), motion, kind: p.kind, x: p.x, hinge_z: p.hinge_z.unwrap_or(floor), cut: CutCells::empty(), force: 0.0 });
+        }
+        let absorbers = scene.absorber.iter().map(|a| (a.clone(), still_depth(scene, 0.5 * (a.x_min + a.x_max)).max(grid.dx))).collect();
+        let solid_names: Vec<String> = scene.solid.iter().map(|s| s.name.clone()).collect();
+        let bodies = scene.body.iter().map(|b| RigidBody::new(b, &solid_names, grid.dx)).collect::<Result<Vec<_>, _>>()?;
+        let mut kernel_mass = vec![0.0; ncells];
+        open_kernel_mass(grid, &fixed_solid, [0; D], std::array::from_fn(|a| grid.n[a] - 1), &mut kernel_mass);
+        let density_coupled = bodies.iter().any(|b| b.coupling == Coupling::Density && b.density != scene.fluid.density);
+        let nb = bodies.len();
+        Ok(Some(Structure {
+            solids,
+            open: fixed_open.clone(),
+            coef: fixed_open.clone(),
+            inv_density: density_coupled.then(|| {
+                let mut f = FaceField::zeros(grid);
+                f.comp.iter_mut().for_each(|c| c.fill(1.0));
+                f
+            }),
+            wall_flux: FaceField::zeros(grid),
+            solid: fixed_solid.clone(),
+            occupied: fixed_solid.clone(),
+            kernel_mass,
+            fixed_open,
+            fixed_solid,
+            touched_faces: std::array::from_fn(|_| Vec::new()),
+            touched_cells: Vec::new(),
+            moving_boxes: Vec::new(),
+            paddles,
+            absorbers,
+            bodies,
+            body_cuts: vec![CutCells::empty(); nb],
+            fluid_density: scene.fluid.density,
+            gravity,
+            time: 0.0,
+        }))
+    }
+
+    /// True where a point starts inside a solid, behind a paddle or in a
+    /// body: no water is seeded there.
+    pub fn occupied_at(&self, x: &Vector<D>) -> bool {
+        self.solids.iter().any(|s| s.shape.signed_distance(x) < 0.0)
+            || self.paddles.iter().any(|p| p.motion.signed_distance(x.as_slice(), 0.0) < 0.0)
+            || self.bodies.iter().any(|b| b.signed_distance(x) < 0.0)
+    }
+
+    /// Fastest wall or body surface, m/s (for the step size).
+    pub fn max_speed(&self, grid: &Grid<D>) -> f64 {
+        let top = grid.upper()[D - 1];
+        let paddles = self.paddles.iter().map(|p| p.motion.max_speed(top)).fold(0.0, f64::max);
+        self.bodies.iter().map(|b| b.max_speed()).fold(paddles, f64::max)
+    }
+
+    /// Cell fraction not taken by solids or bodies.
+    pub fn open_volume(&self, cell: usize) -> f64 {
+        (1.0 - self.occupied[cell]).max(0.0)
+    }
+
+    /// Steps 2 and 3: move the bodies over `dt` and the paddles to `t_new`,
+    /// cut the grid anew, and push the particles out of everything solid.
+    pub fn begin_step(&mut self, grid: &Grid<D>, dt: f64, t_new: f64, particles: &mut Particles<D>) {
+        self.time = t_new;
+        for b in self.bodies.iter_mut().filter(|b| !b.is_held()) {
+            b.advance_pose(dt);
+        }
+        self.separate_bodies_from_walls(grid);
+        self.cut(grid);
+        self.push_particles_out(grid, particles);
+    }
+
+    /// Restore the fixed fields where moving things were, then cut the
+    /// paddles and bodies in at their new places.
+    fn cut(&mut self, grid: &Grid<D>) {
+        for a in 0..D {
+            for &f in &self.touched_faces[a] {
+                let o = self.fixed_open.comp[a][f];
+                self.open.comp[a][f] = o;
+                self.coef.comp[a][f] = o;
+                self.wall_flux.comp[a][f] = 0.0;
+                if let Some(r) = &mut self.inv_density {
+                    r.comp[a][f] = 1.0;
+                }
+            }
+            self.touched_faces[a].clear();
+        }
+        for &c in &self.touched_cells {
+            self.solid[c] = self.fixed_solid[c];
+            self.occupied[c] = self.fixed_solid[c];
+        }
+        self.touched_cells.clear();
+        let previous = std::mem::take(&mut self.moving_boxes);
+        let mut boxes = Vec::new();
+        let (lo_tank, hi_tank) = (grid.origin, grid.upper());
+        let t = self.time;
+        for p in &mut self.paddles {
+            // Everything behind the face is solid: cut from the tank's start.
+            let reach = match p.kind {
+                PaddleKind::Piston => p.motion.displacement(t).abs(),
+                PaddleKind::Flap => p.motion.displacement(t).abs().tan() * (hi_tank[D - 1] - p.hinge_z).max(0.0),
+            };
+            let mut hi = hi_tank;
+            hi[0] = (p.x + 2.0 * reach + 2.0 * grid.dx).min(hi_tank[0]);
+            let motion = &p.motion;
+            p.cut = cut_cells(grid, &lo_tank, &hi, |x| motion.signed_distance(x.as_slice(), t));
+            let wall = |x: &Vector<D>, a: usize| {
+                let (ux, uz) = motion.wall_velocity(x.as_slice(), t);
+                if a == 0 {
+                    ux
+                } else if a == D - 1 {
+                    uz
+                } else {
+                    0.0
+                }
+            };
+            Self::close(grid, &p.cut, &mut self.open, &mut self.wall_flux, &mut self.touched_faces, &mut self.solid, &mut self.occupied, &mut self.touched_cells, wall);
+            boxes.push(cell_box(grid, &lo_tank, &hi));
+        }
+        for (b, cut) in self.bodies.iter().zip(self.body_cuts.iter_mut()) {
+            let (lo, hi) = b.bounds();
+            *cut = cut_cells(grid, &lo, &hi, |x| b.signed_distance(x));
+            if b.is_held() {
+                Self::close(grid, cut, &mut self.open, &mut self.wall_flux, &mut self.touched_faces, &mut self.solid, &mut self.occupied, &mut self.touched_cells, |x, a| b.velocity_at(x)[a]);
+                boxes.push(cell_box(grid, &lo, &hi));
+            } else {
+                for &(c, beta) in &cut.cells {
+                    self.occupied[c] = (self.occupied[c] + beta).min(1.0);
+                    self.touched_cells.push(c);
+                }
+                let ratio = match b.coupling {
+                    Coupling::Density => b.density / self.fluid_density,
+                    Coupling::Explicit => 1.0,
+                };
+                for a in 0..D {
+                    for &(f, alpha) in &cut.faces[a] {
+                        self.touched_faces[a].push(f);
+                        if let Some(r) = &mut self.inv_density {
+                            // Arithmetic mean of the densities over the face's control volume.
+                            let rho = 1.0 / r.comp[a][f] + alpha * (ratio - 1.0);
+                            r.comp[a][f] = 1.0 / rho;
+                        }
+                    }
+                }
+            }
+        }
+        for a in 0..D {
+            for &f in &self.touched_faces[a] {
+                let r = self.inv_density.as_ref().map_or(1.0, |r| r.comp[a][f]);
+                self.coef.comp[a][f] = self.open.comp[a][f] * r;
+            }
+        }
+        // The kernel mass changes wherever a wall moved, this step or last.
+        for &(lo, hi) in previous.iter().chain(boxes.iter()) {
+            let lo = lo.map(|v| v.saturating_sub(1));
+            let hi: [usize; D] = std::array::from_fn(|a| (hi[a] + 1).min(grid.n[a] - 1));
+            open_kernel_mass(grid, &self.solid, lo, hi, &mut self.kernel_mass);
+        }
+        self.moving_boxes = boxes;
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn close(grid: &Grid<D>, cut: &CutCells<D>, open: &mut FaceField<D>, wall_flux: &mut FaceField<D>, touched_faces: &mut [Vec<usize>; D], solid: &mut [f64], occupied: &mut [f64], touched_cells: &mut Vec<usize>, wall: impl Fn(&Vector<D>, usize) -> f64) {
+        close_faces(cut, open);
+        for a in 0..D {
+            for &(f, inside) in &cut.faces[a] {
+                let u = wall(&grid.face_center(a, grid.face_coords(a, f)), a);
+                wall_flux.comp[a][f] += inside * u;
+                touched_faces[a].push(f);
+            }
+        }
+        for &(c, beta) in &cut.cells {
+            solid[c] = (solid[c] + beta).min(1.0);
+            occupied[c] = (occupied[c] + beta).min(1.0);
+            touched_cells.push(c);
+        }
+    }
+
+    /// Particles never stay inside a solid, behind a paddle or in a body.
+    fn push_particles_out(&self, grid: &Grid<D>, particles: &mut Particles<D>) {
+        let margin = 0.05 * grid.dx;
+        let h = 1e-3 * grid.dx;
+        let t = self.time;
+        let reach = grid.dx;
+        let Particles { pos, vel, .. } = particles;
+        pos.par_iter_mut().zip(vel.par_iter_mut()).for_each(|(x, v)| {
+            for s in &self.solids {
+                if (0..D).all(|a| x[a] >= s.lo[a] - reach && x[a] <= s.hi[a] + reach) {
+                    push_out(x, v, &|p: &Vector<D>| s.shape.signed_distance(p), |_| Vector::<D>::zeros(), margin, h);
+                }
+            }
+            for p in &self.paddles {
+                let sdf = |y: &Vector<D>| p.motion.signed_distance(y.as_slice(), t);
+                if sdf(x) < reach {
+                    push_out(x, v, &sdf, |y| {
+                        let (ux, uz) = p.motion.wall_velocity(y.as_slice(), t);
+                        Vector::<D>::from_fn(|a, _| if a == 0 { ux } else if a == D - 1 { uz } else { 0.0 })
+                    }, margin, h);
+                }
+            }
+            for b in &self.bodies {
+                let (lo, hi) = b.bounds();
+                if (0..D).all(|a| x[a] >= lo[a] && x[a] <= hi[a]) {
+                    push_out(x, v, &|p: &Vector<D>| b.signed_distance(p), |y| b.velocity_at(y), margin, h);
+                }
+            }
+        });
+    }
+
+    /// Signed distance from the tank's walls (positive inside the tank) and its inward normal.
+    fn tank_distance(grid: &Grid<D>, x: &Vector<D>) -> (f64, Vector<D>) {
+        let (lo, hi) = (grid.origin, grid.upper());
+        let mut best = (f64::INFINITY, Vector::<D>::zeros());
+        for a in 0..D {
+            let mut n = Vector::<D>::zeros();
+            if x[a] - lo[a] < best.0 {
+                n[a] = 1.0;
+                best = (x[a] - lo[a], n);
+            }
+            let mut n = Vector::<D>::zeros();
+            if hi[a] - x[a] < best.0 {
+                n[a] = -1.0;
+                best = (hi[a] - x[a], n);
+            }
+        }
+        best
+    }
+
+    /// Deepest point of body `i` against the tank and each solid: `(gap,
+    /// normal out of the obstacle, solid index or None for the tank)`.
+    fn contacts(&self, grid: &Grid<D>, i: usize) -> Vec<(f64, Vector<D>, Option<usize>)> {
+        let b = &self.bodies[i];
+        let points: Vec<Vector<D>> = b.surface.iter().map(|p| b.to_world(p)).collect();
+        let mut out = Vec::new();
+        let tank = points.iter().map(|p| Self::tank_distance(grid, p)).fold((f64::INFINITY, Vector::<D>::zeros()), |m, c| if c.0 < m.0 { c } else { m });
+        out.push((tank.0, tank.1, None));
+        for (k, s) in self.solids.iter().enumerate() {
+            let sdf = |p: &Vector<D>| s.shape.signed_distance(p);
+            let (gap, at) = points.iter().map(|p| (sdf(p), *p)).fold((f64::INFINITY, Vector::<D>::zeros()), |m, c| if c.0 < m.0 { c } else { m });
+            if gap.is_finite() {
+                out.push((gap, gradient(&sdf, &at, 1e-3 * grid.dx), Some(k)));
+            }
+        }
+        out
+    }
+
+    /// Positional correction: a body that went into the tank walls or a
+    /// solid is moved back out along its free translations.
+    fn separate_bodies_from_walls(&mut self, grid: &Grid<D>) {
+        for i in 0..self.bodies.len() {
+            if self.bodies[i].is_held() {
+                continue;
+            }
+            for (gap, n, _) in self.contacts(grid, i) {
+                if gap < 0.0 {
+                    let b = &mut self.bodies[i];
+                    for a in 0..D {
+                        if b.free_translation[a] {
+                            b.position[a] -= gap * n[a];
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Write each moving body's rigid velocity into its faces (before the
+    /// projection), so the solve starts from the body's motion.
+    pub fn write_body_velocities(&self, grid: &Grid<D>, vel: &mut FaceField<D>) {
+        for (b, cut) in self.bodies.iter().zip(&self.body_cuts) {
+            if !b.is_held() {
+                b.write_velocity(grid, cut, vel);
+            }
+        }
+    }
+
+    /// Add the free bodies to the particles' volume fraction, so that they
+    /// count as liquid, and normalise by the open kernel mass.
+    pub fn normalise_fraction(&self, grid: &Grid<D>, fraction: &mut [f64]) {
+        for (b, cut) in self.bodies.iter().zip(&self.body_cuts) {
+            if !b.is_held() {
+                add_kernel_volume(grid, cut, fraction);
+            }
+        }
+        fraction.par_iter_mut().zip(self.kernel_mass.par_iter()).for_each(|(f, &m)| *f = if m > 1e-3 { *f / m } else { 0.0 });
+    }
+
+    /// True when a cell has a face open to flow (so it may be an unknown).
+    pub fn has_open_face(&self, grid: &Grid<D>, cell: usize) -> bool {
+        let c = grid.cell_coords(cell);
+        (0..D).any(|a| {
+            let mut cu = c;
+            cu[a] += 1;
+            self.open.comp[a][grid.face_index(a, c)] > 0.0 || self.open.comp[a][grid.face_index(a, cu)] > 0.0
+        })
+    }
+
+    /// Step 7: bodies take their rigid motion from the projected field (or,
+    /// when held, the pressure force), with friction, contacts and locks,
+    /// and write it back; paddles record their force. `pressure` in Pa.
+    pub fn after_projection(&mut self, grid: &Grid<D>, vel: &mut FaceField<D>, pressure: &[f64], dt: f64) {
+        let g = self.gravity;
+        for p in &mut self.paddles {
+            p.force = pressure_force(grid, &p.cut, pressure, &Vector::<D>::zeros()).0[0];
+        }
+        for i in 0..self.bodies.len() {
+            let old = self.bodies[i].velocity;
+            let contacts = self.contacts(grid, i);
+            let tolerance = 0.25 * grid.dx;
+            let b = &mut self.bodies[i];
+            let cut = &self.body_cuts[i];
+            b.friction_force = 0.0;
+            if b.is_held() {
+                let (force, torque) = pressure_force(grid, cut, pressure, &b.position);
+                b.fluid_force = force;
+                b.fluid_torque = torque;
+                if b.is_fixed() {
+                    continue;
+                }
+                // Held by static friction: does it still hold?
+                let total = force + g * b.mass + b.external_force;
+                let law = b.friction.clone().expect("only friction sticks");
+                let Some(&(_, n, _)) = contacts.iter().find(|c| c.2 == Some(law.solid) && c.0 < tolerance) else {
+                    b.stuck = false;
+                    continue;
+                };
+                let normal_force = (-total.dot(&n)).max(0.0);
+                let tangential = Self::free_part(b, total - n * total.dot(&n));
+                let t = tangential.norm();
+                if normal_force > 0.0 && t <= law.static_coefficient * normal_force {
+                    b.friction_force = -tangential[0];
+                    continue;
+                }
+                // Breaks loose: slides under the dynamic coefficient.
+                b.stuck = false;
+                let friction = if t > 0.0 { tangential * (-law.dynamic_coefficient * normal_force / t) } else { Vector::<D>::zeros() };
+                b.friction_force = friction[0];
+                b.velocity = Self::free_part(b, (total + friction) * (dt / b.mass));
+                b.apply_locks();
+                continue;
+            }
+            match rigid_fit(grid, cut, vel, &self.open, &b.position) {
+                Some(fit) => b.take_projected_motion(fit, &g, self.fluid_density, dt),
+                None => {
+                    b.fluid_force = Vector::<D>::zeros();
+                    b.free_flight(&g, dt);
+                }
+            }
+            let total = (b.velocity - old) * (b.mass / dt);
+            for &(gap, n, solid) in &contacts {
+                if gap >= tolerance {
+                    continue;
+                }
+                // Inelastic contact: no approach along the normal.
+                let vn = b.velocity.dot(&n);
+                if vn < 0.0 {
+                    b.velocity -= Self::free_part(b, n * vn);
+                }
+                let Some(law) = b.friction.clone().filter(|f| Some(f.solid) == solid) else { continue };
+                let normal_force = (-total.dot(&n)).max(0.0);
+                let drive = Self::free_part(b, total - n * total.dot(&n));
+                let old_slip = Self::free_part(b, old - n * old.dot(&n));
+                let slip = Self::free_part(b, b.velocity - n * b.velocity.dot(&n));
+                if old_slip.norm() < law.threshold_velocity && drive.norm() <= law.static_coefficient * normal_force {
+                    // Static: friction cancels the drive and the body sticks.
+                    b.velocity -= slip;
+                    b.friction_force = -drive[0];
+                    b.stuck = normal_force > 0.0;
+                    continue;
+                }
+                let direction = if old_slip.norm() >= law.threshold_velocity { old_slip.normalize() } else if drive.norm() > 0.0 { drive.normalize() } else { continue };
+                let dv = law.dynamic_coefficient * normal_force * dt / b.mass;
+                let along = slip.dot(&direction);
+                // Friction stops the slip but never reverses it.
+                let change = direction * -dv.min(along.max(0.0));
+                b.velocity += change;
+                b.friction_force = change[0] * b.mass / dt;
+            }
+            b.apply_locks();
+            b.write_velocity(grid, cut, vel);
+        }
+    }
+
+    fn free_part(b: &RigidBody<D>, v: Vector<D>) -> Vector<D> {
+        Vector::<D>::from_fn(|a, _| if b.free_translation[a] { v[a] } else { 0.0 })
+    }
+
+    /// Damping zones: particle velocities relax to rest at the local rate.
+    pub fn damp(&self, particles: &mut Particles<D>, dt: f64) {
+        if self.absorbers.is_empty() {
+            return;
+        }
+        let g = self.gravity.norm();
+        let Particles { pos, vel, affine } = particles;
+        pos.par_iter().zip(vel.par_iter_mut()).enumerate().for_each(|(_, (x, v))| {
+            let rate: f64 = self.absorbers.iter().map(|(a, depth)| absorber_rate(a, x[0], *depth, g)).sum();
+            if rate > 0.0 {
+                *v *= (-rate * dt).exp();
+            }
+        });
+        if !affine.is_empty() {
+            affine.par_iter_mut().zip(pos.par_iter()).for_each(|(c, x)| {
+                let rate: f64 = self.absorbers.iter().map(|(a, depth)| absorber_rate(a, x[0], *depth, g)).sum();
+                if rate > 0.0 {
+                    *c *= (-rate * dt).exp();
+                }
+            });
+        }
+    }
+
+    /// Body and paddle columns, in `shared/SCENE_FORMAT.md` order.
+    pub fn diagnostics(&self, out: &mut Vec<(String, f64)>) {
+        let axes: &[&str] = if D == 2 { &["x", "z"] } else { &["x", "y", "z"] };
+        for b in &self.bodies {
+            for (a, n) in axes.iter().enumerate() {
+                out.push((format!("{}.{n}", b.name), b.position[a]));
+            }
+            for (a, n) in axes.iter().enumerate() {
+                out.push((format!("{}.v{n}", b.name), b.velocity[a]));
+            }
+            if D == 2 {
+                out.push((format!("{}.angle", b.name), b.angle()));
+            } else {
+                let q = b.orientation.quaternion();
+                for (n, v) in [("qw", q.w), ("qx", q.i), ("qy", q.j), ("qz", q.k)] {
+                    out.push((format!("{}.{n}", b.name), v));
+                }
+            }
+            for (a, n) in axes.iter().enumerate() {
+                out.push((format!("{}.f{n}", b.name), b.fluid_force[a]));
+            }
+            if b.friction.is_some() {
+                out.push((format!("{}.friction", b.name), b.friction_force));
+            }
+        }
+        for p in &self.paddles {
+            out.push((format!("{}.x", p.name), p.motion.displacement(self.time)));
+            out.push((format!("{}.fx", p.name), p.force));
+        }
+    }
+}

@@ -1,0 +1,286 @@
+//! Solid geometry on the MAC grid: cut-cell face and cell fractions of fixed
+//! solids, paddles and held bodies (Batty, Bertails & Bridson 2007), the
+//! particle kernel mass they leave open, and the pressure force on them.
+
+use crate::geometry::{fraction_inside_segment, fraction_inside_square};
+use crate::grid::{ravel, unravel, FaceField, Grid, Vector};
+use rayon::prelude::*;
+
+/// The part of the grid one object covers: faces and cells with a nonzero
+/// fraction inside it.
+#[derive(Clone, Debug)]
+pub struct CutCells<const D: usize> {
+    /// Per axis, `(face index, fraction of the face inside)`.
+    pub faces: [Vec<(usize, f64)>; D],
+    /// `(cell index, fraction of the cell's volume inside)`.
+    pub cells: Vec<(usize, f64)>,
+}
+
+impl<const D: usize> CutCells<D> {
+    /// Covers nothing.
+    pub fn empty() -> Self {
+        CutCells { faces: std::array::from_fn(|_| Vec::new()), cells: Vec::new() }
+    }
+}
+
+/// Cell box `[lo, hi]` (inclusive) that covers the world box `[lo, hi]` and one
+/// cell more on each side, clamped to the grid.
+pub fn cell_box<const D: usize>(grid: &Grid<D>, lo: &Vector<D>, hi: &Vector<D>) -> ([usize; D], [usize; D]) {
+    let clamp = |v: f64, a: usize| v.clamp(0.0, (grid.n[a] - 1) as f64) as usize;
+    let l = std::array::from_fn(|a| clamp(((lo[a] - grid.origin[a]) / grid.dx).floor() - 1.0, a));
+    let h = std::array::from_fn(|a| clamp(((hi[a] - grid.origin[a]) / grid.dx).floor() + 1.0, a));
+    (l, h)
+}
+
+/// Cut cells of an object with signed distance `sdf` (negative inside) whose
+/// world bounding box is `[lo, hi]`. A cell's fraction is its volume inside,
+/// from the signed distance at its corners (exact for planar boundaries in
+/// 2D; four slices in 3D). A face's fraction is that of its control volume,
+/// the mean of its two cells (Batty et al. 2007's variational weights): a
+/// boundary that lies on a face closes it by half.
+pub fn cut_cells<const D: usize>(grid: &Grid<D>, lo: &Vector<D>, hi: &Vector<D>, sdf: impl Fn(&Vector<D>) -> f64 + Sync) -> CutCells<D> {
+    let (clo, chi) = cell_box(grid, lo, hi);
+    // Nodes clo..=chi+1 per axis.
+    let nd: [usize; D] = std::array::from_fn(|a| chi[a] - clo[a] + 2);
+    let count: usize = nd.iter().product();
+    let node_phi: Vec<f64> = (0..count)
+        .into_par_iter()
+        .map(|i| {
+            let c = unravel(nd, i);
+            sdf(&(grid.origin + Vector::<D>::from_fn(|a, _| (c[a] + clo[a]) as f64 * grid.dx)))
+        })
+        .collect();
+    let cd: [usize; D] = std::array::from_fn(|b| nd[b] - 1);
+    let ccount: usize = cd.iter().product();
+    let local: Vec<f64> = (0..ccount)
+        .into_par_iter()
+        .map(|i| {
+            let c = unravel(cd, i);
+            let corner = |k: usize| node_phi[ravel(nd, std::array::from_fn(|b| c[b] + ((k >> b) & 1)))];
+            cell_fraction_inside::<D>(corner)
+        })
+        .collect();
+    let beta = |c: [usize; D]| -> f64 {
+        if (0..D).all(|b| c[b] >= clo[b] && c[b] <= chi[b]) {
+            local[ravel(cd, std::array::from_fn(|b| c[b] - clo[b]))]
+        } else {
+            0.0
+        }
+    };
+    let faces: [Vec<(usize, f64)>; D] = std::array::from_fn(|a| {
+        // Interior faces whose lower or upper cell lies in the box.
+        let mut out = Vec::new();
+        let fd: [usize; D] = std::array::from_fn(|b| if b == a { cd[b] + 1 } else { cd[b] });
+        for i in 0..fd.iter().product() {
+            let l = unravel(fd, i);
+            let c: [usize; D] = std::array::from_fn(|b| l[b] + clo[b]);
+            if c[a] == 0 || c[a] >= grid.n[a] {
+                continue;
+            }
+            let mut below = c;
+            below[a] -= 1;
+            let frac = 0.5 * (beta(below) + beta(c));
+            if frac > 0.0 {
+                out.push((grid.face_index(a, c), frac));
+            }
+        }
+        out
+    });
+    let cells = (0..ccount)
+        .filter(|&i| local[i] > 0.0)
+        .map(|i| {
+            let l = unravel(cd, i);
+            (grid.cell_index(std::array::from_fn(|b| l[b] + clo[b])), local[i])
+        })
+        .collect();
+    CutCells { faces, cells }
+}
+
+/// Volume fraction of a cell inside, from the signed distance at its `2^D`
+/// corners (`corner(k)`, bit `b` of `k` the offset along axis `b`).
+#[inline]
+fn cell_fraction_inside<const D: usize>(corner: impl Fn(usize) -> f64) -> f64 {
+    match D {
+        1 => fraction_inside_segment(corner(0), corner(1)),
+        2 => fraction_inside_square([corner(0), corner(1), corner(2), corner(3)]),
+        _ => {
+            // Midpoint rule over four slices; the distance is linear along
+            // each vertical edge for a plane, so each slice is exact.
+            const SLICES: usize = 4;
+            (0..SLICES)
+                .map(|s| {
+                    let t = (s as f64 + 0.5) / SLICES as f64;
+                    let at = |k: usize| (1.0 - t) * corner(k) + t * corner(k + 4);
+                    fraction_inside_square([at(0), at(1), at(2), at(3)])
+                })
+                .sum::<f64>()
+                / SLICES as f64
+        }
+    }
+}
+
+/// Close the faces an object covers: `open = min(open, 1 - inside)`.
+pub fn close_faces<const D: usize>(cut: &CutCells<D>, open: &mut FaceField<D>) {
+    for a in 0..D {
+        for &(f, inside) in &cut.faces[a] {
+            open.comp[a][f] = open.comp[a][f].min(1.0 - inside);
+        }
+    }
+}
+
+/// Tent-kernel mass of each cell in the box `[lo, hi]` that lies in open
+/// space, `sum_o w_o (1 - solid(c + o))` with `w = 3/4` for the cell and `1/8`
+/// for each neighbour per axis; outside the tank counts as solid, so a full
+/// cell against a wall reads `0.875` per wall, as the open tank did.
+pub fn open_kernel_mass<const D: usize>(grid: &Grid<D>, solid: &[f64], lo: [usize; D], hi: [usize; D], out: &mut [f64]) {
+    let dims: [usize; D] = std::array::from_fn(|a| hi[a] - lo[a] + 1);
+    let count: usize = dims.iter().product();
+    let values: Vec<(usize, f64)> = (0..count)
+        .into_par_iter()
+        .map(|i| {
+            let c: [usize; D] = {
+                let l = unravel(dims, i);
+                std::array::from_fn(|a| l[a] + lo[a])
+            };
+            let mut sum = 0.0;
+            for k in 0..3usize.pow(D as u32) {
+                let mut w = 1.0;
+                let mut nb = c;
+                let mut rest = k;
+                let mut outside = false;
+                for a in 0..D {
+                    let o = rest % 3;
+                    rest /= 3;
+                    w *= if o == 1 { 0.75 } else { 0.125 };
+                    match o {
+                        0 if c[a] == 0 => outside = true,
+                        0 => nb[a] -= 1,
+                        2 if c[a] + 1 == grid.n[a] => outside = true,
+                        2 => nb[a] += 1,
+                        _ => {}
+                    }
+                }
+                if !outside {
+                    sum += w * (1.0 - solid[grid.cell_index(nb)]).max(0.0);
+                }
+            }
+            (grid.cell_index(c), sum)
+        })
+        .collect();
+    for (i, v) in values {
+        out[i] = v;
+    }
+}
+
+/// Add the tent-kernel volume of an object's cells to a particle volume
+/// fraction (unnormalised), so the object counts as liquid there.
+pub fn add_kernel_volume<const D: usize>(grid: &Grid<D>, cut: &CutCells<D>, fraction: &mut [f64]) {
+    for &(cell, inside) in &cut.cells {
+        let c = grid.cell_coords(cell);
+        for k in 0..3usize.pow(D as u32) {
+            let mut w = inside;
+            let mut nb = c;
+            let mut rest = k;
+            let mut outside = false;
+            for a in 0..D {
+                let o = rest % 3;
+                rest /= 3;
+                w *= if o == 1 { 0.75 } else { 0.125 };
+                match o {
+                    0 if c[a] == 0 => outside = true,
+                    0 => nb[a] -= 1,
+                    2 if c[a] + 1 == grid.n[a] => outside = true,
+                    2 => nb[a] += 1,
+                    _ => {}
+                }
+            }
+            if !outside {
+                fraction[grid.cell_index(nb)] += w;
+            }
+        }
+    }
+}
+
+/// Pressure force on an object from its cut faces: `F_a = sum_f B_f (p_lo -
+/// p_hi) dA`, the discrete surface integral of `-p n` consistent with the
+/// cut-cell divergence (`B` the fraction inside, `p` zero off the liquid).
+pub fn pressure_force<const D: usize>(grid: &Grid<D>, cut: &CutCells<D>, pressure: &[f64], center: &Vector<D>) -> (Vector<D>, nalgebra::Vector3<f64>) {
+    let area = grid.dx.powi(D as i32 - 1);
+    let mut force = Vector::<D>::zeros();
+    let mut torque = nalgebra::Vector3::zeros();
+    for a in 0..D {
+        for &(f, inside) in &cut.faces[a] {
+            let c = grid.face_coords(a, f);
+            if c[a] == 0 || c[a] == grid.n[a] {
+                continue;
+            }
+            let hi = grid.cell_index(c);
+            let lo = hi - grid.cell_stride(a);
+            let fa = inside * (pressure[lo] - pressure[hi]) * area;
+            force[a] += fa;
+            let r = grid.face_center(a, c) - center;
+            let mut r3 = nalgebra::Vector3::zeros();
+            let mut f3 = nalgebra::Vector3::zeros();
+            for b in 0..D {
+                r3[b] = r[b];
+            }
+            f3[a] = fa;
+            torque += r3.cross(&f3);
+        }
+    }
+    (force, torque)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn half_plane_fractions_are_exact() {
+        let g = Grid::<2>::new([8, 8], 0.125, Vector::<2>::zeros());
+        // Solid below z = 0.3 + 0.2 x (a straight slope).
+        let below = |x: f64| 0.3 + 0.2 * x;
+        let cut = cut_cells(&g, &Vector::<2>::new(0.0, 0.0), &Vector::<2>::new(1.0, 1.0), |x| (x[1] - below(x[0])) / (1.0f64 + 0.04).sqrt());
+        let mut total = 0.0;
+        for &(i, frac) in &cut.cells {
+            // Area under the slope within the cell, by fine quadrature of the clipped height.
+            let c = g.cell_coords(i);
+            let (x0, z0) = (c[0] as f64 * g.dx, c[1] as f64 * g.dx);
+            let m = 2000;
+            let exact: f64 = (0..m).map(|k| ((below(x0 + (k as f64 + 0.5) * g.dx / m as f64) - z0) / g.dx).clamp(0.0, 1.0)).sum::<f64>() / m as f64;
+            assert!((frac - exact).abs() < 1e-6, "cell {c:?}: {frac} vs {exact}");
+            total += frac * g.dx * g.dx;
+        }
+        assert!((total - 0.4).abs() < 1e-6, "area under the slope {total}");
+    }
+
+    #[test]
+    fn kernel_mass_matches_the_open_tank() {
+        let g = Grid::<2>::new([5, 4], 0.1, Vector::<2>::zeros());
+        let solid = vec![0.0; g.num_cells()];
+        let mut out = vec![0.0; g.num_cells()];
+        open_kernel_mass(&g, &solid, [0, 0], [4, 3], &mut out);
+        assert!((out[g.cell_index([0, 0])] - 0.875 * 0.875).abs() < 1e-15);
+        assert!((out[g.cell_index([2, 0])] - 0.875).abs() < 1e-15);
+        assert!((out[g.cell_index([2, 2])] - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn hydrostatic_force_on_a_submerged_box_is_archimedes() {
+        // p = rho g (h - z) on every cell; a box fully inside: net force = rho g V up.
+        let g = Grid::<2>::new([40, 40], 0.025, Vector::<2>::zeros());
+        let (rho, grav, h) = (1000.0, 9.81, 1.0);
+        let pressure: Vec<f64> = (0..g.num_cells()).map(|i| rho * grav * (h - g.cell_center(g.cell_coords(i))[1])).collect();
+        let (lo, hi) = (Vector::<2>::new(0.3, 0.2), Vector::<2>::new(0.6, 0.45));
+        let centre = (lo + hi) * 0.5;
+        let half = (hi - lo) * 0.5;
+        let cut = cut_cells(&g, &lo, &hi, |x| {
+            let q = (x - centre).abs() - half;
+            q.map(|v| v.max(0.0)).norm() + q.max().min(0.0)
+        });
+        let (f, _) = pressure_force(&g, &cut, &pressure, &centre);
+        let v = 0.3 * 0.25;
+        assert!(f[0].abs() < 1e-9, "{f}");
+        assert!((f[1] - rho * grav * v).abs() < 1e-6 * rho * grav * v, "{f} vs {}", rho * grav * v);
+    }
+}
