@@ -8,6 +8,7 @@
 #![warn(missing_docs)]
 
 pub mod extrapolate;
+pub mod geometry;
 pub mod grid;
 pub mod levelset;
 pub mod multigrid;
