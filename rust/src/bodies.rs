@@ -278,14 +278,16 @@ impl<const D: usize> RigidBody<D> {
         2.0 * q.k.atan2(q.w)
     }
 
-    /// Blend the rigid velocity into the body's faces,
-    /// `u = (1 - alpha) u + alpha (U + w x r)`.
-    pub fn write_velocity(&self, grid: &Grid<D>, cut: &CutCells<D>, vel: &mut FaceField<D>) {
+    /// Write the rigid velocity into the faces that are mostly body
+    /// (`alpha >= 1/2`), the ones the rigid fit reads: a blend with the
+    /// water's velocity there would bias the fit toward the water's.
+    /// Faces no particle reached (`weight` zero) carry it too.
+    pub fn write_velocity(&self, grid: &Grid<D>, cut: &CutCells<D>, weight: &FaceField<D>, vel: &mut FaceField<D>) {
         for a in 0..D {
             for &(f, alpha) in &cut.faces[a] {
-                let x = grid.face_center(a, grid.face_coords(a, f));
-                let u = &mut vel.comp[a][f];
-                *u = (1.0 - alpha) * *u + alpha * self.velocity_at(&x)[a];
+                if alpha >= MOSTLY_BODY || weight.comp[a][f] <= 0.0 {
+                    vel.comp[a][f] = self.velocity_at(&grid.face_center(a, grid.face_coords(a, f)))[a];
+                }
             }
         }
     }
@@ -312,9 +314,12 @@ impl<const D: usize> RigidBody<D> {
     }
 }
 
+/// Faces at least this much inside a body carry its velocity.
+const MOSTLY_BODY: f64 = 0.5;
+
 /// Least-squares rigid motion `(U, w)` of the face velocities inside a body:
-/// minimises `sum_f alpha_f (u_f - (U + w x r_f) . e_a)^2` over the faces the
-/// body covers that are open to flow. Exact for a field that is already rigid.
+/// minimises `sum_f alpha_f (u_f - (U + w x r_f) . e_a)^2` over the faces that
+/// are mostly body and open to flow. Exact for a field that is already rigid.
 /// `None` when the body covers too few faces to fix every component.
 pub fn rigid_fit<const D: usize>(grid: &Grid<D>, cut: &CutCells<D>, vel: &FaceField<D>, open: &FaceField<D>, center: &Vector<D>) -> Option<(Vector<D>, Vector3<f64>)> {
     let rotations = if D == 2 { 1 } else { 3 };
@@ -324,7 +329,7 @@ pub fn rigid_fit<const D: usize>(grid: &Grid<D>, cut: &CutCells<D>, vel: &FaceFi
     let mut row = DVector::<f64>::zeros(n);
     for a in 0..D {
         for &(f, alpha) in &cut.faces[a] {
-            if open.comp[a][f] <= 0.0 {
+            if alpha < MOSTLY_BODY || open.comp[a][f] <= 0.0 {
                 continue;
             }
             let r = to3(&(grid.face_center(a, grid.face_coords(a, f)) - center));

@@ -80,6 +80,8 @@ pub struct Structure<const D: usize> {
     fluid_density: f64,
     gravity: Vector<D>,
     time: f64,
+    /// Second projection of a step: moving bodies are walls.
+    bodies_as_walls: bool,
 }
 
 /// Still-water depth above the floor at `x`, from the initial regions.
@@ -196,6 +198,16 @@ impl<const D: usize> Structure<D> {
         let absorbers = scene.absorber.iter().map(|a| (a.clone(), still_depth(scene, 0.5 * (a.x_min + a.x_max)).max(grid.dx))).collect();
         let solid_names: Vec<String> = scene.solid.iter().map(|s| s.name.clone()).collect();
         let bodies = scene.body.iter().map(|b| RigidBody::new(b, &solid_names, grid.dx)).collect::<Result<Vec<_>, _>>()?;
+        if let Some(b) = bodies.iter().find(|b| !b.is_fixed()) {
+            // The moving-body coupling (two projections a step) does not yet
+            // pass its validation (Archimedes drafts): refuse rather than mislead.
+            return Err(BodyError::Invalid {
+                name: b.name.clone(),
+                key: "dofs".into(),
+                problem: "bodies that move are not available in this version; give dofs = [] for a fixed body that reports the fluid force on it".into(),
+            }
+            .into());
+        }
         let mut kernel_mass = vec![0.0; ncells];
         open_kernel_mass(grid, &fixed_solid, [0; D], std::array::from_fn(|a| grid.n[a] - 1), &mut kernel_mass);
         let density_coupled = bodies.iter().any(|b| b.coupling == Coupling::Density && b.density != scene.fluid.density);
@@ -225,7 +237,26 @@ impl<const D: usize> Structure<D> {
             fluid_density: scene.fluid.density,
             gravity,
             time: 0.0,
+            bodies_as_walls: false,
         }))
+    }
+
+    /// True when a body is free to move (it takes two projections a step).
+    pub fn has_moving_bodies(&self) -> bool {
+        self.bodies.iter().any(|b| !b.is_fixed())
+    }
+
+    /// A body is cut in as a wall (held, or in the second projection).
+    fn is_wall(&self, b: &RigidBody<D>) -> bool {
+        b.is_held() || self.bodies_as_walls
+    }
+
+    /// Cut the grid again with every body as a wall moving at its new
+    /// rigid motion, for the second projection.
+    pub fn cut_bodies_as_walls(&mut self, grid: &Grid<D>) {
+        self.bodies_as_walls = true;
+        self.cut(grid);
+        self.bodies_as_walls = false;
     }
 
     /// True where a point starts inside a solid, behind a paddle or in a
@@ -310,7 +341,7 @@ impl<const D: usize> Structure<D> {
         for (b, cut) in self.bodies.iter().zip(self.body_cuts.iter_mut()) {
             let (lo, hi) = b.bounds();
             *cut = cut_cells(grid, &lo, &hi, |x| b.signed_distance(x));
-            if b.is_held() {
+            if b.is_held() || self.bodies_as_walls {
                 Self::close(grid, cut, &mut self.open, &mut self.wall_flux, &mut self.touched_faces, &mut self.solid, &mut self.occupied, &mut self.touched_cells, |x, a| b.velocity_at(x)[a]);
                 boxes.push(cell_box(grid, &lo, &hi));
             } else {
@@ -456,10 +487,10 @@ impl<const D: usize> Structure<D> {
 
     /// Write each moving body's rigid velocity into its faces (before the
     /// projection), so the solve starts from the body's motion.
-    pub fn write_body_velocities(&self, grid: &Grid<D>, vel: &mut FaceField<D>) {
+    pub fn write_body_velocities(&self, grid: &Grid<D>, weight: &FaceField<D>, vel: &mut FaceField<D>) {
         for (b, cut) in self.bodies.iter().zip(&self.body_cuts) {
             if !b.is_held() {
-                b.write_velocity(grid, cut, vel);
+                b.write_velocity(grid, cut, weight, vel);
             }
         }
     }
@@ -468,7 +499,7 @@ impl<const D: usize> Structure<D> {
     /// count as liquid, and normalise by the open kernel mass.
     pub fn normalise_fraction(&self, grid: &Grid<D>, fraction: &mut [f64]) {
         for (b, cut) in self.bodies.iter().zip(&self.body_cuts) {
-            if !b.is_held() {
+            if !self.is_wall(b) {
                 add_kernel_volume(grid, cut, fraction);
             }
         }
@@ -485,51 +516,50 @@ impl<const D: usize> Structure<D> {
         })
     }
 
-    /// Step 7: bodies take their rigid motion from the projected field (or,
-    /// when held, the pressure force), with friction, contacts and locks,
-    /// and write it back; paddles record their force. `pressure` in Pa.
-    pub fn after_projection(&mut self, grid: &Grid<D>, vel: &mut FaceField<D>, pressure: &[f64], dt: f64) {
-        let g = self.gravity;
-        for p in &mut self.paddles {
-            p.force = pressure_force(grid, &p.cut, pressure, &Vector::<D>::zeros()).0[0];
+    /// A cell mostly inside a solid holds too little kernel mass for the
+    /// particles to mark it, yet it is no air: where it is open to a liquid
+    /// cell it joins the liquid, with that neighbour's level set, so the
+    /// solid wall is a Neumann boundary and never a free surface.
+    pub fn extend_liquid_into_solids(&self, grid: &Grid<D>, liquid: &mut [bool], phi: &mut [f64]) {
+        let joins: Vec<(usize, f64)> = (0..liquid.len())
+            .into_par_iter()
+            .filter(|&i| !liquid[i] && self.solid[i] >= 0.5)
+            .filter_map(|i| {
+                let c = grid.cell_coords(i);
+                let mut best: Option<f64> = None;
+                for a in 0..D {
+                    let mut cu = c;
+                    cu[a] += 1;
+                    if c[a] > 0 && self.open.comp[a][grid.face_index(a, c)] > 0.0 && liquid[i - grid.cell_stride(a)] {
+                        best = Some(best.map_or(phi[i - grid.cell_stride(a)], |b: f64| b.min(phi[i - grid.cell_stride(a)])));
+                    }
+                    if c[a] + 1 < grid.n[a] && self.open.comp[a][grid.face_index(a, cu)] > 0.0 && liquid[i + grid.cell_stride(a)] {
+                        best = Some(best.map_or(phi[i + grid.cell_stride(a)], |b: f64| b.min(phi[i + grid.cell_stride(a)])));
+                    }
+                }
+                best.map(|p| (i, p))
+            })
+            .collect();
+        for (i, p) in joins {
+            liquid[i] = true;
+            phi[i] = p;
         }
+    }
+
+    /// Step 7 for bodies that move: each takes its rigid motion from the
+    /// projected field, with friction, contacts and locks.
+    pub fn update_moving_bodies(&mut self, grid: &Grid<D>, vel: &FaceField<D>, dt: f64) {
+        let g = self.gravity;
         for i in 0..self.bodies.len() {
+            if self.bodies[i].is_held() {
+                continue;
+            }
             let old = self.bodies[i].velocity;
             let contacts = self.contacts(grid, i);
             let tolerance = 0.25 * grid.dx;
             let b = &mut self.bodies[i];
-            let cut = &self.body_cuts[i];
             b.friction_force = 0.0;
-            if b.is_held() {
-                let (force, torque) = pressure_force(grid, cut, pressure, &b.position);
-                b.fluid_force = force;
-                b.fluid_torque = torque;
-                if b.is_fixed() {
-                    continue;
-                }
-                // Held by static friction: does it still hold?
-                let total = force + g * b.mass + b.external_force;
-                let law = b.friction.clone().expect("only friction sticks");
-                let Some(&(_, n, _)) = contacts.iter().find(|c| c.2 == Some(law.solid) && c.0 < tolerance) else {
-                    b.stuck = false;
-                    continue;
-                };
-                let normal_force = (-total.dot(&n)).max(0.0);
-                let tangential = Self::free_part(b, total - n * total.dot(&n));
-                let t = tangential.norm();
-                if normal_force > 0.0 && t <= law.static_coefficient * normal_force {
-                    b.friction_force = -tangential[0];
-                    continue;
-                }
-                // Breaks loose: slides under the dynamic coefficient.
-                b.stuck = false;
-                let friction = if t > 0.0 { tangential * (-law.dynamic_coefficient * normal_force / t) } else { Vector::<D>::zeros() };
-                b.friction_force = friction[0];
-                b.velocity = Self::free_part(b, (total + friction) * (dt / b.mass));
-                b.apply_locks();
-                continue;
-            }
-            match rigid_fit(grid, cut, vel, &self.open, &b.position) {
+            match rigid_fit(grid, &self.body_cuts[i], vel, &self.open, &b.position) {
                 Some(fit) => b.take_projected_motion(fit, &g, self.fluid_density, dt),
                 None => {
                     b.fluid_force = Vector::<D>::zeros();
@@ -558,7 +588,13 @@ impl<const D: usize> Structure<D> {
                     b.stuck = normal_force > 0.0;
                     continue;
                 }
-                let direction = if old_slip.norm() >= law.threshold_velocity { old_slip.normalize() } else if drive.norm() > 0.0 { drive.normalize() } else { continue };
+                let direction = if old_slip.norm() >= law.threshold_velocity {
+                    old_slip.normalize()
+                } else if drive.norm() > 0.0 {
+                    drive.normalize()
+                } else {
+                    continue;
+                };
                 let dv = law.dynamic_coefficient * normal_force * dt / b.mass;
                 let along = slip.dot(&direction);
                 // Friction stops the slip but never reverses it.
@@ -567,7 +603,50 @@ impl<const D: usize> Structure<D> {
                 b.friction_force = change[0] * b.mass / dt;
             }
             b.apply_locks();
-            b.write_velocity(grid, cut, vel);
+        }
+    }
+
+    /// Forces from the final pressure (Pa) on paddles and held bodies; a
+    /// body held by static friction breaks loose when the drive along the
+    /// contact exceeds `mu_s N`.
+    pub fn measure_forces(&mut self, grid: &Grid<D>, pressure: &[f64], dt: f64) {
+        let g = self.gravity;
+        for p in &mut self.paddles {
+            p.force = pressure_force(grid, &p.cut, pressure, &Vector::<D>::zeros()).0[0];
+        }
+        for i in 0..self.bodies.len() {
+            if !self.bodies[i].is_held() {
+                continue;
+            }
+            let contacts = self.contacts(grid, i);
+            let tolerance = 0.25 * grid.dx;
+            let b = &mut self.bodies[i];
+            let (force, torque) = pressure_force(grid, &self.body_cuts[i], pressure, &b.position);
+            b.fluid_force = force;
+            b.fluid_torque = torque;
+            b.friction_force = 0.0;
+            if b.is_fixed() {
+                continue;
+            }
+            let total = force + g * b.mass + b.external_force;
+            let law = b.friction.clone().expect("only friction holds a free body");
+            let Some(&(_, n, _)) = contacts.iter().find(|c| c.2 == Some(law.solid) && c.0 < tolerance) else {
+                b.stuck = false;
+                continue;
+            };
+            let normal_force = (-total.dot(&n)).max(0.0);
+            let tangential = Self::free_part(b, total - n * total.dot(&n));
+            let t = tangential.norm();
+            if normal_force > 0.0 && t <= law.static_coefficient * normal_force {
+                b.friction_force = -tangential[0];
+                continue;
+            }
+            // Breaks loose: slides under the dynamic coefficient.
+            b.stuck = false;
+            let friction = if t > 0.0 { tangential * (-law.dynamic_coefficient * normal_force / t) } else { Vector::<D>::zeros() };
+            b.friction_force = friction[0];
+            b.velocity = Self::free_part(b, (total + friction) * (dt / b.mass));
+            b.apply_locks();
         }
     }
 

@@ -65,6 +65,9 @@ pub struct Simulation<const D: usize> {
     sort_scratch: SortScratch<D>,
     velocity: FaceField<D>,
     velocity_before_forces: FaceField<D>,
+    /// With moving bodies: the field before the first projection, and the raw particle volume fraction.
+    velocity_before_projection: FaceField<D>,
+    fraction_raw: Vec<f64>,
     /// `velocity` interpolated at the particles, kept from grid-to-particle.
     velocity_at_particles: Vec<Vector<D>>,
     weight: FaceField<D>,
@@ -125,6 +128,7 @@ impl<const D: usize> Simulation<D> {
         let regions = &scene.fluid.region;
         let structure = pool.install(|| Structure::new(scene, &grid))?;
         let occupied = |x: &Vector<D>| structure.as_ref().is_some_and(|st| st.occupied_at(x));
+        let has_moving_bodies = structure.as_ref().is_some_and(|st| st.has_moving_bodies());
         let particles = pool.install(|| Particles::seed(&grid, per_axis, s.seed, s.transfer == Transfer::Apic, |x| regions.iter().any(|r| region_contains(r, x)) && !occupied(x)));
         if particles.is_empty() {
             return Err(SceneError::Invalid { key: "fluid.region".into(), problem: "the regions contain no particle at this dx".into() }.into());
@@ -139,6 +143,8 @@ impl<const D: usize> Simulation<D> {
             sort_scratch: SortScratch::default(),
             velocity: FaceField::zeros(&grid),
             velocity_before_forces: FaceField::zeros(&grid),
+            velocity_before_projection: if has_moving_bodies { FaceField::zeros(&grid) } else { FaceField { comp: std::array::from_fn(|_| Vec::new()) } },
+            fraction_raw: Vec::new(),
             velocity_at_particles: Vec::new(),
             weight: FaceField::zeros(&grid),
             open: FaceField::open_tank(&grid),
@@ -319,24 +325,17 @@ impl<const D: usize> Simulation<D> {
         particles_to_grid(&self.grid, &self.particles, &self.cell_start, &mut self.velocity, &mut self.weight);
         self.velocity.enforce_walls(&self.grid);
         if let Some(st) = &self.structure {
-            st.write_body_velocities(&self.grid, &mut self.velocity);
+            st.write_body_velocities(&self.grid, &self.weight, &mut self.velocity);
         }
         if self.scene.simulation.transfer == Transfer::Flip {
             self.velocity_before_forces.comp.clone_from(&self.velocity.comp);
         }
         let t1 = if timed { self.phases.add("p2g", t0) } else { t0 };
         volume_fraction(&self.grid, &self.particles, &self.cell_start, self.particles_per_cell, self.structure.is_none(), &mut self.fraction);
-        if let Some(st) = &self.structure {
-            st.normalise_fraction(&self.grid, &mut self.fraction);
+        if self.structure.as_ref().is_some_and(|st| st.has_moving_bodies()) {
+            self.fraction_raw.clone_from(&self.fraction);
         }
-        level_set(&self.fraction, self.grid.dx, &mut self.phi);
-        match &self.structure {
-            None => self.liquid.par_iter_mut().zip(self.phi.par_iter()).for_each(|(l, &p)| *l = p < 0.0),
-            Some(st) => {
-                let grid = &self.grid;
-                self.liquid.par_iter_mut().zip(self.phi.par_iter()).enumerate().for_each(|(i, (l, &p))| *l = p < 0.0 && st.has_open_face(grid, i));
-            }
-        }
+        self.mark_liquid();
         let t2 = if timed { self.phases.add("levelset", t1) } else { t1 };
         for a in 0..D {
             let g = self.gravity[a] * dt;
@@ -348,6 +347,48 @@ impl<const D: usize> Simulation<D> {
         if timed {
             self.phases.add("forces", t2);
         }
+    }
+
+    /// Level set and liquid cells from the particle volume fraction in
+    /// `fraction` (normalised here when there are structures).
+    fn mark_liquid(&mut self) {
+        if let Some(st) = &self.structure {
+            st.normalise_fraction(&self.grid, &mut self.fraction);
+        }
+        level_set(&self.fraction, self.grid.dx, &mut self.phi);
+        match &self.structure {
+            None => self.liquid.par_iter_mut().zip(self.phi.par_iter()).for_each(|(l, &p)| *l = p < 0.0),
+            Some(st) => {
+                let grid = &self.grid;
+                self.liquid.par_iter_mut().zip(self.phi.par_iter()).enumerate().for_each(|(i, (l, &p))| *l = p < 0.0 && st.has_open_face(grid, i));
+                st.extend_liquid_into_solids(grid, &mut self.liquid, &mut self.phi);
+            }
+        }
+    }
+
+    /// Steps 6 and 7 with structures. Bodies that move are solved first as
+    /// fluid of their own density, which gives their new rigid motion;
+    /// then the fluid is projected again with each body as a wall moving at
+    /// that motion, so no water flows into a body and the pressure is that
+    /// of the fluid around it.
+    fn project_with_structures(&mut self, dt: f64) -> Result<(), SimError> {
+        let moving = self.structure.as_ref().is_some_and(|st| st.has_moving_bodies());
+        if moving {
+            self.velocity_before_projection.comp.clone_from(&self.velocity.comp);
+        }
+        self.project(dt)?;
+        let Some(st) = &mut self.structure else { return Ok(()) };
+        st.update_moving_bodies(&self.grid, &self.velocity, dt);
+        if moving {
+            st.cut_bodies_as_walls(&self.grid);
+            std::mem::swap(&mut self.velocity, &mut self.velocity_before_projection);
+            self.fraction.clone_from(&self.fraction_raw);
+            self.mark_liquid();
+            self.project(dt)?;
+        }
+        let st = self.structure.as_mut().expect("structure");
+        st.measure_forces(&self.grid, &self.pressure, dt);
+        Ok(())
     }
 
     /// Pressure projection (step 6); also fills the pressure field in Pa.
@@ -399,12 +440,8 @@ impl<const D: usize> Simulation<D> {
             self.phases.add("viscosity", t);
         }
         let t = Instant::now();
-        self.project(dt)?;
-        let mut t = self.phases.add("pressure", t);
-        if let Some(st) = &mut self.structure {
-            st.after_projection(&self.grid, &mut self.velocity, &self.pressure, dt);
-            t = self.phases.add("bodies", t);
-        }
+        self.project_with_structures(dt)?;
+        let t = self.phases.add("pressure", t);
         self.extrapolate_velocity();
         let t = self.phases.add("extrapolate", t);
         grid_to_particles(&self.grid, &mut self.particles, &self.velocity, &self.velocity_before_forces, self.scene.simulation.transfer, self.scene.simulation.flip_ratio, &mut self.velocity_at_particles);

@@ -43,11 +43,19 @@ pub fn cut_cells<const D: usize>(grid: &Grid<D>, lo: &Vector<D>, hi: &Vector<D>,
     // Nodes clo..=chi+1 per axis.
     let nd: [usize; D] = std::array::from_fn(|a| chi[a] - clo[a] + 2);
     let count: usize = nd.iter().product();
+    let tiny = 1e-9 * grid.dx;
     let node_phi: Vec<f64> = (0..count)
         .into_par_iter()
         .map(|i| {
             let c = unravel(nd, i);
-            sdf(&(grid.origin + Vector::<D>::from_fn(|a, _| (c[a] + clo[a]) as f64 * grid.dx)))
+            let phi = sdf(&(grid.origin + Vector::<D>::from_fn(|a, _| (c[a] + clo[a]) as f64 * grid.dx)));
+            // A node on the boundary counts as inside, so a boundary along
+            // grid lines gives whole cells, not corner triangles.
+            if phi.abs() < tiny {
+                -tiny
+            } else {
+                phi
+            }
         })
         .collect();
     let cd: [usize; D] = std::array::from_fn(|b| nd[b] - 1);
