@@ -595,7 +595,7 @@ def _body(i: int, t: dict[str, Any], d: int, dom: _Domain, solids: Sequence[str]
     if "friction" in t:
         b["friction"] = _friction(k + ".friction", t["friction"], solids)
     b["force"] = _vector(k + ".force", t.get("force", [0.0] * d), d, what)
-    b["coupling"] = _choice(k + ".coupling", t.get("coupling", "density"), ("density", "explicit"))
+    b["coupling"] = _choice(k + ".coupling", t.get("coupling", "implicit"), ("implicit", "explicit"))
     ext = _body_extent(b, d)
     if ext is not None:
         lo = [c + e for c, e in zip(b["center"], ext[0])]

@@ -1,15 +1,14 @@
 //! Rigid bodies, two-way coupled by the Distributed Lagrange Multiplier
 //! method (Patankar 2001; `shared/DESIGN.md`, step 7).
 //!
-//! The body's cells are solved as fluid. With `coupling = "density"` they
-//! carry the body's own density in the pressure solve (the variable-density
-//! form of Patankar's formulation), so the projected momentum in them is the
-//! body's and any density ratio is stable. With `coupling = "explicit"` they
-//! are solved with the fluid's density and the impulse is scaled by
-//! `rho_f / rho_s` afterwards, as in the paper; that loses bodies much lighter
-//! than water. Either way the projected field is fitted with one rigid motion
+//! With `coupling = "explicit"` (the paper's scheme) the body's cells are
+//! solved as fluid, the projected field is fitted with one rigid motion
 //! (least squares over the body's faces, so a rigid field is kept exactly)
-//! and the fluid force is the impulse that fit implies.
+//! and the fluid's impulse is scaled by `rho_f / rho_s`; that loses bodies
+//! much lighter than water. With `coupling = "implicit"` (the default) the
+//! body is a wall whose rigid velocity is an unknown of the pressure solve
+//! (Batty, Bertails & Bridson 2007), which stays SPD and is stable for any
+//! density; see [`crate::coupling`].
 //!
 //! Rotations are unit quaternions in both dimensions: a 2D body turns about
 //! the third axis, so 2D and 3D share every formula.
@@ -68,6 +67,10 @@ pub struct RigidBody<const D: usize> {
     pub coupling: Coupling,
     /// Held by static friction: solved as a fixed solid this step.
     pub stuck: bool,
+    /// Velocity and spin at the start of the step.
+    pub start_velocity: Vector<D>,
+    /// Spin at the start of the step.
+    pub start_spin: Vector3<f64>,
     /// Fluid force over the last step, N (per m in 2D).
     pub fluid_force: Vector<D>,
     /// Fluid torque over the last step.
@@ -192,6 +195,8 @@ impl<const D: usize> RigidBody<D> {
             external_force: vec_or_zero(&body.force),
             coupling: body.coupling,
             stuck: false,
+            start_velocity: Vector::<D>::zeros(),
+            start_spin: Vector3::zeros(),
             fluid_force: Vector::<D>::zeros(),
             fluid_torque: Vector3::zeros(),
             friction_force: 0.0,
@@ -211,6 +216,39 @@ impl<const D: usize> RigidBody<D> {
     /// Solved as a fixed solid this step (locked, or held by static friction).
     pub fn is_held(&self) -> bool {
         self.is_fixed() || self.stuck
+    }
+
+    /// Free generalised coordinates: translations `0..D`, then rotations
+    /// `D + k` about axis `k`.
+    pub fn free_coordinates(&self) -> Vec<usize> {
+        let t = (0..D).filter(|&a| self.free_translation[a]);
+        t.chain((0..3).filter(|&k| self.free_rotation[k]).map(|k| D + k)).collect()
+    }
+
+    /// Generalised mass over `coords`: the mass on translations, the world
+    /// inertia on rotations.
+    pub fn generalised_mass(&self, coords: &[usize]) -> DMatrix<f64> {
+        let r = self.orientation.to_rotation_matrix();
+        let inertia = if D == 2 { Matrix3::from_diagonal_element(self.inertia[(2, 2)]) } else { r * self.inertia * r.transpose() };
+        DMatrix::from_fn(coords.len(), coords.len(), |i, j| match (coords[i], coords[j]) {
+            (a, b) if a < D && b < D => if a == b { self.mass } else { 0.0 },
+            (a, b) if a >= D && b >= D => inertia[(a - D, b - D)],
+            _ => 0.0,
+        })
+    }
+
+    /// Generalised velocity component `coord`.
+    pub fn coordinate(&self, coord: usize) -> f64 {
+        if coord < D { self.velocity[coord] } else { self.spin[coord - D] }
+    }
+
+    /// Add to generalised velocity component `coord`.
+    pub fn add_to_coordinate(&mut self, coord: usize, dv: f64) {
+        if coord < D {
+            self.velocity[coord] += dv;
+        } else {
+            self.spin[coord - D] += dv;
+        }
     }
 
     /// Zero the velocity along every locked degree of freedom.
@@ -300,7 +338,7 @@ impl<const D: usize> RigidBody<D> {
         let (u_fit, w_fit) = fit;
         // The fit's impulse per unit of the mass that was solved in the body's cells.
         let scale = match self.coupling {
-            Coupling::Density => 1.0,
+            Coupling::Implicit => 1.0,
             Coupling::Explicit => fluid_density / self.density,
         };
         let du = (u_fit - self.velocity - gravity * dt) * scale;
@@ -316,6 +354,19 @@ impl<const D: usize> RigidBody<D> {
 
 /// Faces at least this much inside a body carry its velocity.
 const MOSTLY_BODY: f64 = 0.5;
+
+/// Component `a` of the rigid velocity at offset `r` per unit of generalised
+/// velocity `coord` (translations `0..D`, rotations `D + k`).
+#[inline]
+pub fn rigid_basis<const D: usize>(a: usize, r: &Vector3<f64>, coord: usize) -> f64 {
+    if coord < D {
+        f64::from(u8::from(coord == a))
+    } else {
+        // (w x r) . e_a = w . (r x e_a)
+        let e = Vector3::from_fn(|i, _| if i == a { 1.0 } else { 0.0 });
+        r.cross(&e)[coord - D]
+    }
+}
 
 /// Least-squares rigid motion `(U, w)` of the face velocities inside a body:
 /// minimises `sum_f alpha_f (u_f - (U + w x r_f) . e_a)^2` over the faces that

@@ -3,7 +3,9 @@
 //! 3, 6, 7). Built only when the scene has one of them, so a plain tank
 //! never touches this code.
 
-use crate::bodies::{rigid_fit, BodyError, RigidBody};
+use crate::bodies::{rigid_basis, rigid_fit, to3, BodyError, RigidBody};
+use crate::pressure::{PressureSystem, NOT_UNKNOWN};
+use nalgebra::{DMatrix, DVector};
 use crate::geometry::{solid_shape, GeometryError, Shape};
 use crate::grid::{FaceField, Grid, Vector};
 use crate::particles::Particles;
@@ -52,6 +54,16 @@ struct PaddleObject<const D: usize> {
     force: f64,
 }
 
+/// The implicitly coupled bodies' part of one pressure solve.
+pub struct CoupledBodies {
+    /// `K e_j` over the pressure unknowns, one per free coordinate.
+    pub columns: Vec<Vec<f64>>,
+    /// `(body, its free coordinates, first column)`.
+    owners: Vec<(usize, Vec<usize>, usize)>,
+    /// `C^-1`, block diagonal.
+    pub inv_c: DMatrix<f64>,
+}
+
 /// Solids, paddles, absorbers and bodies, and the grid fields they shape.
 pub struct Structure<const D: usize> {
     solids: Vec<SolidObject<D>>,
@@ -59,10 +71,6 @@ pub struct Structure<const D: usize> {
     fixed_solid: Vec<f64>,
     /// Open fraction of each face (walls, solids, paddles, held bodies).
     pub open: FaceField<D>,
-    /// Pressure-matrix weight of each face: `open rho_f / rho`.
-    pub coef: FaceField<D>,
-    /// `rho_f / rho` on each face, where a body is solved with its own density.
-    pub inv_density: Option<FaceField<D>>,
     /// Flux of moving walls through the closed part of each face.
     pub wall_flux: FaceField<D>,
     solid: Vec<f64>,
@@ -198,29 +206,12 @@ impl<const D: usize> Structure<D> {
         let absorbers = scene.absorber.iter().map(|a| (a.clone(), still_depth(scene, 0.5 * (a.x_min + a.x_max)).max(grid.dx))).collect();
         let solid_names: Vec<String> = scene.solid.iter().map(|s| s.name.clone()).collect();
         let bodies = scene.body.iter().map(|b| RigidBody::new(b, &solid_names, grid.dx)).collect::<Result<Vec<_>, _>>()?;
-        if let Some(b) = bodies.iter().find(|b| !b.is_fixed()) {
-            // The moving-body coupling (two projections a step) does not yet
-            // pass its validation (Archimedes drafts): refuse rather than mislead.
-            return Err(BodyError::Invalid {
-                name: b.name.clone(),
-                key: "dofs".into(),
-                problem: "bodies that move are not available in this version; give dofs = [] for a fixed body that reports the fluid force on it".into(),
-            }
-            .into());
-        }
         let mut kernel_mass = vec![0.0; ncells];
         open_kernel_mass(grid, &fixed_solid, [0; D], std::array::from_fn(|a| grid.n[a] - 1), &mut kernel_mass);
-        let density_coupled = bodies.iter().any(|b| b.coupling == Coupling::Density && b.density != scene.fluid.density);
         let nb = bodies.len();
         Ok(Some(Structure {
             solids,
             open: fixed_open.clone(),
-            coef: fixed_open.clone(),
-            inv_density: density_coupled.then(|| {
-                let mut f = FaceField::zeros(grid);
-                f.comp.iter_mut().for_each(|c| c.fill(1.0));
-                f
-            }),
             wall_flux: FaceField::zeros(grid),
             solid: fixed_solid.clone(),
             occupied: fixed_solid.clone(),
@@ -241,14 +232,93 @@ impl<const D: usize> Structure<D> {
         }))
     }
 
-    /// True when a body is free to move (it takes two projections a step).
+    /// True when a moving body uses the paper's explicit scheme (it takes
+    /// two projections a step).
     pub fn has_moving_bodies(&self) -> bool {
-        self.bodies.iter().any(|b| !b.is_fixed())
+        self.bodies.iter().any(|b| !b.is_fixed() && b.coupling == Coupling::Explicit)
     }
 
-    /// A body is cut in as a wall (held, or in the second projection).
+    /// A body is cut in as a wall: held, implicitly coupled, or in the
+    /// explicit scheme's second projection.
     fn is_wall(&self, b: &RigidBody<D>) -> bool {
-        b.is_held() || self.bodies_as_walls
+        b.is_held() || b.coupling == Coupling::Implicit || self.bodies_as_walls
+    }
+
+    /// The implicitly coupled bodies' unknowns for the pressure solve of
+    /// `sys`; `None` when there are none this step.
+    ///
+    /// With the body a wall moving at its predicted velocity `V*`, its new
+    /// generalised velocity is `V = V* + C K^T q`, where `(K e_j)_c` is the
+    /// flux out of cell `c` per unit of coordinate `j` (through the closed
+    /// part of its faces) and `C = rho_f dx^D M^-1`; incompressibility then
+    /// reads `(A + K C K^T) q = b`, still SPD (Batty, Bertails & Bridson 2007).
+    pub fn coupled_bodies(&self, grid: &Grid<D>, sys: &PressureSystem) -> Option<CoupledBodies> {
+        let cell_volume = grid.dx.powi(D as i32);
+        let mut columns = Vec::new();
+        let mut owners = Vec::new();
+        let mut blocks = Vec::new();
+        for (i, (b, cut)) in self.bodies.iter().zip(&self.body_cuts).enumerate() {
+            if b.is_held() || b.coupling != Coupling::Implicit {
+                continue;
+            }
+            let coords = b.free_coordinates();
+            if coords.is_empty() {
+                continue;
+            }
+            let first = columns.len();
+            for &j in &coords {
+                let mut col = vec![0.0; sys.len()];
+                for a in 0..D {
+                    for &(f, inside) in &cut.faces[a] {
+                        let c = grid.face_coords(a, f);
+                        let r = to3(&(grid.face_center(a, c) - b.position));
+                        let flux = inside * rigid_basis::<D>(a, &r, j);
+                        let hi = grid.cell_index(c);
+                        let lo = hi - grid.cell_stride(a);
+                        // Outward through the upper face of `lo`, inward through the lower face of `hi`.
+                        if sys.row_of_cell[lo] != NOT_UNKNOWN {
+                            col[sys.row_of_cell[lo] as usize] += flux;
+                        }
+                        if sys.row_of_cell[hi] != NOT_UNKNOWN {
+                            col[sys.row_of_cell[hi] as usize] -= flux;
+                        }
+                    }
+                }
+                columns.push(col);
+            }
+            owners.push((i, coords.clone(), first));
+            blocks.push(b.generalised_mass(&coords) / (self.fluid_density * cell_volume));
+        }
+        if columns.is_empty() {
+            return None;
+        }
+        let k = columns.len();
+        let mut inv_c = DMatrix::zeros(k, k);
+        for ((_, _, first), m) in owners.iter().zip(&blocks) {
+            inv_c.view_mut((*first, *first), (m.nrows(), m.ncols())).copy_from(m);
+        }
+        Some(CoupledBodies { columns, owners, inv_c })
+    }
+
+    /// New velocities of the implicitly coupled bodies from the solved
+    /// pressure `q` (the solver's units, `p dt / (rho_f dx)`), and the fluid
+    /// force that changed them.
+    pub fn take_coupled_motion(&mut self, coupled: &CoupledBodies, q: &[f64], dt: f64) {
+        let kq = DVector::from_iterator(coupled.columns.len(), coupled.columns.iter().map(|c| crate::grid::deterministic_sum(q.len(), |r| c[r] * q[r])));
+        for (i, coords, first) in &coupled.owners {
+            let n = coords.len();
+            let block = coupled.inv_c.view((*first, *first), (n, n)).clone_owned();
+            let dv = block.cholesky().map(|ch| ch.solve(&kq.rows(*first, n).clone_owned())).unwrap_or_else(|| DVector::zeros(n));
+            let b = &mut self.bodies[*i];
+            let (v0, w0) = (b.velocity, b.spin);
+            for (k, &j) in coords.iter().enumerate() {
+                b.add_to_coordinate(j, dv[k]);
+            }
+            b.fluid_force = (b.velocity - v0) * (b.mass / dt);
+            let r = b.orientation.to_rotation_matrix();
+            let inertia = if D == 2 { nalgebra::Matrix3::from_diagonal_element(b.inertia[(2, 2)]) } else { r * b.inertia * r.transpose() };
+            b.fluid_torque = inertia * (b.spin - w0) / dt;
+        }
     }
 
     /// Cut the grid again with every body as a wall moving at its new
@@ -257,6 +327,15 @@ impl<const D: usize> Structure<D> {
         self.bodies_as_walls = true;
         self.cut(grid);
         self.bodies_as_walls = false;
+    }
+
+    /// Bodies back to their velocities at the start of the step (the
+    /// initial projection moves nothing).
+    pub fn undo_body_motion(&mut self) {
+        for b in &mut self.bodies {
+            b.velocity = b.start_velocity;
+            b.spin = b.start_spin;
+        }
     }
 
     /// True where a point starts inside a solid, behind a paddle or in a
@@ -283,8 +362,15 @@ impl<const D: usize> Structure<D> {
     /// cut the grid anew, and push the particles out of everything solid.
     pub fn begin_step(&mut self, grid: &Grid<D>, dt: f64, t_new: f64, particles: &mut Particles<D>) {
         self.time = t_new;
+        let g = self.gravity;
         for b in self.bodies.iter_mut().filter(|b| !b.is_held()) {
             b.advance_pose(dt);
+            b.start_velocity = b.velocity;
+            b.start_spin = b.spin;
+            if b.coupling == Coupling::Implicit {
+                // The wall moves at the predicted velocity; the solve adds the fluid's impulse.
+                b.free_flight(&g, dt);
+            }
         }
         self.separate_bodies_from_walls(grid);
         self.cut(grid);
@@ -298,11 +384,7 @@ impl<const D: usize> Structure<D> {
             for &f in &self.touched_faces[a] {
                 let o = self.fixed_open.comp[a][f];
                 self.open.comp[a][f] = o;
-                self.coef.comp[a][f] = o;
                 self.wall_flux.comp[a][f] = 0.0;
-                if let Some(r) = &mut self.inv_density {
-                    r.comp[a][f] = 1.0;
-                }
             }
             self.touched_faces[a].clear();
         }
@@ -341,7 +423,7 @@ impl<const D: usize> Structure<D> {
         for (b, cut) in self.bodies.iter().zip(self.body_cuts.iter_mut()) {
             let (lo, hi) = b.bounds();
             *cut = cut_cells(grid, &lo, &hi, |x| b.signed_distance(x));
-            if b.is_held() || self.bodies_as_walls {
+            if b.is_held() || b.coupling == Coupling::Implicit || self.bodies_as_walls {
                 Self::close(grid, cut, &mut self.open, &mut self.wall_flux, &mut self.touched_faces, &mut self.solid, &mut self.occupied, &mut self.touched_cells, |x, a| b.velocity_at(x)[a]);
                 boxes.push(cell_box(grid, &lo, &hi));
             } else {
@@ -349,26 +431,6 @@ impl<const D: usize> Structure<D> {
                     self.occupied[c] = (self.occupied[c] + beta).min(1.0);
                     self.touched_cells.push(c);
                 }
-                let ratio = match b.coupling {
-                    Coupling::Density => b.density / self.fluid_density,
-                    Coupling::Explicit => 1.0,
-                };
-                for a in 0..D {
-                    for &(f, alpha) in &cut.faces[a] {
-                        self.touched_faces[a].push(f);
-                        if let Some(r) = &mut self.inv_density {
-                            // Arithmetic mean of the densities over the face's control volume.
-                            let rho = 1.0 / r.comp[a][f] + alpha * (ratio - 1.0);
-                            r.comp[a][f] = 1.0 / rho;
-                        }
-                    }
-                }
-            }
-        }
-        for a in 0..D {
-            for &f in &self.touched_faces[a] {
-                let r = self.inv_density.as_ref().map_or(1.0, |r| r.comp[a][f]);
-                self.coef.comp[a][f] = self.open.comp[a][f] * r;
             }
         }
         // The kernel mass changes wherever a wall moved, this step or last.
@@ -554,16 +616,18 @@ impl<const D: usize> Structure<D> {
             if self.bodies[i].is_held() {
                 continue;
             }
-            let old = self.bodies[i].velocity;
+            let old = self.bodies[i].start_velocity;
             let contacts = self.contacts(grid, i);
             let tolerance = 0.25 * grid.dx;
             let b = &mut self.bodies[i];
             b.friction_force = 0.0;
-            match rigid_fit(grid, &self.body_cuts[i], vel, &self.open, &b.position) {
-                Some(fit) => b.take_projected_motion(fit, &g, self.fluid_density, dt),
-                None => {
-                    b.fluid_force = Vector::<D>::zeros();
-                    b.free_flight(&g, dt);
+            if b.coupling == Coupling::Explicit {
+                match rigid_fit(grid, &self.body_cuts[i], vel, &self.open, &b.position) {
+                    Some(fit) => b.take_projected_motion(fit, &g, self.fluid_density, dt),
+                    None => {
+                        b.fluid_force = Vector::<D>::zeros();
+                        b.free_flight(&g, dt);
+                    }
                 }
             }
             let total = (b.velocity - old) * (b.mass / dt);

@@ -217,10 +217,7 @@ pub fn divergence_rhs<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, open
 /// ghost values at the free surface; marks the updated faces with 1 in
 /// `updated` (others 0). Each face is owned by one liquid cell (the lower one
 /// if both are liquid), so the updates are computed in parallel without races.
-/// `inv_density` scales the update by `rho_f / rho` on faces of another
-/// density (bodies solved with their own density).
-#[allow(clippy::too_many_arguments)]
-pub fn apply_gradient<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, q: &[f64], liquid: &[bool], phi: &[f64], open: &FaceField<D>, inv_density: Option<&FaceField<D>>, vel: &mut FaceField<D>, updated: &mut FaceField<D>) {
+pub fn apply_gradient<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, q: &[f64], liquid: &[bool], phi: &[f64], open: &FaceField<D>, vel: &mut FaceField<D>, updated: &mut FaceField<D>) {
     let ghost = |air: usize, liquid_cell: usize, q_liquid: f64| -> f64 {
         let theta = ghost_fraction(phi[liquid_cell], phi[air]);
         q_liquid * (theta - 1.0) / theta
@@ -253,7 +250,7 @@ pub fn apply_gradient<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, q: &
         for (k, &(face, jump)) in change.iter().enumerate().take(2 * D) {
             if face != usize::MAX {
                 let a = k / 2;
-                vel.comp[a][face] -= inv_density.map_or(jump, |r| jump * r.comp[a][face]);
+                vel.comp[a][face] -= jump;
                 updated.comp[a][face] = 1.0;
             }
         }
@@ -279,6 +276,8 @@ struct CholeskyCache {
     symbolic: SymbolicCholesky<usize>,
     l_values: Vec<f64>,
     mem: MemBuffer,
+    /// Right-hand sides the scratch memory holds.
+    columns: usize,
 }
 
 /// Above this many unknowns `auto` leaves Cholesky for multigrid-PCG, by
@@ -304,43 +303,70 @@ impl PressureSolver {
 
     /// Solve `A x = b` for the system assembled on `grid`.
     pub fn solve<const D: usize>(&mut self, grid: &Grid<D>, sys: &PressureSystem, b: &[f64]) -> Result<Vec<f64>, PressureError> {
-        if sys.is_empty() {
-            return Ok(Vec::new());
-        }
-        match self.choose(sys.len(), D) {
-            PressureSolverKind::Pcg => {
-                let (x, iterations) = pcg_mic0(sys, b, self.tolerance)?;
-                self.last_iterations = iterations;
-                Ok(x)
-            }
-            PressureSolverKind::Multigrid => {
-                let (x, iterations) = crate::multigrid::pcg_multigrid(grid, sys, b, self.tolerance)?;
-                self.last_iterations = iterations;
-                Ok(x)
-            }
-            _ => {
-                self.last_iterations = 0;
-                self.solve_cholesky(sys, b)
-            }
-        }
+        let mut x = self.solve_many(grid, sys, &[b])?;
+        Ok(x.pop().unwrap_or_default())
     }
 
-    fn solve_cholesky(&mut self, sys: &PressureSystem, b: &[f64]) -> Result<Vec<f64>, PressureError> {
+    /// Solve `A x = b` for several right-hand sides, factoring (or building
+    /// the multigrid hierarchy) once; `last_iterations` is the largest count.
+    pub fn solve_many<const D: usize>(&mut self, grid: &Grid<D>, sys: &PressureSystem, rhs: &[&[f64]]) -> Result<Vec<Vec<f64>>, PressureError> {
+        if sys.is_empty() {
+            return Ok(vec![Vec::new(); rhs.len()]);
+        }
+        self.last_iterations = 0;
+        let mut out = Vec::with_capacity(rhs.len());
+        match self.choose(sys.len(), D) {
+            PressureSolverKind::Pcg => {
+                for b in rhs {
+                    let (x, iterations) = pcg_mic0(sys, b, self.tolerance)?;
+                    self.last_iterations = self.last_iterations.max(iterations);
+                    out.push(x);
+                }
+            }
+            PressureSolverKind::Multigrid => match crate::multigrid::Multigrid::new(grid, sys)? {
+                Some(mg) => {
+                    for b in rhs {
+                        let (x, iterations) = mg.solve(b, self.tolerance)?;
+                        self.last_iterations = self.last_iterations.max(iterations);
+                        out.push(x);
+                    }
+                }
+                None => {
+                    for b in rhs {
+                        let (x, iterations) = pcg_mic0(sys, b, self.tolerance)?;
+                        self.last_iterations = self.last_iterations.max(iterations);
+                        out.push(x);
+                    }
+                }
+            },
+            _ => {
+                let n = sys.len();
+                let mut x: Vec<f64> = rhs.iter().flat_map(|b| b.iter().copied()).collect();
+                self.solve_cholesky(sys, &mut x, rhs.len())?;
+                out.extend(x.chunks(n).map(|c| c.to_vec()));
+            }
+        }
+        Ok(out)
+    }
+
+    /// Factor and solve in place for `k` right-hand sides stored column by column in `x`.
+    fn solve_cholesky(&mut self, sys: &PressureSystem, x: &mut [f64], k: usize) -> Result<(), PressureError> {
         let n = sys.len();
         let faer_err = |e: &dyn std::fmt::Debug| PressureError::Faer(format!("{e:?}"));
         let pattern = SymbolicSparseColMatRef::new_checked(n, n, &sys.col_ptr, None, &sys.row_idx);
         let reuse = matches!(&self.cholesky, Some(c) if c.col_ptr == sys.col_ptr && c.row_idx == sys.row_idx);
         self.last_reused_symbolic = reuse;
-        if !reuse {
+        let fits = matches!(&self.cholesky, Some(c) if c.columns >= k);
+        if !reuse || !fits {
             let symbolic = factorize_symbolic_cholesky(pattern, Side::Lower, SymmetricOrdering::Amd, CholeskySymbolicParams::default()).map_err(|e| faer_err(&e))?;
             let req = StackReq::any_of(&[
                 symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
-                symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
+                symbolic.solve_in_place_scratch::<f64>(k.max(1), Par::Seq),
             ]);
             let mem = MemBuffer::try_new(req).map_err(|e| faer_err(&e))?;
             let l_values = vec![0.0; symbolic.len_val()];
             self.symbolic_analyses += 1;
-            self.cholesky = Some(CholeskyCache { col_ptr: sys.col_ptr.clone(), row_idx: sys.row_idx.clone(), symbolic, l_values, mem });
+            self.cholesky = Some(CholeskyCache { col_ptr: sys.col_ptr.clone(), row_idx: sys.row_idx.clone(), symbolic, l_values, mem, columns: k.max(1) });
         }
         let cache = self.cholesky.as_mut().expect("cache was just filled");
         let matrix = SparseColMatRef::new(pattern, &sys.values);
@@ -350,10 +376,9 @@ impl PressureSolver {
             .factorize_numeric_llt(&mut cache.l_values, matrix, Side::Lower, LltRegularization::default(), Par::Seq, stack, Default::default())
             .map_err(|e| PressureError::NotPositiveDefinite(format!("{e:?}")))?;
         let llt = LltRef::new(&cache.symbolic, &cache.l_values);
-        let mut x = b.to_vec();
         let stack = MemStack::new(&mut cache.mem);
-        llt.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(&mut x, n, 1), Par::Seq, stack);
-        Ok(x)
+        llt.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(x, n, k), Par::Seq, stack);
+        Ok(())
     }
 }
 
@@ -558,7 +583,7 @@ pub(crate) mod tests {
             let q = solver.solve(&grid, &sys, &b).unwrap();
             let mut v = vel.clone();
             let mut updated = FaceField::zeros(&grid);
-            apply_gradient(&grid, &sys, &q, &liquid, &phi, &open, None, &mut v, &mut updated);
+            apply_gradient(&grid, &sys, &q, &liquid, &phi, &open, &mut v, &mut updated);
             let div = divergence_rhs(&grid, &sys, &open, &v, None);
             let worst = div.iter().fold(0.0f64, |m, d| m.max(d.abs()));
             let scale = b.iter().fold(0.0f64, |m, d| m.max(d.abs()));

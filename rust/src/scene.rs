@@ -268,8 +268,9 @@ fn default_threshold_velocity() -> f64 {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Coupling {
-    /// The body's density in the pressure solve (variable-density DLM): stable for any density.
-    Density,
+    /// The rigid motion coupled into the pressure system (Batty, Bertails &
+    /// Bridson 2007): SPD, stable for any density.
+    Implicit,
     /// The paper's explicit correction: solve as fluid, scale the impulse by rho_f / rho_s.
     Explicit,
 }
@@ -330,7 +331,7 @@ pub struct Body {
 }
 
 fn default_coupling() -> Coupling {
-    Coupling::Density
+    Coupling::Implicit
 }
 
 /// `[[gauge]]`: free-surface height at a horizontal position.
@@ -953,7 +954,7 @@ mod tests {
         assert_eq!(s.solid.len(), 2);
         assert_eq!(s.paddle[0].kind, PaddleKind::Flap);
         assert_eq!(s.absorber[0].strength, None);
-        assert_eq!(s.body[1].coupling, Coupling::Density);
+        assert_eq!(s.body[1].coupling, Coupling::Implicit);
         assert_eq!(s.body[0].friction.as_ref().unwrap().static_, 0.6);
         let s = Scene::from_json(&full_3d()).unwrap();
         assert_eq!(s.paddle[0].ramp, 0.0);

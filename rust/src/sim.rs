@@ -188,6 +188,9 @@ impl<const D: usize> Simulation<D> {
         }
         self.transfer_to_grid(dt, false);
         self.project(dt)?;
+        if let Some(st) = &mut self.structure {
+            st.undo_body_motion();
+        }
         self.extrapolate_velocity();
         // At rest: keep the particles' (zero) velocities, start from a still grid.
         self.particles_to_still_grid();
@@ -393,14 +396,22 @@ impl<const D: usize> Simulation<D> {
 
     /// Pressure projection (step 6); also fills the pressure field in Pa.
     fn project(&mut self, dt: f64) -> Result<(), SimError> {
-        let (open, coef, wall_flux, inv_density) = match &self.structure {
-            None => (&self.open, &self.open, None, None),
-            Some(st) => (&st.open, &st.coef, Some(&st.wall_flux), st.inv_density.as_ref()),
+        let (open, wall_flux) = match &self.structure {
+            None => (&self.open, None),
+            Some(st) => (&st.open, Some(&st.wall_flux)),
         };
-        self.system = assemble(&self.grid, &self.liquid, &self.phi, coef);
+        self.system = assemble(&self.grid, &self.liquid, &self.phi, open);
         self.rhs = divergence_rhs(&self.grid, &self.system, open, &self.velocity, wall_flux);
-        let q = self.solver.solve(&self.grid, &self.system, &self.rhs).map_err(|e: PressureError| SimError::Unstable { time: self.time, step: self.steps, reason: format!("{e}; try a smaller simulation.cfl or simulation.pressure_solver = \"cholesky\"") })?;
-        apply_gradient(&self.grid, &self.system, &q, &self.liquid, &self.phi, open, inv_density, &mut self.velocity, &mut self.updated);
+        let coupled = self.structure.as_ref().and_then(|st| st.coupled_bodies(&self.grid, &self.system));
+        let q = match &coupled {
+            None => self.solver.solve(&self.grid, &self.system, &self.rhs),
+            Some(cb) => solve_with_bodies(&mut self.solver, &self.grid, &self.system, &self.rhs, cb),
+        }
+        .map_err(|e: PressureError| SimError::Unstable { time: self.time, step: self.steps, reason: format!("{e}; try a smaller simulation.cfl or simulation.pressure_solver = \"cholesky\"") })?;
+        apply_gradient(&self.grid, &self.system, &q, &self.liquid, &self.phi, open, &mut self.velocity, &mut self.updated);
+        if let (Some(cb), Some(st)) = (&coupled, &mut self.structure) {
+            st.take_coupled_motion(cb, &q, dt);
+        }
         let to_pascal = self.scene.fluid.density * self.grid.dx / dt;
         self.pressure.par_iter_mut().zip(self.system.row_of_cell.par_iter()).for_each(|(p, &row)| {
             *p = if row == crate::pressure::NOT_UNKNOWN { 0.0 } else { q[row as usize] * to_pascal };
@@ -527,6 +538,27 @@ impl<const D: usize> Simulation<D> {
         self.phases.add("probes", t1);
         out
     }
+}
+
+/// Solve `(A + K C K^T) q = b` by the Woodbury identity: `q = x - Y S^-1 K^T x`
+/// with `x = A^-1 b`, `Y = A^-1 K` and `S = C^-1 + K^T Y` (a few columns, so
+/// one factorisation or hierarchy serves all of them).
+fn solve_with_bodies<const D: usize>(solver: &mut PressureSolver, grid: &Grid<D>, sys: &PressureSystem, b: &[f64], cb: &crate::coupling::CoupledBodies) -> Result<Vec<f64>, PressureError> {
+    let mut rhs: Vec<&[f64]> = vec![b];
+    rhs.extend(cb.columns.iter().map(|c| c.as_slice()));
+    let mut sols = solver.solve_many(grid, sys, &rhs)?;
+    let ys = sols.split_off(1);
+    let mut x = sols.pop().expect("one solution");
+    let k = cb.columns.len();
+    let dot = |u: &[f64], v: &[f64]| deterministic_sum(u.len(), |i| u[i] * v[i]);
+    let s = nalgebra::DMatrix::from_fn(k, k, |i, j| cb.inv_c[(i, j)] + dot(&cb.columns[i], &ys[j]));
+    let t = nalgebra::DVector::from_fn(k, |i, _| dot(&cb.columns[i], &x));
+    let z = s.cholesky().ok_or_else(|| PressureError::NotPositiveDefinite("body coupling block".into()))?.solve(&t);
+    for (j, y) in ys.iter().enumerate() {
+        let zj = z[j];
+        x.par_iter_mut().zip(y.par_iter()).for_each(|(xi, yi)| *xi -= zj * yi);
+    }
+    Ok(x)
 }
 
 /// A simulation of either dimension, for callers that learn it from the scene.

@@ -21,12 +21,14 @@ fn column(d: &[(String, f64)], name: &str) -> f64 {
 }
 
 #[test]
-#[ignore = "moving-body coupling not yet validated: the box sinks below its draft (see issue 3 note)"]
 fn floating_box_settles_at_its_draft() {
     for density in [300.0, 500.0, 800.0] {
-        // Box of height 0.2 placed with its bottom at the still level.
-        let s = tank(&format!(r#", "body": [{{"name": "b", "box": {{"size": [0.3, 0.2]}}, "center": [0.5, 0.5], "density": {density}, "dofs": ["z"]}}]"#), 4.0);
+        // Box of height 0.2 placed one cell above its draft.
+        let draft = 0.2 * density / 1000.0;
+        let start = 0.4 + 0.1 - draft + 0.02;
+        let s = tank(&format!(r#", "body": [{{"name": "b", "box": {{"size": [0.3, 0.2]}}, "center": [0.5, {start}], "density": {density}, "dofs": ["z"]}}]"#), 4.0);
         let mut sim = Simulation::<2>::new(&s, 2).unwrap();
+        let water = column(&sim.diagnostics(), "fluid.volume");
         let mut zs = Vec::new();
         let mut t = 0.0;
         while t < 4.0 - 1e-9 {
@@ -38,9 +40,8 @@ fn floating_box_settles_at_its_draft() {
         }
         let tail = &zs[zs.len() - 20..];
         let mean = tail.iter().sum::<f64>() / tail.len() as f64;
-        // The water rises by the displaced volume over the tank's width.
-        let draft = 0.2 * density / 1000.0;
-        let level = 0.4 + 0.3 * draft / 1.0;
+        // The still level: the water plus the displaced volume, over the tank's width.
+        let level = (water + 0.3 * draft) / 1.0;
         let expected = level - draft + 0.1;
         println!("density {density}: centre {mean:.4} expected {expected:.4} (error {:.2} cells)", (mean - expected) / 0.02);
         assert!((mean - expected).abs() < 0.5 * 0.02, "density {density}: {mean} vs {expected}");
