@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
@@ -488,3 +489,44 @@ def standing_wave_force_amplitude(
     """
     k = wave_number(period, depth, g)
     return float(rho * g * height * np.tanh(k * depth) / k)
+
+
+def sainflou_forces(
+    height: float, period: float, depth: float, rho: float = 1000.0, g: float = 9.81
+) -> tuple[float, float]:
+    """Sainflou's standing-wave forces on a vertical wall, N per metre.
+
+    The second-order estimate for steep waves (``shared/validation/README.md``):
+    the mean level rises by ``d0 = pi H^2 / L coth(kh)``, the dynamic pressure at
+    the bed is ``p1 = rho g H / cosh(kh)``, and the pressure is linear between the
+    bed and the crest (``h + H + d0``) or trough (``h - H + d0``). Returned as the
+    force beyond the hydrostatic ``rho g h^2 / 2``: landward at the crest,
+    seaward at the trough (both positive).
+
+    Parameters
+    ----------
+    height : float
+        Incident wave height H, m.
+    period : float
+        Period T, s.
+    depth : float
+        Depth h at the wall, m.
+    rho : float
+        Water density, kg/m^3.
+    g : float
+        Magnitude of gravity, m/s^2.
+
+    Examples
+    --------
+    >>> crest, trough = sainflou_forces(0.15, 1.3, 0.35)
+    >>> round(crest, -1), round(trough, -1)
+    (580.0, 290.0)
+    """
+    k = wave_number(period, depth, g)
+    kh = k * depth
+    setup = math.pi * height**2 / (2 * math.pi / k) / math.tanh(kh)
+    p1 = rho * g * height / math.cosh(kh)
+    still = rho * g * depth**2 / 2
+    crest = (depth + height + setup) * (rho * g * depth + p1) / 2 - still
+    trough = still - (depth - height + setup) * (rho * g * depth - p1) / 2
+    return float(crest), float(trough)

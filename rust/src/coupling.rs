@@ -582,7 +582,13 @@ impl<const D: usize> Structure<D> {
     /// particles to mark it, yet it is no air: where it is open to a liquid
     /// cell it joins the liquid, with that neighbour's level set, so the
     /// solid wall is a Neumann boundary and never a free surface.
+    /// Repeated until nothing joins: a cell that joins may open the way to
+    /// the next one deeper in the solid.
     pub fn extend_liquid_into_solids(&self, grid: &Grid<D>, liquid: &mut [bool], phi: &mut [f64]) {
+        while self.extend_liquid_once(grid, liquid, phi) {}
+    }
+
+    fn extend_liquid_once(&self, grid: &Grid<D>, liquid: &mut [bool], phi: &mut [f64]) -> bool {
         let joins: Vec<(usize, f64)> = (0..liquid.len())
             .into_par_iter()
             .filter(|&i| !liquid[i] && self.solid[i] >= 0.5)
@@ -602,15 +608,17 @@ impl<const D: usize> Structure<D> {
                 best.map(|p| (i, p))
             })
             .collect();
+        let any = !joins.is_empty();
         for (i, p) in joins {
             liquid[i] = true;
             phi[i] = p;
         }
+        any
     }
 
     /// Step 7 for bodies that move: each takes its rigid motion from the
     /// projected field, with friction, contacts and locks.
-    pub fn update_moving_bodies(&mut self, grid: &Grid<D>, vel: &FaceField<D>, dt: f64) {
+    pub fn update_moving_bodies(&mut self, grid: &Grid<D>, vel: &FaceField<D>, pressure: &[f64], dt: f64) {
         let g = self.gravity;
         for i in 0..self.bodies.len() {
             if self.bodies[i].is_held() {
@@ -630,7 +638,22 @@ impl<const D: usize> Structure<D> {
                     }
                 }
             }
-            let total = (b.velocity - old) * (b.mass / dt);
+            // Along a locked axis the fluid's force comes from the pressure
+            // integral; the normal force of a body that cannot move into its
+            // support is the balance of its weight and that force.
+            let (pressure_force, _) = pressure_force(grid, &self.body_cuts[i], pressure, &b.position);
+            for a in 0..D {
+                if !b.free_translation[a] {
+                    b.fluid_force[a] = pressure_force[a];
+                }
+            }
+            let total = Vector::<D>::from_fn(|a, _| {
+                if b.free_translation[a] {
+                    (b.velocity[a] - old[a]) * b.mass / dt
+                } else {
+                    pressure_force[a] + g[a] * b.mass + b.external_force[a]
+                }
+            });
             for &(gap, n, solid) in &contacts {
                 if gap >= tolerance {
                     continue;

@@ -381,7 +381,7 @@ impl<const D: usize> Simulation<D> {
         }
         self.project(dt)?;
         let Some(st) = &mut self.structure else { return Ok(()) };
-        st.update_moving_bodies(&self.grid, &self.velocity, dt);
+        st.update_moving_bodies(&self.grid, &self.velocity, &self.pressure, dt);
         if moving {
             st.cut_bodies_as_walls(&self.grid);
             std::mem::swap(&mut self.velocity, &mut self.velocity_before_projection);

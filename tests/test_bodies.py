@@ -1,0 +1,112 @@
+"""Rigid bodies against the references of ../shared/validation/README.md
+("Floating and submerged rigid bodies"): Archimedes drafts, a neutrally
+buoyant body, the friction oracle, a heavy sphere settling on the floor.
+
+Each test names its reference and tolerance at its top and prints what it
+measured (`pytest -s`). Grids are coarse (dx = 0.02 m) so the file runs in
+well under a minute on 2 cores.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+pytest.importorskip("picin_rs._core")
+
+from picin_rs import Scene, run  # noqa: E402
+
+DX = 0.02
+G = 9.81
+RHO = 1000.0
+
+
+def tank(t_end: float, bodies: list[dict[str, Any]], **extra: Any) -> Scene:
+    """A 1 m x 0.8 m tank with water 0.4 m deep and the given bodies."""
+    d: dict[str, Any] = {
+        "simulation": {"dimension": 2, "dx": DX, "t_end": t_end, "seed": 1},
+        "domain": {"min": [0.0, 0.0], "max": [1.0, 0.8]},
+        "fluid": {"region": [{"box": {"min": [0.0, 0.0], "max": [1.0, 0.4]}}]},
+        "body": bodies,
+        "output": {"interval": 0.05},
+    }
+    d.update(extra)
+    return Scene.from_dict(d)
+
+
+@pytest.mark.xfail(reason="known: moving boxes sit 0.46 to 0.56 cells below their draft (buoyancy about 1% low, "
+                   "as for the neutral body); see the issue 3 note")
+@pytest.mark.parametrize("density", [250.0, 500.0, 750.0])
+def test_box_floats_at_its_archimedes_draft(density: float) -> None:
+    """Archimedes: a box of height c floats with draft d = c rho_s / rho."""
+    tolerance_cells = 0.5            # mean centre height over the last second
+    height, width = 0.2, 0.3
+    draft = height * density / RHO
+    start = 0.4 - draft + height / 2 + DX  # released one cell high
+    scene = tank(4.0, [{"name": "box", "box": {"size": [width, height]}, "center": [0.5, start], "density": density, "dofs": ["z"]}])
+    ts = run(scene).timeseries
+    level = (ts["fluid.volume"][0] + width * draft) / 1.0   # still level with the body floating
+    expected = level - draft + height / 2
+    mean = ts["box.z"][ts["t"] >= 3.0].mean()
+    print(f"density {density}: centre {mean:.4f} m, Archimedes {expected:.4f} m ({(mean - expected) / DX:+.2f} cells)")
+    assert abs(mean - expected) < tolerance_cells * DX
+
+
+@pytest.mark.xfail(strict=True, reason="known: the fluid force on a submerged moving body reads about 1.4% "
+                   "below its weight here, so a neutral body sinks (about 7 cm in 1 s); see the issue 3 note")
+def test_neutrally_buoyant_body_stays_put() -> None:
+    """A body with rho_s = rho stays where it is put."""
+    tolerance = 0.25 * DX            # largest displacement over 2 s
+    scene = tank(2.0, [{"name": "b", "circle": {"radius": 0.08}, "center": [0.5, 0.2], "density": RHO}])
+    ts = run(scene).timeseries
+    moved = np.hypot(ts["b.x"] - 0.5, ts["b.z"] - 0.2).max()
+    print(f"neutral body: largest displacement {moved:.2e} m ({moved / DX:.3f} cells)")
+    assert moved < tolerance
+
+
+def test_heavy_sphere_settles_on_the_floor() -> None:
+    """A heavy body sinks and comes to rest on the floor, never through it."""
+    radius = 0.06
+    scene = tank(2.0, [{"name": "ball", "circle": {"radius": radius}, "center": [0.5, 0.3], "density": 5000.0}])
+    ts = run(scene).timeseries
+    lowest = (ts["ball.z"] - radius).min()
+    final_vz = abs(ts["ball.vz"][-1])
+    print(f"heavy sphere: lowest point {lowest:+.4f} m above the floor, final vertical speed {final_vz:.2e} m/s")
+    assert lowest > -0.25 * DX
+    assert abs(ts["ball.z"][-1] - radius) < 0.5 * DX
+    assert final_vz < 1e-3
+
+
+@pytest.mark.parametrize("push", [0.5, 2.0])
+def test_friction_oracle(push: float) -> None:
+    """Coulomb friction with the static/dynamic switch (Rogers et al. 2010):
+    a block of mass M pressed onto a bed with normal force N = M g and pushed
+    with F holds while F <= mu_s N; sliding, it accelerates at
+    a = (F - mu_d N) / M."""
+    mu_s, mu_d = 0.5, 0.3
+    tolerance = 0.02                  # relative, on the acceleration
+    size, density = [0.1, 0.05], 2000.0
+    mass = density * size[0] * size[1]
+    normal = mass * G
+    force = push * mu_s * normal
+    bed_top = 0.1
+    scene = tank(
+        0.2,
+        [{"name": "block", "box": {"size": size}, "center": [0.3, bed_top + size[1] / 2], "density": density, "dofs": ["x"],
+          "force": [force, 0.0], "friction": {"against": "bed", "static": mu_s, "dynamic": mu_d, "threshold_velocity": 1e-3}}],
+        solid=[{"name": "bed", "box": {"min": [0.0, 0.0], "max": [1.0, bed_top]}}],
+        fluid={"region": [{"box": {"min": [0.8, bed_top], "max": [1.0, 0.2]}}]},
+    )
+    ts = run(scene).timeseries
+    t, x = ts["t"], ts["block.x"] - 0.3
+    if push <= 1.0:
+        print(f"F = {push} mu_s N: largest displacement {np.abs(x).max():.2e} m")
+        assert np.abs(x).max() < 1e-9
+        assert np.allclose(ts["block.friction"][1:], -force, rtol=1e-9)
+    else:
+        expected = (force - mu_d * normal) / mass
+        a = np.polyfit(t[1:], ts["block.vx"][1:], 1)[0]
+        print(f"F = {push} mu_s N: acceleration {a:.4f} m/s^2, oracle {expected:.4f} ({a / expected - 1:+.2%})")
+        assert abs(a / expected - 1) < tolerance
