@@ -518,7 +518,7 @@ BAD_NEW = [
      "body.caisson.friction.threshold_velocity: must be > 0"),
     ("friction-unknown", flume("dynamic = 0.5 }", "dynamic = 0.5, rolling = 0.1 }"), "body.caisson.friction.rolling: unknown key"),
     ("friction-not-table", flume(FRICTION, 'friction = "foundation"'), "body.caisson.friction: expected a table"),
-    ("coupling-unknown", flume("mass = 20.0", 'mass = 20.0\ncoupling = "implicit"'), 'body.log.coupling: must be one of "density", "explicit"'),
+    ("coupling-unknown", flume("mass = 20.0", 'mass = 20.0\ncoupling = "density"'), 'body.log.coupling: must be one of "implicit", "explicit"'),
 ]
 
 
@@ -545,10 +545,10 @@ def test_flume_2d_defaults(write_scene) -> None:
     caisson, log = d["body"]
     assert caisson["friction"] == {"against": "foundation", "static": 0.6, "dynamic": 0.5,
                                    "threshold_velocity": 0.001}
-    assert caisson["dofs"] == ["x"] and caisson["coupling"] == "density"
+    assert caisson["dofs"] == ["x"] and caisson["coupling"] == "implicit"
     assert log == {"name": "log", "circle": {"radius": 0.1}, "center": [1.0, 0.5], "mass": 20.0,
                    "velocity": [0.0, 0.0], "angular_velocity": [0.0], "angle": 0.0,
-                   "dofs": ["x", "z", "rot"], "force": [0.0, 0.0], "coupling": "density"}
+                   "dofs": ["x", "z", "rot"], "force": [0.0, 0.0], "coupling": "implicit"}
 
 
 def test_flume_3d_resolves_paths_and_normalises_orientation(write_3d, tmp_path) -> None:

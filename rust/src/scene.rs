@@ -922,7 +922,7 @@ mod tests {
             "absorber": [{"x_min": 9.0, "x_max": 10.0}],
             "body": [{"name": "caisson", "box": {"size": [0.4, 0.5]}, "center": [6.5, 0.45],
                       "density": 1440.0, "velocity": [0, 0], "angular_velocity": [0], "angle": 0.0,
-                      "dofs": ["x"], "force": [0, 0], "coupling": "density",
+                      "dofs": ["x"], "force": [0, 0], "coupling": "implicit",
                       "friction": {"against": "foundation", "static": 0.6, "dynamic": 0.5,
                                    "threshold_velocity": 0.001}},
                      {"name": "log", "circle": {"radius": 0.1}, "center": [3, 0.6], "mass": 20.0}],
