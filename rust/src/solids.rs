@@ -151,27 +151,7 @@ pub fn open_kernel_mass<const D: usize>(grid: &Grid<D>, solid: &[f64], lo: [usiz
                 std::array::from_fn(|a| l[a] + lo[a])
             };
             let mut sum = 0.0;
-            for k in 0..3usize.pow(D as u32) {
-                let mut w = 1.0;
-                let mut nb = c;
-                let mut rest = k;
-                let mut outside = false;
-                for a in 0..D {
-                    let o = rest % 3;
-                    rest /= 3;
-                    w *= if o == 1 { 0.75 } else { 0.125 };
-                    match o {
-                        0 if c[a] == 0 => outside = true,
-                        0 => nb[a] -= 1,
-                        2 if c[a] + 1 == grid.n[a] => outside = true,
-                        2 => nb[a] += 1,
-                        _ => {}
-                    }
-                }
-                if !outside {
-                    sum += w * (1.0 - solid[grid.cell_index(nb)]).max(0.0);
-                }
-            }
+            kernel_neighbours(grid, c, |nb, w| sum += w * (1.0 - solid[nb]).max(0.0));
             (grid.cell_index(c), sum)
         })
         .collect();
@@ -184,27 +164,34 @@ pub fn open_kernel_mass<const D: usize>(grid: &Grid<D>, solid: &[f64], lo: [usiz
 /// fraction (unnormalised), so the object counts as liquid there.
 pub fn add_kernel_volume<const D: usize>(grid: &Grid<D>, cut: &CutCells<D>, fraction: &mut [f64]) {
     for &(cell, inside) in &cut.cells {
-        let c = grid.cell_coords(cell);
-        for k in 0..3usize.pow(D as u32) {
-            let mut w = inside;
-            let mut nb = c;
-            let mut rest = k;
-            let mut outside = false;
-            for a in 0..D {
-                let o = rest % 3;
-                rest /= 3;
-                w *= if o == 1 { 0.75 } else { 0.125 };
-                match o {
-                    0 if c[a] == 0 => outside = true,
-                    0 => nb[a] -= 1,
-                    2 if c[a] + 1 == grid.n[a] => outside = true,
-                    2 => nb[a] += 1,
-                    _ => {}
-                }
+        kernel_neighbours(grid, grid.cell_coords(cell), |nb, w| fraction[nb] += inside * w);
+    }
+}
+
+/// The cells within the tent kernel of cell `c` and the kernel's mass in
+/// each: `3/4` for the cell and `1/8` for each neighbour per axis (the
+/// integral of the tent over a cell); cells beyond the tank are skipped.
+#[inline]
+fn kernel_neighbours<const D: usize>(grid: &Grid<D>, c: [usize; D], mut visit: impl FnMut(usize, f64)) {
+    for k in 0..3usize.pow(D as u32) {
+        let mut w = 1.0;
+        let mut nb = c;
+        let mut rest = k;
+        let mut outside = false;
+        for a in 0..D {
+            let o = rest % 3;
+            rest /= 3;
+            w *= if o == 1 { 0.75 } else { 0.125 };
+            match o {
+                0 if c[a] == 0 => outside = true,
+                0 => nb[a] -= 1,
+                2 if c[a] + 1 == grid.n[a] => outside = true,
+                2 => nb[a] += 1,
+                _ => {}
             }
-            if !outside {
-                fraction[grid.cell_index(nb)] += w;
-            }
+        }
+        if !outside {
+            visit(grid.cell_index(nb), w);
         }
     }
 }
