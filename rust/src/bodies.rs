@@ -228,13 +228,23 @@ impl<const D: usize> RigidBody<D> {
     /// Generalised mass over `coords`: the mass on translations, the world
     /// inertia on rotations.
     pub fn generalised_mass(&self, coords: &[usize]) -> DMatrix<f64> {
-        let r = self.orientation.to_rotation_matrix();
-        let inertia = if D == 2 { Matrix3::from_diagonal_element(self.inertia[(2, 2)]) } else { r * self.inertia * r.transpose() };
+        let inertia = self.world_inertia();
         DMatrix::from_fn(coords.len(), coords.len(), |i, j| match (coords[i], coords[j]) {
             (a, b) if a < D && b < D => if a == b { self.mass } else { 0.0 },
             (a, b) if a >= D && b >= D => inertia[(a - D, b - D)],
             _ => 0.0,
         })
+    }
+
+    /// Inertia about the centroid in world axes (2D: the polar moment on
+    /// every axis, of which only the third is used).
+    pub fn world_inertia(&self) -> Matrix3<f64> {
+        if D == 2 {
+            Matrix3::from_diagonal_element(self.inertia[(2, 2)])
+        } else {
+            let r = self.orientation.to_rotation_matrix();
+            r * self.inertia * r.transpose()
+        }
     }
 
     /// Generalised velocity component `coord`.
@@ -344,9 +354,7 @@ impl<const D: usize> RigidBody<D> {
         let du = (u_fit - self.velocity - gravity * dt) * scale;
         let dw = (w_fit - self.spin) * scale;
         self.fluid_force = du * (self.mass / dt);
-        let r = self.orientation.to_rotation_matrix();
-        let inertia = if D == 2 { Matrix3::from_diagonal_element(self.inertia[(2, 2)]) } else { r * self.inertia * r.transpose() };
-        self.fluid_torque = inertia * dw / dt;
+        self.fluid_torque = self.world_inertia() * dw / dt;
         self.velocity += gravity * dt + du + self.external_force * (dt / self.mass);
         self.spin += dw;
     }

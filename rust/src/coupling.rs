@@ -315,9 +315,7 @@ impl<const D: usize> Structure<D> {
                 b.add_to_coordinate(j, dv[k]);
             }
             b.fluid_force = (b.velocity - v0) * (b.mass / dt);
-            let r = b.orientation.to_rotation_matrix();
-            let inertia = if D == 2 { nalgebra::Matrix3::from_diagonal_element(b.inertia[(2, 2)]) } else { r * b.inertia * r.transpose() };
-            b.fluid_torque = inertia * (b.spin - w0) / dt;
+            b.fluid_torque = b.world_inertia() * (b.spin - w0) / dt;
         }
     }
 
