@@ -187,12 +187,16 @@ impl<const D: usize> Structure<D> {
             let s = &reach_through_walls(s, scene, 2.0 * grid.dx);
             let shape = solid_shape::<D>(s).map_err(|source| CouplingError::Solid { name: s.name.clone(), source })?;
             let (lo, hi) = shape.aabb();
-            let cut = cut_cells(grid, &lo, &hi, |x| shape.signed_distance(x));
+            solids.push(SolidObject { shape, lo, hi });
+        }
+        if let Some(first) = solids.first() {
+            // One cut of the union, so solids that overlap close each face once.
+            let (lo, hi) = solids.iter().fold((first.lo, first.hi), |(lo, hi), s| (lo.inf(&s.lo), hi.sup(&s.hi)));
+            let cut = cut_cells(grid, &lo, &hi, |x| solids.iter().map(|s| s.shape.signed_distance(x)).fold(f64::INFINITY, f64::min));
             close_faces(&cut, &mut fixed_open);
             for &(c, beta) in &cut.cells {
-                fixed_solid[c] = (fixed_solid[c] + beta).min(1.0);
+                fixed_solid[c] = beta;
             }
-            solids.push(SolidObject { shape, lo, hi });
         }
         let g = scene.gravity();
         let gravity = Vector::<D>::from_fn(|a, _| g[a]);
@@ -349,6 +353,11 @@ impl<const D: usize> Structure<D> {
         let top = grid.upper()[D - 1];
         let paddles = self.paddles.iter().map(|p| p.motion.max_speed(top)).fold(0.0, f64::max);
         self.bodies.iter().map(|b| b.max_speed()).fold(paddles, f64::max)
+    }
+
+    /// Cell fractions of the fixed solids.
+    pub fn fixed_solid(&self) -> &[f64] {
+        &self.fixed_solid
     }
 
     /// Cell fraction not taken by solids or bodies.

@@ -127,14 +127,26 @@ fn cell_fraction_inside<const D: usize>(corner: impl Fn(usize) -> f64) -> f64 {
     }
 }
 
-/// Close the faces an object covers: `open = min(open, 1 - inside)`.
+/// Close the faces an object covers: `open = max(open - inside, 0)`.
+/// Objects that touch without overlapping (a body resting on a solid) add
+/// their closures, as their volumes add in each face's control volume: a
+/// contact along a cell seals it, where `min(open, 1 - inside)` would leave
+/// an open film between them. A face left open by less than
+/// [`MIN_OPEN_FRACTION`] (the rounding of two closures that sum to one, or
+/// a gap a thousandth of a cell thin) is closed: it would couple a sealed
+/// pocket to the water outside by a vanishing weight and make the pressure
+/// there arbitrary.
 pub fn close_faces<const D: usize>(cut: &CutCells<D>, open: &mut FaceField<D>) {
     for a in 0..D {
         for &(f, inside) in &cut.faces[a] {
-            open.comp[a][f] = open.comp[a][f].min(1.0 - inside);
+            let o = open.comp[a][f] - inside;
+            open.comp[a][f] = if o < MIN_OPEN_FRACTION { 0.0 } else { o };
         }
     }
 }
+
+/// Smallest open fraction a face keeps.
+pub const MIN_OPEN_FRACTION: f64 = 1e-3;
 
 /// Tent-kernel mass of each cell in the box `[lo, hi]` that lies in open
 /// space, `sum_o w_o (1 - solid(c + o))` with `w = 3/4` for the cell and `1/8`
@@ -277,5 +289,39 @@ mod tests {
         let v = 0.3 * 0.25;
         assert!(f[0].abs() < 1e-9, "{f}");
         assert!((f[1] - rho * grav * v).abs() < 1e-6 * rho * grav * v, "{f} vs {}", rho * grav * v);
+    }
+
+    #[test]
+    fn a_box_resting_on_another_seals_the_contact() {
+        // Contact line at z = 5.37 dx, off the grid lines: the faces of the
+        // cells it crosses under the upper box close, which `min(open, 1 -
+        // inside)` would leave 37% open.
+        let g = Grid::<2>::new([16, 16], 0.0625, Vector::<2>::zeros());
+        let z = 5.37 * g.dx;
+        let boxed = |lo: Vector<2>, hi: Vector<2>| {
+            let (centre, half) = ((lo + hi) * 0.5, (hi - lo) * 0.5);
+            cut_cells(&g, &lo, &hi, move |x| {
+                let q = (x - centre).abs() - half;
+                q.map(|v| v.max(0.0)).norm() + q.max().min(0.0)
+            })
+        };
+        let lower = boxed(Vector::<2>::new(0.1, 0.0), Vector::<2>::new(0.9, z));
+        let upper = boxed(Vector::<2>::new(0.3, z), Vector::<2>::new(0.7, 0.6));
+        let mut open = FaceField::open_tank(&g);
+        close_faces(&lower, &mut open);
+        close_faces(&upper, &mut open);
+        let row = (z / g.dx).floor() as usize;
+        // Cells 6 to 9 lie under the upper box, clear of its corners (where
+        // the distance is not linear between nodes).
+        for i in 6..10 {
+            assert_eq!(open.comp[1][g.face_index(1, [i, row])], 0.0, "lower face of cell {i}");
+            assert_eq!(open.comp[1][g.face_index(1, [i, row + 1])], 0.0, "upper face of cell {i}");
+            if i > 6 {
+                assert_eq!(open.comp[0][g.face_index(0, [i, row])], 0.0, "side face of cell {i}");
+            }
+        }
+        // Beside the upper box the lower one's top stays open as before.
+        let beside = open.comp[1][g.face_index(1, [2, row + 1])];
+        assert!((beside - (1.0 - 0.5 * 0.37)).abs() < 1e-12, "{beside}");
     }
 }
