@@ -529,7 +529,8 @@ impl<const D: usize> Simulation<D> {
         }
         for g in &self.scene.gauge {
             let at: Vec<f64> = g.x.map(|x| vec![x]).or_else(|| g.position.clone()).unwrap_or_default();
-            out.push((format!("{}.surface", g.name), surface_height(&self.grid, &self.phi, &at)));
+            let bed = self.structure.as_ref().map(|st| st.fixed_solid());
+            out.push((format!("{}.surface", g.name), surface_height(&self.grid, &self.phi, bed, &at)));
         }
         for p in &self.scene.probe {
             let x = Vector::<D>::from_fn(|a, _| p.position[a]);
