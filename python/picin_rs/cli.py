@@ -49,7 +49,7 @@ def _version() -> str:
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="picin",
-        description="PIC/FLIP free-surface flow (the PICIN method): run a scene file.",
+        description="PIC/FLIP free-surface flow (the PICIN method): run a scene file, plot a run.",
         epilog="Exit status: 0 ok, 2 bad scene or usage (nothing written), "
                "3 unstable run (outputs so far kept), 1 other error.",
     )
@@ -75,6 +75,22 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--threads", "-j", metavar="N", type=_threads, default=0,
                    help="worker threads (default 0: all cores)")
     r.add_argument("--quiet", "-q", action="store_true", help="no progress bar, no summary line")
+    pl = sub.add_parser(
+        "plot", help="draw the standard pictures of a run",
+        description="Draw the standard pictures of the run in DIR into FOLDER:\n"
+                    "  fluid.png        liquid volume, kinetic energy, surge front\n"
+                    "  bodies.png       body displacement and fluid force (with bodies)\n"
+                    "  gauges.png       gauge elevations and probe pressures (with either)\n"
+                    "  snapshot.png     the last frame, particles coloured by pressure\n"
+                    "  animation.gif    the frames (and animation.mp4 where ffmpeg is found)\n"
+                    "The last two need a run made with output.frames = true.",
+        epilog="Examples:\n  picin plot runs/caisson\n  picin plot runs/dam --out figures/dam",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    pl.add_argument("run_dir", metavar="DIR", type=Path, help="a run's output folder")
+    pl.add_argument("--out", "-o", metavar="FOLDER", type=Path, default=None,
+                    help="folder for the pictures (created; default DIR/plots)")
+    pl.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
     return p
 
 
@@ -86,9 +102,6 @@ def _run(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         _die(f"--out {out}: exists and is not a directory", EXIT_USAGE)
     scene = load_scene(args.scene, args.overrides)
-    if scene.data["output"]["frames"] and not args.quiet:
-        print("picin: note: output.frames = true, but this version writes no frames yet",
-              file=sys.stderr)
     progress = not args.quiet and sys.stderr.isatty()
     result = run(scene, out, threads=args.threads, progress=progress)
     if not args.quiet:
@@ -98,13 +111,33 @@ def _run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _plot(args: argparse.Namespace) -> int:
+    from .plot import has_frames, plot_run
+
+    d: Path = args.run_dir
+    if not d.is_dir():
+        _die(f"{d}: no such run folder", EXIT_USAGE)
+    if not (d / "timeseries.csv").is_file() or not (d / "scene.toml").is_file():
+        _die(f"{d}: not a run folder (no timeseries.csv or scene.toml)", EXIT_USAGE)
+    if args.out is not None and args.out.exists() and not args.out.is_dir():
+        _die(f"--out {args.out}: exists and is not a directory", EXIT_USAGE)
+    if not has_frames(d) and not args.quiet:
+        print(f"picin: note: {d} has no frames (run with --set output.frames=true): "
+              "time series only", file=sys.stderr)
+    written = plot_run(d, args.out)
+    if not args.quiet:
+        for path in written:
+            print(path)
+    return EXIT_OK
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``picin`` command; returns the exit status (errors exit directly)."""
     args = _parser().parse_args(argv)
     if args.command is None:
         _die("no command given (try 'picin run SCENE --out DIR', or 'picin --help')", EXIT_USAGE)
     try:
-        code = _run(args)
+        code = _plot(args) if args.command == "plot" else _run(args)
     except SceneError as e:
         _die(str(e), EXIT_USAGE)
     except UnstableError as e:

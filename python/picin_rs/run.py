@@ -126,11 +126,16 @@ def run(scene: Scene | str | Path, out: str | Path | None = None, *, threads: in
     writer: TimeseriesWriter | None = None
     bar = _Progress(sim_cfg["t_end"], sys.stderr) if progress else None
     status = "ok"
+    frames = None
+    t_frames = 0.0  # seconds spent writing frames (its own phase, `frames`)
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
         (out_dir / SCENE_FILE).write_text(scene.to_toml(), encoding="utf-8")
         for stale in (TIMESERIES_FILE, SUMMARY_FILE):  # of an earlier run in the same folder
             (out_dir / stale).unlink(missing_ok=True)
+        if scene.data["output"]["frames"]:
+            from .frames import FrameWriter
+            frames = FrameWriter(out_dir, scene, sim)
     try:
         for t in times:
             if t > 0.0:
@@ -149,6 +154,10 @@ def run(scene: Scene | str | Path, out: str | Path | None = None, *, threads: in
             rows.append(row)
             if writer is not None:
                 writer.write(row)
+            if frames is not None:
+                t1 = time.perf_counter()
+                frames.write(sim, sim.time, dict(diag))
+                t_frames += time.perf_counter() - t1
             if bar is not None:
                 bar.update(sim.time, sim.steps, t0 - start, force=t == times[-1])
             t_output += time.perf_counter() - t0 - t_diag
@@ -157,16 +166,17 @@ def run(scene: Scene | str | Path, out: str | Path | None = None, *, threads: in
         if isinstance(e, KeyboardInterrupt):
             status = "interrupted"
         result = _finish(scene, sim, core, out_dir, columns, rows, writer, bar, start,
-                         t_output, status)
+                         t_output, status, t_frames)
         if isinstance(e, Exception):
             e.result = result  # type: ignore[attr-defined]
         raise
-    return _finish(scene, sim, core, out_dir, columns, rows, writer, bar, start, t_output, status)
+    return _finish(scene, sim, core, out_dir, columns, rows, writer, bar, start, t_output, status,
+                   t_frames)
 
 
 def _finish(scene: Scene, sim: Any, core: Any, out_dir: Path | None, columns: list[str],
             rows: list[list[float]], writer: TimeseriesWriter | None, bar: _Progress | None,
-            start: float, t_output: float, status: str) -> RunResult:
+            start: float, t_output: float, status: str, t_frames: float = 0.0) -> RunResult:
     """Close the files and write summary.json; also on failure, so nothing written is lost."""
     if bar is not None:
         bar.close()
@@ -189,7 +199,9 @@ def _finish(scene: Scene, sim: Any, core: Any, out_dir: Path | None, columns: li
         "wall_s": time.perf_counter() - start,
         "particles": sim.num_particles,
         "cells": sim.num_cells,
-        "phases": {**dict(sim.phases()), "output": t_output},  # dict or (name, s) pairs
+        # dict or (name, s) pairs; `output` includes `frames`, present only with frames
+        "phases": {**dict(sim.phases()), "output": t_output,
+                   **({"frames": t_frames} if t_frames else {})},
     }
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)

@@ -127,6 +127,43 @@ impl PySimulation {
         flat.into_pyarray(py).reshape([n, d])
     }
 
+    /// Pressure at each particle, shape (N,), Pa relative to the air.
+    fn particle_pressure<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        with_sim!(&self.inner, s => s.particle_pressure()).into_pyarray(py)
+    }
+
+    /// The grid: (cells per axis, dx in m, lower corner in m).
+    fn grid_shape(&self) -> (Vec<usize>, f64, Vec<f64>) {
+        with_sim!(&self.inner, s => { let g = s.grid(); (g.n.to_vec(), g.dx, g.origin.iter().copied().collect()) })
+    }
+
+    /// Cell fields, each shape (cells,), axis 0 fastest: ("pressure", Pa),
+    /// ("level_set", m), ("solid_fraction", 1), ("kind", 0 air / 1 liquid / 2 solid).
+    fn cell_fields<'py>(&self, py: Python<'py>) -> Vec<(String, Bound<'py, PyArray1<f64>>)> {
+        let fields = with_sim!(&self.inner, s => vec![
+            ("pressure", s.pressure().to_vec()),
+            ("level_set", s.level_set().to_vec()),
+            ("solid_fraction", s.solid_fraction()),
+            ("kind", s.cell_kinds().into_iter().map(f64::from).collect()),
+        ]);
+        fields.into_iter().map(|(n, v)| (n.to_string(), v.into_pyarray(py))).collect()
+    }
+
+    /// Bodies at their present pose: (name, vertices (M, D) in m, triangles (K, 3)).
+    #[allow(clippy::type_complexity)]
+    fn body_outlines<'py>(&self, py: Python<'py>) -> PyResult<Vec<(String, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<i64>>)>> {
+        let outlines = with_sim!(&self.inner, s => outlines_plain(s.body_outlines()));
+        outlines.into_iter().map(|o| plain_outline(py, o)).collect()
+    }
+
+    /// Fixed solids as the scene gives them: (name, vertices (M, D) in m, triangles (K, 3)).
+    #[allow(clippy::type_complexity)]
+    fn solid_outlines<'py>(&self, py: Python<'py>) -> PyResult<Vec<(String, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<i64>>)>> {
+        let inner = &self.inner;
+        let outlines = guarded(py, move || Ok(with_sim!(inner, s => outlines_plain(s.solid_outlines()?))))?;
+        outlines.into_iter().map(|o| plain_outline(py, o)).collect()
+    }
+
     /// Re-solve the last pressure system with `solver` ("cholesky", "pcg", "multigrid"),
     /// timed in the core: a list of (label, seconds, iterations).
     fn time_pressure_solve(&mut self, py: Python<'_>, solver: &str) -> PyResult<Vec<(String, f64, usize)>> {
@@ -149,6 +186,22 @@ impl PySimulation {
             )
         })
     }
+}
+
+/// An outline as flat vertex coordinates, their dimension and triangle indices.
+type PlainOutline = (String, Vec<f64>, usize, Vec<i64>);
+
+fn outlines_plain<const D: usize>(outlines: Vec<crate::snapshot::Outline<D>>) -> Vec<PlainOutline> {
+    outlines
+        .into_iter()
+        .map(|o| (o.name, o.vertices.iter().flat_map(|v| v.iter().copied()).collect(), D, o.triangles.iter().flat_map(|t| t.iter().map(|&i| i as i64)).collect()))
+        .collect()
+}
+
+#[allow(clippy::type_complexity)]
+fn plain_outline<'py>(py: Python<'py>, (name, v, d, t): PlainOutline) -> PyResult<(String, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<i64>>)> {
+    let (nv, nt) = (v.len() / d, t.len() / 3);
+    Ok((name, v.into_pyarray(py).reshape([nv, d])?, t.into_pyarray(py).reshape([nt, 3])?))
 }
 
 /// The compiled core of picin.

@@ -441,6 +441,66 @@ impl<const D: usize> Shape<D> {
         out
     }
 
+    /// The boundary for drawing, in the shape frame: in 2D a closed polygon
+    /// (vertices counter-clockwise, no triangles); in 3D vertices and outward
+    /// triangles. A ball is a `segments`-gon (2D) or a latitude-longitude
+    /// sphere of `segments` meridians (3D); `segments` is raised to 8.
+    pub fn outline(&self, segments: usize) -> (Vec<Vector<D>>, Vec<[usize; 3]>) {
+        let n = segments.max(8);
+        let at = |p: [f64; 3]| Vector::<D>::from_fn(|b, _| p[b]);
+        let (mut v, t): (Vec<Vector<D>>, Vec<[usize; 3]>) = match &self.kind {
+            Kind::Cuboid { half } if D == 2 => {
+                let (hx, hz) = (half[0], half[1]);
+                (vec![at([-hx, -hz, 0.0]), at([hx, -hz, 0.0]), at([hx, hz, 0.0]), at([-hx, hz, 0.0])], Vec::new())
+            }
+            Kind::Cuboid { half } => {
+                let v = (0..8).map(|k| Vector::<D>::from_fn(|b, _| if (k >> b) & 1 == 1 { half[b] } else { -half[b] })).collect();
+                // Corner k has bit b set on the + side of axis b; each face as two outward triangles.
+                let t = vec![[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4], [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5]];
+                (v, t)
+            }
+            Kind::Ball { radius: r } if D == 2 => {
+                let v = (0..n).map(|k| {
+                    let a = 2.0 * PI * k as f64 / n as f64;
+                    at([r * a.cos(), r * a.sin(), 0.0])
+                }).collect();
+                (v, Vec::new())
+            }
+            Kind::Ball { radius: r } => {
+                let rings = n / 2;
+                let mut v = vec![at([0.0, 0.0, -r])];
+                for i in 1..rings {
+                    let polar = PI * i as f64 / rings as f64;
+                    for k in 0..n {
+                        let a = 2.0 * PI * k as f64 / n as f64;
+                        v.push(at([r * polar.sin() * a.cos(), r * polar.sin() * a.sin(), -r * polar.cos()]));
+                    }
+                }
+                v.push(at([0.0, 0.0, *r]));
+                let top = v.len() - 1;
+                let ring = |i: usize, k: usize| 1 + (i - 1) * n + k % n;
+                let mut t = Vec::new();
+                for k in 0..n {
+                    t.push([0, ring(1, k + 1), ring(1, k)]);
+                    t.push([top, ring(rings - 1, k), ring(rings - 1, k + 1)]);
+                }
+                for i in 1..rings - 1 {
+                    for k in 0..n {
+                        t.push([ring(i, k), ring(i, k + 1), ring(i + 1, k + 1)]);
+                        t.push([ring(i, k), ring(i + 1, k + 1), ring(i + 1, k)]);
+                    }
+                }
+                (v, t)
+            }
+            Kind::Polygon(p) => (p.v.iter().map(|q| at([q.x, q.y, 0.0])).collect(), Vec::new()),
+            Kind::Mesh(m) => (m.v.iter().map(|q| at([q.x, q.y, q.z])).collect(), m.t.clone()),
+        };
+        for p in &mut v {
+            *p += self.offset;
+        }
+        (v, t)
+    }
+
     /// Generalized winding number (Jacobson et al. 2013) at `x`: 1 inside, 0
     /// outside a closed mesh; for other kinds 1 inside and 0 outside by the
     /// signed distance. Slow (all triangles): for checks, not inner loops.

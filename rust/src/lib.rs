@@ -20,6 +20,7 @@ pub mod probes;
 pub mod rng;
 pub mod scene;
 pub mod sim;
+pub mod snapshot;
 pub mod solids;
 pub mod transfer;
 pub mod viscosity;

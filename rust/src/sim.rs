@@ -208,6 +208,16 @@ impl<const D: usize> Simulation<D> {
         &self.grid
     }
 
+    /// The resolved scene.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// Solids, paddles, absorbers and bodies; `None` for a plain tank.
+    pub fn structure(&self) -> Option<&Structure<D>> {
+        self.structure.as_ref()
+    }
+
     /// The particles.
     pub fn particles(&self) -> &Particles<D> {
         &self.particles
