@@ -37,6 +37,23 @@ class Simulation:
         """(N, D) positions, m."""
     def particle_velocities(self) -> NDArray[np.float64]:
         """(N, D) velocities, m/s."""
+    def particle_pressure(self) -> NDArray[np.float64]:
+        """(N,) pressure at each particle, Pa relative to the air: multilinear in the cell
+        pressures of the last projection, with ghost-fluid values in the air cells next to
+        the liquid and solid cells left out (exact for still water above the lowest cell
+        centres; held constant below them)."""
+    def grid_shape(self) -> tuple[list[int], float, list[float]]:
+        """(cells per axis, dx in m, lower corner in m) of the grid."""
+    def cell_fields(self) -> list[tuple[str, NDArray[np.float64]]]:
+        """Per cell (axis 0 fastest), (name, (cells,) array): ``pressure`` (Pa, 0 off the
+        liquid), ``level_set`` (m, negative in the liquid), ``solid_fraction`` (taken by
+        solids, paddles and bodies, 0 to 1), ``kind`` (0 air, 1 liquid: an unknown of the
+        last solve, 2 solid: at least half solid)."""
+    def body_outlines(self) -> list[tuple[str, NDArray[np.float64], NDArray[np.int64]]]:
+        """Per body, at its present pose: (name, (M, D) vertices in m, (K, 3) triangles).
+        2D: a closed counter-clockwise polygon and no triangles; 3D: outward triangles."""
+    def solid_outlines(self) -> list[tuple[str, NDArray[np.float64], NDArray[np.int64]]]:
+        """Per fixed solid, as the scene gives it: as :meth:`body_outlines`."""
     def pressure_system(
         self,
     ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:

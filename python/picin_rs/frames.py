@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -55,8 +56,7 @@ def _meshio() -> Any:
     try:
         import meshio
     except ImportError:
-        raise PicinError("output.frames needs meshio: pip install meshio "
-                         "(or pip install picin_rs[plot])") from None
+        raise PicinError("output.frames needs meshio: pip install meshio") from None
     return meshio
 
 
@@ -139,6 +139,8 @@ class FrameWriter:
         self.dim = scene.data["simulation"]["dimension"]
         self.entries: dict[str, list[tuple[float, str]]] = {c: [] for c in COLLECTIONS}
         self.count = 0
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="picin-frames")
+        self._pending: list[Future[None]] = []
         self._open_parts: set[int] = set()  # indices of parts drawn as open polylines
         self._grid_geometry(sim)
         self.has_parts = bool(scene.data.get("body") or scene.data.get("paddle"))
@@ -208,41 +210,68 @@ class FrameWriter:
         return out
 
     def write(self, sim: Any, t: float, diag: dict[str, float]) -> None:
-        """Write the frame of simulated time ``t`` (s) and update the collections.
+        """Take the frame of simulated time ``t`` (s) and write it in the background.
 
-        ``diag`` holds the row's diagnostics (for the paddles' ``P.x``).
+        The state is copied here (a few ms); compressing and writing the files, the
+        slow part, runs on one worker thread while the solver goes on (zlib releases
+        the GIL), frames in order. ``diag`` holds the row's diagnostics (for the
+        paddles' ``P.x``). An error of an earlier frame is raised here or by
+        :meth:`close`.
         """
         k = self.count
-        pos = sim.particle_positions()
-        vel = sim.particle_velocities()
-        pressure = sim.particle_pressure()
-        m = self.meshio
-        n = len(pos)
-        particles = m.Mesh(
-            _to3(pos).astype(np.float32), [("vertex", np.arange(n, dtype=np.int64)[:, None])],
-            point_data={"pressure": pressure.astype(np.float32),
-                        "velocity": _to3(vel).astype(np.float32),
-                        "speed": np.linalg.norm(vel, axis=1).astype(np.float32)})
-        names = {"particles": f"particles_{k:06d}.vtu", "grid": f"grid_{k:06d}.vtu",
-                 "bodies": f"bodies_{k:06d}.vtu"}
-        particles.write(self.dir / names["particles"], file_format="vtu", compression="zlib")
-        fields = dict(sim.cell_fields())
-        cell_data = {name: [v.astype(np.int8 if name == "kind" else np.float32)]
-                     for name, v in fields.items()}
-        grid = m.Mesh(self.grid_points, self.grid_cells, cell_data=cell_data)
-        grid.write(self.dir / names["grid"], file_format="vtu", compression="zlib")
-        written = ["particles", "grid"]
+        pos, vel = sim.particle_positions(), sim.particle_velocities()
+        particles = {"pressure": sim.particle_pressure().astype(np.float32),
+                     "velocity": _to3(vel).astype(np.float32),
+                     "speed": np.linalg.norm(vel, axis=1).astype(np.float32)}
+        cells = {name: v.astype(np.int8 if name == "kind" else np.float32)
+                 for name, v in sim.cell_fields()}
+        parts = None
         if self.has_parts:
             bodies = [(v, tri) for _, v, tri in sim.body_outlines()]
-            paddles = self._paddle_parts(diag)
+            parts = (bodies, self._paddle_parts(diag))
+        # At most two frames wait: memory stays bounded if the disk is slower than the run.
+        while len(self._pending) >= 2:
+            self._pending.pop(0).result()
+        self._pending.append(self._pool.submit(self._write_files, k, t, _to3(pos), particles,
+                                               cells, parts))
+        self.count += 1
+
+    def _write_files(self, k: int, t: float, pos: np.ndarray, particles: dict[str, np.ndarray],
+                     cells: dict[str, np.ndarray], parts: Any) -> None:
+        m = self.meshio
+        names = {"particles": f"particles_{k:06d}.vtu", "grid": f"grid_{k:06d}.vtu",
+                 "bodies": f"bodies_{k:06d}.vtu"}
+        n = len(pos)
+        mesh = m.Mesh(pos.astype(np.float32), [("vertex", np.arange(n, dtype=np.int64)[:, None])],
+                      point_data=particles)
+        mesh.write(self.dir / names["particles"], file_format="vtu", compression="zlib")
+        grid = m.Mesh(self.grid_points, self.grid_cells,
+                      cell_data={name: [v] for name, v in cells.items()})
+        grid.write(self.dir / names["grid"], file_format="vtu", compression="zlib")
+        written = ["particles", "grid"]
+        if parts is not None:
+            bodies, paddles = parts
             self._open_parts = set(range(len(bodies), len(bodies) + len(paddles)))
-            parts = bodies + paddles
-            self._write_parts(self.dir / names["bodies"], parts)
+            self._write_parts(self.dir / names["bodies"], bodies + paddles)
             written.append("bodies")
         for c in written:
             self.entries[c].append((t, names[c]))
             _write_pvd(self.dir / f"{c}.pvd", self.entries[c])
-        self.count += 1
+
+    def close(self) -> None:
+        """Wait for the frames still being written; raise the first error among them."""
+        pending, self._pending = self._pending, []
+        self._pool.shutdown(wait=True)
+        for f in pending:
+            f.result()
+
+    def close_quietly(self) -> None:
+        """Wait for the frames still being written, ignoring their errors (the run is
+        already failing with its own)."""
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001 - the caller reports the first error
+            pass
 
 
 @dataclass

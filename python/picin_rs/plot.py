@@ -77,7 +77,8 @@ class _Drawing:
     """One snapshot's artists on an axis, updatable frame by frame (for the animation)."""
 
     def __init__(self, ax: Any, run: RunResult, frame: Frame, vmin: float, vmax: float,
-                 y_slice: float | None, cmap: str) -> None:
+                 y_slice: float | None, cmap: str, xlim: tuple[float, float] | None = None,
+                 zlim: tuple[float, float] | None = None) -> None:
         from matplotlib.collections import PolyCollection
         scene = run.scene
         self.ax, self.scene = ax, scene
@@ -88,8 +89,10 @@ class _Drawing:
         if self.dim == 3:
             self.y_mid = 0.5 * (lo[1] + hi[1]) if y_slice is None else y_slice
             self.half = dx  # a slab two cells thick
-        ax.set_xlim(lo[0], hi[0])
-        ax.set_ylim(lo[-1], hi[-1])
+        self.x0 = lo[0]
+        xlim = (lo[0], hi[0]) if xlim is None else xlim
+        ax.set_xlim(*xlim)
+        ax.set_ylim(*((lo[-1], hi[-1]) if zlim is None else zlim))
         ax.set_aspect("equal")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("z (m)")
@@ -97,7 +100,7 @@ class _Drawing:
         fig = ax.figure
         width_pt = fig.get_figwidth() * 72 * ax.get_position().width
         spacing = dx / s["simulation"]["particles_per_cell"] ** (1 / self.dim)
-        self.size = max((1.6 * spacing * width_pt / (hi[0] - lo[0])) ** 2, 0.05)
+        self.size = max((1.6 * spacing * width_pt / (xlim[1] - xlim[0])) ** 2, 0.05)
         xz, p = self._select(frame)
         self.scatter = ax.scatter(xz[:, 0], xz[:, 1], c=p / 1000.0, s=self.size, cmap=cmap,
                                   vmin=vmin, vmax=vmax, linewidths=0, rasterized=True)
@@ -106,8 +109,10 @@ class _Drawing:
         for verts, tris in read_solids(run.out) if run.out else []:
             ax.add_collection(PolyCollection(self._polys(verts, tris), facecolors="0.55",
                                              edgecolors="0.3", linewidths=0.6, zorder=3))
-        self.parts = PolyCollection([], facecolors="0.25", edgecolors="k", linewidths=0.8,
-                                    zorder=4)
+        # 3D silhouettes are many projected triangles: no edges, or the mesh shows.
+        self.parts = PolyCollection([], facecolors="0.25",
+                                    edgecolors="k" if self.dim == 2 else "face",
+                                    linewidths=0.8 if self.dim == 2 else 0.3, zorder=4)
         ax.add_collection(self.parts)
         self.lines: list[Any] = []
         self.title = ax.set_title("")
@@ -134,9 +139,12 @@ class _Drawing:
         polys = []
         n_bodies = len(self.scene.data.get("body", []))
         for k, (verts, tris) in enumerate(frame.bodies):
-            if k >= n_bodies and self.dim == 2:  # a paddle's face: an open polyline
-                (ln,) = self.ax.plot(verts[:, 0], verts[:, 2], color="k", lw=2.5, zorder=4)
-                self.lines.append(ln)
+            if k >= n_bodies and self.dim == 2:  # a paddle's face, the tank behind it solid
+                (ln,) = self.ax.plot(verts[:, 0], verts[:, 2], color="k", lw=1.5, zorder=4)
+                back = np.array([*verts[:, [0, 2]], [self.x0, verts[-1, 2]],
+                                 [self.x0, verts[0, 2]]])
+                (fill,) = self.ax.fill(back[:, 0], back[:, 1], color="0.8", zorder=3)
+                self.lines += [ln, fill]
             else:
                 polys.extend(self._polys(verts, tris))
         self.parts.set_verts(polys)
@@ -154,11 +162,15 @@ class _Drawing:
         return [self.scatter, self.parts, self.title, *self.lines]
 
 
-def _figure(run: RunResult) -> tuple[Any, Any]:
+def _figure(run: RunResult, xlim: tuple[float, float] | None = None,
+            zlim: tuple[float, float] | None = None) -> tuple[Any, Any]:
     plt = _pyplot()
     s = run.scene.data
     lo, hi = s["domain"]["min"], s["domain"]["max"]
-    aspect = (hi[-1] - lo[-1]) / (hi[0] - lo[0])
+    (x0, x1), (z0, z1) = xlim or (lo[0], hi[0]), zlim or (lo[-1], hi[-1])
+    if not (x1 > x0 and z1 > z0):
+        raise PicinError(f"xlim {xlim}, zlim {zlim}: each must be (low, high) with high > low")
+    aspect = (z1 - z0) / (x1 - x0)
     fig, ax = plt.subplots(figsize=(WIDTH, max(1.8, min(WIDTH, WIDTH * aspect * 0.85 + 1.0))),
                            layout="constrained")
     return fig, ax
@@ -166,6 +178,7 @@ def _figure(run: RunResult) -> tuple[Any, Any]:
 
 def snapshot(run_dir: str | Path, t: float | None = None, *, vmin: float = 0.0,
              vmax: float | None = None, y_slice: float | None = None, cmap: str = "viridis",
+             xlim: tuple[float, float] | None = None, zlim: tuple[float, float] | None = None,
              ax: Any = None) -> Any:
     """The particles of one frame coloured by pressure, with solids, bodies and paddles.
 
@@ -184,6 +197,8 @@ def snapshot(run_dir: str | Path, t: float | None = None, *, vmin: float = 0.0,
         side-view silhouette.
     cmap : str
         A matplotlib colour map.
+    xlim, zlim : (float, float), optional
+        The window drawn, m; default the whole tank.
     ax : matplotlib Axes, optional
         Draw into it; by default a new figure sized to the tank.
 
@@ -198,9 +213,9 @@ def snapshot(run_dir: str | Path, t: float | None = None, *, vmin: float = 0.0,
     run = _load(run_dir)
     frame = read_frame(run_dir, t=t)
     if ax is None:
-        fig, ax = _figure(run)
+        fig, ax = _figure(run, xlim, zlim)
     vmax = _default_vmax(run.scene) if vmax is None else vmax
-    _Drawing(ax, run, frame, vmin, vmax, y_slice, cmap)
+    _Drawing(ax, run, frame, vmin, vmax, y_slice, cmap, xlim, zlim)
     return ax.figure
 
 

@@ -127,7 +127,7 @@ def run(scene: Scene | str | Path, out: str | Path | None = None, *, threads: in
     bar = _Progress(sim_cfg["t_end"], sys.stderr) if progress else None
     status = "ok"
     frames = None
-    t_frames = 0.0  # seconds spent writing frames (its own phase, `frames`)
+    t_frames = 0.0  # wall seconds the run spent on frames (their own phase, `frames`)
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
         (out_dir / SCENE_FILE).write_text(scene.to_toml(), encoding="utf-8")
@@ -161,7 +161,14 @@ def run(scene: Scene | str | Path, out: str | Path | None = None, *, threads: in
             if bar is not None:
                 bar.update(sim.time, sim.steps, t0 - start, force=t == times[-1])
             t_output += time.perf_counter() - t0 - t_diag
+        if frames is not None:
+            t1 = time.perf_counter()
+            frames.close()  # the last frames are written in the background
+            t_frames += time.perf_counter() - t1
+            t_output += time.perf_counter() - t1
     except BaseException as e:
+        if frames is not None:
+            frames.close_quietly()
         status = str(e) or type(e).__name__
         if isinstance(e, KeyboardInterrupt):
             status = "interrupted"
