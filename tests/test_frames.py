@@ -181,6 +181,10 @@ def test_structures_write_bodies_paddle_and_solids(tmp_path: Path) -> None:
     centre = box.mean(axis=0)
     assert centre[[0, 2]] == pytest.approx([r.timeseries["float.x"][-1],
                                             r.timeseries["float.z"][-1]], abs=1e-6)
+    edge = box[1] - box[0]  # the bottom edge, turned by the body's angle
+    assert math.atan2(edge[2], edge[0]) == pytest.approx(r.timeseries["float.angle"][-1],
+                                                         abs=1e-6)
+    assert np.linalg.norm(edge) == pytest.approx(0.2, rel=1e-6)
     assert pad[:, 0] == pytest.approx(0.15 + r.timeseries["pad.x"][-1], abs=1e-6)
     grid = meshio.read(tmp_path / "run" / "frames" / "grid_000000.vtu")
     assert 2 in set(np.unique(grid.cell_data["kind"][0]))  # the block's cells are solid

@@ -291,8 +291,9 @@ class Frame:
     velocity : ndarray, shape (N, 3)
         Particle velocity, m/s.
     bodies : list of (ndarray, ndarray)
-        Per body, then per paddle: vertices (M, 3) in m and triangles (K, 3) (empty in 2D,
-        where the vertices are the outline in order).
+        Per body, then per paddle: vertices (M, 3) in m and triangles (K, 3). In 2D there
+        are no triangles: a body's vertices are its closed outline in order, a paddle's
+        the open polyline of its face.
     """
 
     t: float
@@ -392,9 +393,8 @@ def read_frame(run_dir: str | Path, t: float | None = None, index: int | None = 
     bodies: list[tuple[np.ndarray, np.ndarray]] = []
     bodies_pvd = d / "bodies.pvd"
     if bodies_pvd.is_file():
-        listed = dict((f, tb) for tb, f in _read_pvd(bodies_pvd))
         body_name = name.replace("particles_", "bodies_")
-        if body_name in listed:
+        if body_name in {f for _, f in _read_pvd(bodies_pvd)}:
             bodies = _parts(m.read(d / body_name))
     return Frame(t=t_frame, index=index, positions=np.asarray(p.points, dtype=float),
                  pressure=np.asarray(p.point_data["pressure"], dtype=float),
