@@ -202,6 +202,16 @@ def test_3d_frames_have_triangle_outlines(tmp_path: Path) -> None:
     assert vol == pytest.approx(0.008, rel=1e-5)
     grid = meshio.read(tmp_path / "run" / "frames" / "grid_000000.vtu")
     assert grid.cells[0].type == "hexahedron" and len(grid.cells[0].data) == 10 * 5 * 10
+    pytest.importorskip("matplotlib")
+    from picin_rs import plot
+    fig = plot.snapshot(tmp_path / "run")
+    ax = fig.axes[0]
+    # Side view of the slab |y - 0.25| <= dx: only those particles, the cube's 12 triangles.
+    slab = np.abs(f.positions[:, 1] - 0.25) <= 0.1
+    assert len(ax.collections[0].get_offsets()) == slab.sum() < len(f.positions)
+    assert len(ax.collections[-1].get_paths()) == 12
+    import matplotlib.pyplot as plt
+    plt.close(fig)
 
 
 def test_same_scene_same_frames_and_stale_frames_removed(tmp_path: Path) -> None:
