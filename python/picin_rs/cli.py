@@ -60,7 +60,9 @@ def _parser() -> argparse.ArgumentParser:
         description="Run SCENE (a TOML file) to simulation.t_end and write into DIR:\n"
                     "  scene.toml       the scene as resolved (defaults and overrides)\n"
                     "  timeseries.csv   one row per output.interval, from t = 0 to t_end\n"
-                    "  summary.json     steps, wall time, status, time per phase",
+                    "  summary.json     steps, wall time, status, time per phase\n"
+                    "  frames/          with output.frames = true: particle and grid\n"
+                    "                   snapshots for ParaView (open frames/particles.pvd)",
         epilog="Examples:\n  picin run cases/dam_break.toml --out runs/dam\n"
                "  picin run flume.toml --out runs/fine --set simulation.dx=0.01 "
                "--set gauge.g1.x=2.5",

@@ -271,7 +271,7 @@ def body_timeseries(run_dir: str | Path) -> Any:
     ax_f.set_xlabel("t (s)")
     for ax in (ax_d, ax_f):
         ax.grid(alpha=0.3)
-        ax.legend(fontsize="small", ncols=3)
+        ax.legend(fontsize="small", ncol=3)
     ax_d.set_title("bodies")
     return fig
 
@@ -308,7 +308,7 @@ def gauges(run_dir: str | Path) -> Any:
         axes[k].set_ylabel("pressure (kPa)")
     for ax in axes:
         ax.grid(alpha=0.3)
-        ax.legend(fontsize="small", ncols=4)
+        ax.legend(fontsize="small", ncol=4)
     axes[-1].set_xlabel("t (s)")
     axes[0].set_title("gauges and probes")
     return fig

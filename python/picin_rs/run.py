@@ -81,7 +81,9 @@ def run(scene: Scene | str | Path, out: str | Path | None = None, *, threads: in
         A validated scene, or the path of a scene file.
     out : str, Path or None
         Folder to write ``scene.toml``, ``timeseries.csv`` and ``summary.json`` into
-        (created; the three files are overwritten). None keeps the run in memory.
+        (created; the three files are overwritten), and with ``output.frames`` the
+        ``frames/`` folder of :mod:`picin_rs.frames`. None keeps the run in memory
+        (and writes no frames).
     threads : int
         Worker threads of the core; 0 uses every core.
     progress : bool
