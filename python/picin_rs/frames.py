@@ -49,7 +49,10 @@ __all__ = ["FRAMES_DIR", "FrameWriter", "Frame", "frame_times", "read_frame", "r
 FRAMES_DIR = "frames"
 #: Collections (``.pvd``) written, by the stem of their frame files.
 COLLECTIONS = ("particles", "grid", "bodies")
-_KIND_NAMES = {0: "air", 1: "liquid", 2: "solid"}
+#: meshio's compression of the .vtu arrays. zlib makes the caisson's frames 2.8 MB
+#: instead of 8.7 MB but costs about 0.5 s of CPU per frame (on the worker thread);
+#: None writes raw binary ten times faster.
+COMPRESSION: str | None = "zlib"
 
 
 def _meshio() -> Any:
@@ -162,6 +165,7 @@ class FrameWriter:
         def node(offset: tuple[int, ...]) -> np.ndarray:
             return ((idx + np.array(offset)) * strides).sum(axis=1)
 
+        order: list[tuple[int, ...]]
         if self.dim == 2:
             order = [(0, 0), (1, 0), (1, 1), (0, 1)]
             self.grid_cells = [("quad", np.stack([node(o) for o in order], axis=1))]
@@ -192,7 +196,7 @@ class FrameWriter:
             base += len(verts)
         pts = np.concatenate(points).astype(np.float32) if points else np.zeros((0, 3), np.float32)
         mesh = self.meshio.Mesh(pts, blocks, cell_data={"part": part})
-        mesh.write(path, file_format="vtu", compression="zlib")
+        mesh.write(path, file_format="vtu", compression=COMPRESSION)
 
     def _paddle_parts(self, diag: dict[str, float]) -> list[tuple[np.ndarray, np.ndarray]]:
         d = self.scene.data["domain"]
@@ -244,10 +248,10 @@ class FrameWriter:
         n = len(pos)
         mesh = m.Mesh(pos.astype(np.float32), [("vertex", np.arange(n, dtype=np.int64)[:, None])],
                       point_data=particles)
-        mesh.write(self.dir / names["particles"], file_format="vtu", compression="zlib")
+        mesh.write(self.dir / names["particles"], file_format="vtu", compression=COMPRESSION)
         grid = m.Mesh(self.grid_points, self.grid_cells,
                       cell_data={name: [v] for name, v in cells.items()})
-        grid.write(self.dir / names["grid"], file_format="vtu", compression="zlib")
+        grid.write(self.dir / names["grid"], file_format="vtu", compression=COMPRESSION)
         written = ["particles", "grid"]
         if parts is not None:
             bodies, paddles = parts
@@ -388,7 +392,7 @@ def read_frame(run_dir: str | Path, t: float | None = None, index: int | None = 
     t_frame, name = entries[index]
     try:
         p = m.read(d / name)
-    except Exception as e:  # meshio raises bare ReadError / OSError subclasses
+    except Exception as e:  # noqa: BLE001 - meshio raises ReadError, OSError, ValueError...
         raise PicinError(f"{d / name}: cannot read ({e})") from None
     bodies: list[tuple[np.ndarray, np.ndarray]] = []
     bodies_pvd = d / "bodies.pvd"

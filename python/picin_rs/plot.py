@@ -23,6 +23,7 @@ import numpy as np
 from .errors import PicinError
 from .frames import Frame, frame_times, read_frame, read_solids
 from .outputs import SCENE_FILE, TIMESERIES_FILE, RunResult, read_run
+from .scene import Scene
 
 __all__ = ["snapshot", "body_timeseries", "gauges", "fluid_timeseries", "animation",
            "plot_run"]
@@ -54,6 +55,12 @@ def _load(run_dir: str | Path) -> RunResult:
     return r
 
 
+def _scene(run: RunResult) -> Scene:
+    if run.scene is None:  # _load checked that scene.toml exists
+        raise PicinError(f"{run.out}: no {SCENE_FILE}")
+    return run.scene
+
+
 def _names(scene: Any, section: str) -> list[str]:
     return [e["name"] for e in scene.data.get(section, [])]
 
@@ -80,7 +87,7 @@ class _Drawing:
                  y_slice: float | None, cmap: str, xlim: tuple[float, float] | None = None,
                  zlim: tuple[float, float] | None = None) -> None:
         from matplotlib.collections import PolyCollection
-        scene = run.scene
+        scene = _scene(run)
         self.ax, self.scene = ax, scene
         s = scene.data
         self.dim = s["simulation"]["dimension"]
@@ -165,7 +172,7 @@ class _Drawing:
 def _figure(run: RunResult, xlim: tuple[float, float] | None = None,
             zlim: tuple[float, float] | None = None) -> tuple[Any, Any]:
     plt = _pyplot()
-    s = run.scene.data
+    s = _scene(run).data
     lo, hi = s["domain"]["min"], s["domain"]["max"]
     (x0, x1), (z0, z1) = xlim or (lo[0], hi[0]), zlim or (lo[-1], hi[-1])
     if not (x1 > x0 and z1 > z0):
@@ -213,8 +220,8 @@ def snapshot(run_dir: str | Path, t: float | None = None, *, vmin: float = 0.0,
     run = _load(run_dir)
     frame = read_frame(run_dir, t=t)
     if ax is None:
-        fig, ax = _figure(run, xlim, zlim)
-    vmax = _default_vmax(run.scene) if vmax is None else vmax
+        _, ax = _figure(run, xlim, zlim)
+    vmax = _default_vmax(_scene(run)) if vmax is None else vmax
     _Drawing(ax, run, frame, vmin, vmax, y_slice, cmap, xlim, zlim)
     return ax.figure
 
@@ -243,12 +250,12 @@ def body_timeseries(run_dir: str | Path) -> Any:
     >>> body_timeseries("runs/caisson").savefig("caisson_bodies.png")  # doctest: +SKIP
     """
     run = _load(run_dir)
-    bodies = _names(run.scene, "body")
+    bodies = _names(_scene(run), "body")
     if not bodies:
         return None
     ts = run.timeseries
     t = ts["t"]
-    dim = run.scene.data["simulation"]["dimension"]
+    dim = _scene(run).data["simulation"]["dimension"]
     axes_names = ["x", "z"] if dim == 2 else ["x", "y", "z"]
     unit = "N/m" if dim == 2 else "N"
     fig, (ax_d, ax_f) = _series_figure(2)
@@ -290,8 +297,8 @@ def gauges(run_dir: str | Path) -> Any:
     """
     run = _load(run_dir)
     ts = run.timeseries
-    g = [n for n in _names(run.scene, "gauge") if f"{n}.surface" in ts]
-    p = [n for n in _names(run.scene, "probe") if f"{n}.p" in ts]
+    g = [n for n in _names(_scene(run), "gauge") if f"{n}.surface" in ts]
+    p = [n for n in _names(_scene(run), "probe") if f"{n}.p" in ts]
     if not g and not p:
         return None
     fig, axes = _series_figure(int(bool(g)) + int(bool(p)))
@@ -332,7 +339,7 @@ def fluid_timeseries(run_dir: str | Path) -> Any:
     axes[0].plot(ts["t"], 100.0 * (v / v[0] - 1.0) if v[0] else v)
     axes[0].set_ylabel("volume change (%)")
     axes[1].plot(ts["t"], ts["fluid.kinetic_energy"])
-    axes[1].set_ylabel("kinetic energy (J)" if run.scene.data["simulation"]["dimension"] == 3
+    axes[1].set_ylabel("kinetic energy (J)" if _scene(run).data["simulation"]["dimension"] == 3
                        else "kinetic energy (J/m)")
     axes[2].plot(ts["t"], ts["fluid.x_max"])
     axes[2].set_ylabel("front x_max (m)")
@@ -343,7 +350,7 @@ def fluid_timeseries(run_dir: str | Path) -> Any:
     return fig
 
 
-def animation(run_dir: str | Path, out: str | Path, *, fps: float = 10.0,
+def animation(run_dir: str | Path, out: str | Path, *, fps: int = 10,
               max_frames: int = 120, vmin: float = 0.0, vmax: float | None = None,
               y_slice: float | None = None, dpi: int = 80) -> Path:
     """An animation of a run's frames, as GIF (Pillow) or MP4 (ffmpeg).
@@ -354,7 +361,7 @@ def animation(run_dir: str | Path, out: str | Path, *, fps: float = 10.0,
         A run's output folder, made with ``output.frames = true``.
     out : str or Path
         The file to write; ``.gif`` or ``.mp4`` (needs ffmpeg on the PATH).
-    fps : float
+    fps : int
         Frames per second of the animation.
     max_frames : int
         At most this many frames, evenly spaced over the run (keeps a GIF small).
@@ -392,7 +399,7 @@ def animation(run_dir: str | Path, out: str | Path, *, fps: float = 10.0,
     pick = np.unique(np.linspace(0, len(times) - 1, min(len(times), max_frames)).round()
                      .astype(int))
     fig, ax = _figure(run)
-    vmax = _default_vmax(run.scene) if vmax is None else vmax
+    vmax = _default_vmax(_scene(run)) if vmax is None else vmax
     drawing = _Drawing(ax, run, read_frame(run_dir, index=int(pick[0])), vmin, vmax, y_slice,
                        "viridis")
 
