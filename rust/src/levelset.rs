@@ -7,6 +7,7 @@
 //! smooth elsewhere; its zero crossing feeds the ghost-fluid fraction
 //! (Gibou et al. 2002) of the pressure solve.
 
+use crate::grid::{FaceField, Grid};
 use rayon::prelude::*;
 
 /// Signed distance (negative in the liquid), in units of `dx`, from a volume
@@ -42,6 +43,83 @@ pub fn ghost_fraction(phi_liquid: f64, phi_air: f64) -> f64 {
     (phi_liquid / (phi_liquid - phi_air)).max(THETA_MIN)
 }
 
+/// Join to the liquid the small voids it encloses: connected sets of at most
+/// `max_cells` non-liquid cells (connected through open faces, none in the
+/// top row) whose every open face leads into the liquid. Particle noise
+/// empties such cells now and then deep in the water; marked air, they would
+/// hold `p = 0` there and send a pressure spike through the liquid around.
+/// The level set there becomes `-dx / 2`. Returns how many cells joined.
+pub fn fill_enclosed_voids<const D: usize>(grid: &Grid<D>, open: &FaceField<D>, max_cells: usize, liquid: &mut [bool], phi: &mut [f64]) -> usize {
+    const UNSEEN: u8 = 0;
+    const OPEN_AIR: u8 = 1;
+    let top = grid.n[D - 1] - 1;
+    let mut state = vec![UNSEEN; liquid.len()];
+    let mut void = Vec::new();
+    let mut joined = 0;
+    // Each open face of `cell`: (neighbour, ...).
+    let open_neighbours = |cell: usize, out: &mut Vec<usize>| {
+        out.clear();
+        let c = grid.cell_coords(cell);
+        for a in 0..D {
+            let mut cu = c;
+            cu[a] += 1;
+            if c[a] > 0 && open.comp[a][grid.face_index(a, c)] > 0.0 {
+                out.push(cell - grid.cell_stride(a));
+            }
+            if c[a] + 1 < grid.n[a] && open.comp[a][grid.face_index(a, cu)] > 0.0 {
+                out.push(cell + grid.cell_stride(a));
+            }
+        }
+    };
+    let mut around = Vec::new();
+    for start in 0..liquid.len() {
+        if liquid[start] || state[start] != UNSEEN {
+            continue;
+        }
+        open_neighbours(start, &mut around);
+        if !around.iter().any(|&j| liquid[j]) {
+            continue;
+        }
+        // Grow the void from `start`; give up once it is too big, reaches
+        // the top row or meets air already known to be open.
+        void.clear();
+        void.push(start);
+        state[start] = OPEN_AIR;
+        let mut enclosed = true;
+        let mut k = 0;
+        while k < void.len() && enclosed {
+            let cell = void[k];
+            k += 1;
+            if grid.cell_coords(cell)[D - 1] == top {
+                enclosed = false;
+                break;
+            }
+            open_neighbours(cell, &mut around);
+            for &j in &around {
+                if liquid[j] {
+                    continue;
+                }
+                if state[j] == OPEN_AIR && !void.contains(&j) || void.len() >= max_cells && !void.contains(&j) {
+                    enclosed = false;
+                    break;
+                }
+                if state[j] == UNSEEN {
+                    state[j] = OPEN_AIR;
+                    void.push(j);
+                }
+            }
+        }
+        if enclosed {
+            for &cell in &void {
+                liquid[cell] = true;
+                phi[cell] = -0.5 * grid.dx;
+            }
+            joined += void.len();
+        }
+    }
+    joined
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -61,5 +139,31 @@ mod tests {
     fn ghost_fraction_is_the_distance_ratio() {
         assert!((ghost_fraction(-0.25, 0.75) - 0.25).abs() < 1e-15);
         assert_eq!(ghost_fraction(-1e-9, 1.0), 1e-2);
+    }
+
+    #[test]
+    fn small_voids_in_the_liquid_join_it_and_open_air_stays() {
+        use crate::grid::Vector;
+        let grid = Grid::<2>::new([8, 8], 0.1, Vector::<2>::zeros());
+        let open = FaceField::open_tank(&grid);
+        // Liquid below row 5; a one-cell void at (3, 2), a two-cell void at
+        // (5..=6, 1), and a big pocket of 2 x 3 cells at (0..=1, 1..=3).
+        let idx = |i: usize, j: usize| grid.cell_index([i, j]);
+        let mut liquid: Vec<bool> = (0..64).map(|c| grid.cell_coords(c)[1] < 5).collect();
+        for (i, j) in [(3, 2), (5, 1), (6, 1), (0, 1), (1, 1), (0, 2), (1, 2), (0, 3), (1, 3)] {
+            liquid[idx(i, j)] = false;
+        }
+        let mut phi: Vec<f64> = liquid.iter().map(|&l| if l { -0.05 } else { 0.05 }).collect();
+        let joined = fill_enclosed_voids(&grid, &open, 4, &mut liquid, &mut phi);
+        assert_eq!(joined, 3);
+        assert!(liquid[idx(3, 2)] && liquid[idx(5, 1)] && liquid[idx(6, 1)]);
+        assert_eq!(phi[idx(3, 2)], -0.05);
+        assert!(!liquid[idx(0, 1)] && !liquid[idx(1, 3)], "a pocket of 6 cells stays air");
+        assert!(!liquid[idx(3, 6)], "the air above stays air");
+        // A void that opens into the air above is no void.
+        let mut liquid: Vec<bool> = (0..64).map(|c| grid.cell_coords(c)[1] < 5).collect();
+        liquid[idx(4, 4)] = false;
+        let joined = fill_enclosed_voids(&grid, &open, 4, &mut liquid, &mut phi);
+        assert_eq!(joined, 0);
     }
 }

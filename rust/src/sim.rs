@@ -4,7 +4,7 @@
 use crate::coupling::{CouplingError, Structure};
 use crate::extrapolate::extrapolate;
 use crate::grid::{deterministic_sum, FaceField, Grid, Vector};
-use crate::levelset::{cell_liquid_fraction, level_set};
+use crate::levelset::{fill_enclosed_voids, cell_liquid_fraction, level_set};
 use crate::particles::{Particles, SortScratch};
 use crate::pressure::{apply_gradient, assemble, divergence_rhs, PressureError, PressureSolver, PressureSystem};
 use crate::probes::{pressure_at, surface_height};
@@ -377,6 +377,9 @@ impl<const D: usize> Simulation<D> {
                 st.extend_liquid_into_solids(grid, &mut self.liquid, &mut self.phi);
             }
         }
+        let open = self.structure.as_ref().map_or(&self.open, |st| &st.open);
+        // Voids of up to 4 cells across: particle noise, not trapped air.
+        fill_enclosed_voids(&self.grid, open, 1 << (2 * D), &mut self.liquid, &mut self.phi);
     }
 
     /// Steps 6 and 7 with structures. Bodies that move are solved first as
