@@ -10,7 +10,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from .errors import PicinError
+from .errors import PicinError, UnstableError
 from .outputs import SCENE_FILE, SUMMARY_FILE, TIMESERIES_FILE, RunResult, TimeseriesWriter, write_summary
 from .scene import Scene, load_scene
 
@@ -152,6 +152,11 @@ def run(scene: Scene | str | Path, out: str | Path | None = None, *, threads: in
                     writer = TimeseriesWriter(out_dir / TIMESERIES_FILE, columns)
             elif names != columns[len(BASE_COLUMNS):]:
                 raise PicinError(f"the core's diagnostics changed from {columns[4:]} to {names}")
+            bad = [name for name, v in diag if not math.isfinite(v)]
+            if bad:  # the core's own checks missed it: stop before a NaN reaches a file
+                raise UnstableError(f"unstable at t = {sim.time:.6f} s (step {sim.steps}): "
+                                    f"{', '.join(bad)} not finite; reduce simulation.cfl "
+                                    "or simulation.dx")
             row = [sim.time, sim.last_dt, sim.steps, t0 - start, *(v for _, v in diag)]
             rows.append(row)
             if writer is not None:

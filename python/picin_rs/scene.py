@@ -65,6 +65,9 @@ _PADDLE_KEYS: dict[str, Any] = {"name": None, "kind": None, "x": None, "hinge_z"
                                 "wave": {"height": None, "period": None}, "stroke": None,
                                 "ramp": None}
 _ABSORBER_KEYS: dict[str, Any] = {"x_min": None, "x_max": None, "strength": None}
+#: Largest ``simulation.cfl`` accepted: above it the water visibly compresses.
+MAX_CFL = 1.0
+
 _FRICTION_KEYS: dict[str, Any] = dict.fromkeys(["against", "static", "dynamic", "threshold_velocity"])
 _BODY_KEYS: dict[str, Any] = {
     "name": None, "box": {"size": None}, "circle": {"radius": None}, "sphere": {"radius": None},
@@ -294,7 +297,13 @@ def _simulation(raw: Any) -> dict[str, Any]:
     s: dict[str, Any] = {"dimension": d}
     s["dx"] = _number(k + "dx", _required("simulation", t, "dx"), gt=0)
     s["t_end"] = _number(k + "t_end", _required("simulation", t, "t_end"), gt=0)
-    s["cfl"] = _number(k + "cfl", t.get("cfl", 0.5), gt=0, le=10)
+    s["cfl"] = _number(k + "cfl", t.get("cfl", 0.5), gt=0)
+    if s["cfl"] > MAX_CFL:
+        # Measured (tests/test_stiff.py): a dam break's water compresses by about 30%
+        # at cfl 2 and collapses onto the floor at cfl 5; at cfl 1 it keeps its volume.
+        _fail(k + "cfl", f"must lie in (0, {MAX_CFL:g}], got {_fmt(t['cfl'])}: a step that carries "
+                         f"particles over more than one cell compresses the water; "
+                         f"set simulation.cfl <= {MAX_CFL:g} (default 0.5)")
     s["transfer"] = _choice(k + "transfer", t.get("transfer", "flip"), ("flip", "pic", "apic"))
     s["flip_ratio"] = _number(k + "flip_ratio", t.get("flip_ratio", 0.97), ge=0, le=1)
     ppc = _integer(k + "particles_per_cell", t.get("particles_per_cell", 2**d))

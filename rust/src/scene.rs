@@ -614,8 +614,10 @@ impl Scene {
         positive("simulation.dx", s.dx)?;
         positive("simulation.t_end", s.t_end)?;
         positive("simulation.cfl", s.cfl)?;
-        if s.cfl > 10.0 {
-            return Err(invalid("simulation.cfl", format!("{} is above 10: particles would skip the extrapolated band", s.cfl)));
+        // Above 1 a step carries particles over more than a cell and the water
+        // compresses (about 30% in a dam break at 2; collapse at 5: tests/test_stiff.py).
+        if s.cfl > 1.0 {
+            return Err(invalid("simulation.cfl", format!("must lie in (0, 1], got {}: a step that carries particles over more than one cell compresses the water; set simulation.cfl <= 1 (default 0.5)", s.cfl)));
         }
         if !(0.0..=1.0).contains(&s.flip_ratio) {
             return Err(invalid("simulation.flip_ratio", format!("must lie in [0, 1], got {}", s.flip_ratio)));

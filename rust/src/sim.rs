@@ -417,7 +417,7 @@ impl<const D: usize> Simulation<D> {
             None => self.solver.solve(&self.grid, &self.system, &self.rhs),
             Some(cb) => solve_with_bodies(&mut self.solver, &self.grid, &self.system, &self.rhs, cb),
         }
-        .map_err(|e: PressureError| SimError::Unstable { time: self.time, step: self.steps, reason: format!("{e}; try a smaller simulation.cfl or simulation.pressure_solver = \"cholesky\"") })?;
+        .map_err(|e: PressureError| SimError::Unstable { time: self.time, step: self.steps, reason: format!("{e}; try a smaller simulation.cfl, a looser simulation.pressure_tolerance or simulation.pressure_solver = \"cholesky\"") })?;
         apply_gradient(&self.grid, &self.system, &q, &self.liquid, &self.phi, open, &mut self.velocity, &mut self.updated);
         if let (Some(cb), Some(st)) = (&coupled, &mut self.structure) {
             st.take_coupled_motion(cb, &q, dt);
@@ -607,5 +607,55 @@ impl AnySimulation {
             AnySimulation::Two(_) => 2,
             AnySimulation::Three(_) => 3,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 0.2 x 0.4 m column in a 1 x 0.5 m tank at dx = 0.05; `extra` is spliced into `simulation`.
+    fn column(extra: &str) -> Simulation<2> {
+        let json = format!(
+            r#"{{"simulation": {{"dimension": 2, "dx": 0.05, "t_end": 1.0{extra}}},
+                "domain": {{"min": [0, 0], "max": [1.0, 0.5]}},
+                "fluid": {{"region": [{{"box": {{"min": [0, 0], "max": [0.2, 0.4]}}}}]}}}}"#
+        );
+        Simulation::<2>::new(&Scene::from_json(&json).expect("scene"), 1).expect("simulation")
+    }
+
+    fn reason(e: SimError) -> String {
+        match e {
+            SimError::Unstable { reason, .. } => reason,
+            other => panic!("expected Unstable, got {other}"),
+        }
+    }
+
+    #[test]
+    fn a_step_far_past_the_cfl_limit_stops_the_run() {
+        let mut sim = column("");
+        // 1 s at dx = 0.05: gravity alone moves the column about 200 cells.
+        let r = reason(sim.step(1.0).expect_err("a 1 s step must be refused"));
+        assert!(r.contains("simulation.cfl"), "{r}");
+    }
+
+    #[test]
+    fn a_non_finite_velocity_stops_the_run() {
+        let mut sim = column("");
+        sim.step(0.005).expect("a sound step");
+        sim.particles.vel[3][1] = f64::NAN;
+        let r = reason(sim.check_health(0.005).expect_err("NaN must be caught"));
+        assert!(r.contains("not finite") && r.contains("simulation.cfl"), "{r}");
+    }
+
+    #[test]
+    fn a_pressure_solve_that_cannot_converge_stops_the_run() {
+        // MIC(0)-PCG cannot reach a relative residual of 1e-300 in double precision.
+        let json = r#"{"simulation": {"dimension": 2, "dx": 0.05, "t_end": 1.0, "pressure_solver": "pcg", "pressure_tolerance": 1e-300},
+                       "domain": {"min": [0, 0], "max": [1.0, 0.5]},
+                       "fluid": {"region": [{"box": {"min": [0, 0], "max": [0.2, 0.4]}}]}}"#;
+        let e = Simulation::<2>::new(&Scene::from_json(json).expect("scene"), 1).err().expect("the initial solve must fail");
+        let r = reason(e);
+        assert!(r.contains("did not converge") && r.contains("simulation.pressure_tolerance"), "{r}");
     }
 }

@@ -1,0 +1,379 @@
+"""Stiff and extreme cases (``cases/stiff``): what breaks weaker solvers.
+
+Each case either runs to its end with finite, physically bounded outputs, or is
+refused up front with one line that names the key and what to change. The bounds
+are physical, not measured figures: energy never exceeds what the initial state
+and gravity can supply, bodies never pass through walls, and an incompressible
+fluid never sits lower than it does at rest. Tolerances are stated at the top of
+each test; ``pytest -s`` prints what was measured.
+
+Also here: a run that blows up stops with a clear message, keeps its rows and
+exits 3, and never writes a non-finite value; and a scene pays only for the
+phases it needs (summary.json's ``phases``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+pytest.importorskip("picin_rs._core")
+
+import picin_rs  # noqa: E402
+from picin_rs import Scene, SceneError, UnstableError, cli, load_scene, run  # noqa: E402
+from picin_rs.outputs import read_timeseries  # noqa: E402
+
+CASES = Path(__file__).resolve().parents[1] / "cases" / "stiff"
+G = 9.81
+RHO = 1000.0
+
+
+def run_case(name: str, out: Path, *overrides: str) -> dict[str, np.ndarray]:
+    """Run ``cases/stiff/NAME.toml`` into ``out``; return timeseries.csv as read back.
+
+    Asserts the run reached its end and that every value in the file is finite.
+    """
+    r = run(load_scene(CASES / f"{name}.toml", list(overrides)), out, threads=2)
+    assert r.summary["status"] == "ok", r.summary["status"]
+    ts = read_timeseries(out / "timeseries.csv")
+    bad = [c for c, v in ts.items() if not np.isfinite(v).all()]
+    assert not bad, f"non-finite values in {bad}"
+    assert len(ts["t"]) == r.summary["rows"] and ts["t"][-1] == pytest.approx(r.summary["t_end"])
+    return ts
+
+
+def body_energy(ts: dict[str, np.ndarray], name: str, mass: float) -> np.ndarray:
+    """Kinetic energy of body ``name``'s translation, J per m (rotation left out:
+    the bounds below cap the total from above, so leaving a term out only weakens them)."""
+    return 0.5 * mass * (ts[f"{name}.vx"] ** 2 + ts[f"{name}.vz"] ** 2)
+
+
+def circle_body(scene: Scene) -> tuple[str, float, float, float, float]:
+    """Name, radius, mass (kg per m), initial height and initial speed of the scene's one body."""
+    b = scene.data["body"][0]
+    r = b["circle"]["radius"]
+    mass = b["density"] * math.pi * r * r
+    return b["name"], r, mass, b["center"][1], math.hypot(*b["velocity"])
+
+
+def energy_available(ts: dict[str, np.ndarray], name: str, mass: float, volume: float, z0: float) -> np.ndarray:
+    """The most kinetic energy gravity can have given the fluid and body when the body
+    has moved from height z0 to ``ts[name.z]``, J per m.
+
+    The water starts flat and at rest, its lowest state, so its potential energy can
+    only fall by what the body's rise makes room for: at most rho g V (z - z0) when the
+    body rises, nothing when it sinks (Archimedes, with the displaced volume at most V).
+    The body gives m g (z0 - z).
+    """
+    dz = ts[f"{name}.z"] - z0
+    return G * (-mass * dz + RHO * volume * np.maximum(dz, 0.0))
+
+
+# ----------------------------------------------------------------------------- bodies
+
+def test_light_body_rises_and_floats(tmp_path: Path) -> None:
+    """Density ratio 0.01: bounded energy, no jump higher than its speed allows, floats."""
+    energy_tolerance = 0.05      # of the available energy; covers the body's discrete displaced volume
+    scene = load_scene(CASES / "light_body.toml")
+    name, r, mass, z0, _ = circle_body(scene)
+    ts = run_case("light_body", tmp_path)
+    ke = ts["fluid.kinetic_energy"] + body_energy(ts, name, mass)
+    bound = energy_available(ts, name, mass, math.pi * r * r, z0)
+    speed = np.hypot(ts[f"{name}.vx"], ts[f"{name}.vz"])
+    level = 0.4
+    top = ts[f"{name}.z"].max()
+    print(f"light body: max speed {speed.max():.2f} m/s, top of centre {top:.3f} m, kinetic energy "
+          f"at most {np.max(ke / np.maximum(bound, 1e-9)):.2f} of the available, final z {ts[f'{name}.z'][-1]:.3f} m")
+    assert np.all(ke <= (1 + energy_tolerance) * bound + 1e-9)
+    # Ballistic: above the water the centre rises at most v^2 / 2g past the surface (+ r, + one cell).
+    assert top <= level + r + speed.max() ** 2 / (2 * G) + scene.data["simulation"]["dx"]
+    # It floats: over the last half second the centre stays above the still level.
+    assert ts[f"{name}.z"][ts["t"] >= ts["t"][-1] - 0.5].min() > level - r
+
+
+@pytest.mark.parametrize("case", ["heavy_body", "fast_impact"])
+def test_heavy_body_hits_the_floor_and_not_through_it(case: str, tmp_path: Path) -> None:
+    """Density ratio 20 dropped from the air, and a 10 m/s impact: energy bounded by the
+    initial energy, never through the floor, at rest on it at the end (heavy case)."""
+    energy_tolerance = 0.05          # of the initial energy + the work of gravity
+    floor_tolerance = 0.25           # cells a body may sink into the floor (the contact's band)
+    scene = load_scene(CASES / f"{case}.toml")
+    dx = scene.data["simulation"]["dx"]
+    name, r, mass, z0, v0 = circle_body(scene)
+    ts = run_case(case, tmp_path)
+    ke = ts["fluid.kinetic_energy"] + body_energy(ts, name, mass)
+    bound = 0.5 * mass * v0**2 + energy_available(ts, name, mass, math.pi * r * r, z0)
+    lowest = (ts[f"{name}.z"] - r).min()
+    speed = np.hypot(ts[f"{name}.vx"], ts[f"{name}.vz"])
+    print(f"{case}: lowest point {lowest / dx:+.3f} cells, kinetic energy at most "
+          f"{np.max(ke / bound):.3f} of the bound, smallest dt {ts['dt'][1:].min():.2e} s, "
+          f"final speed {speed[-1]:.2e} m/s")
+    assert np.all(ke <= (1 + energy_tolerance) * bound)
+    assert lowest > -floor_tolerance * dx
+    # The CFL rule sees the body: dt <= cfl dx / (|v| + sqrt(g dx)) with the body's speed at
+    # the end of the step (below that at its start while it slows; 5% for gravity's gain).
+    cfl = scene.data["simulation"]["cfl"]
+    assert np.all(ts["dt"][1:] <= 1.05 * cfl * dx / (speed[1:] + math.sqrt(G * dx)))
+    if case == "heavy_body":
+        assert abs(ts[f"{name}.z"][-1] - r) < 0.5 * dx
+        assert speed[-1] < 0.02          # m/s: at rest, against an impact speed of about 2.6 m/s
+
+
+def test_body_touching_a_wall_at_start(tmp_path: Path) -> None:
+    """A box with its face on the tank wall at t = 0: never into the wall, floats."""
+    wall_tolerance = 0.25            # cells
+    scene = load_scene(CASES / "body_at_wall.toml")
+    dx = scene.data["simulation"]["dx"]
+    w, h = scene.data["body"][0]["box"]["size"]
+    ts = run_case("body_at_wall", tmp_path)
+    # The box may roll; its half diagonal bounds how far any corner reaches.
+    reach = 0.5 * math.hypot(w, h)
+    left = ts["box.x"] - np.where(np.abs(ts["box.angle"]) < 1e-12, w / 2, reach)
+    print(f"body at wall: leftmost extent {left.min() / dx:+.3f} cells from the wall, "
+          f"x in [{ts['box.x'].min():.3f}, {ts['box.x'].max():.3f}] m")
+    assert ts["box.x"].min() >= w / 2 - wall_tolerance * dx
+    assert (ts["box.z"] - h / 2).min() > -wall_tolerance * dx
+    assert ts["box.z"].max() < 0.8 - h / 2
+
+
+# ----------------------------------------------------------------------------- fluid
+
+def test_very_viscous_fluid_keeps_the_cfl_step(tmp_path: Path) -> None:
+    """nu = 1 m^2/s: the implicit viscous solve keeps dt at the CFL limit, far above the
+    explicit viscous limit dx^2 / (2 D nu), and the honey slumps slower than water."""
+    scene = load_scene(CASES / "viscous.toml")
+    s = scene.data["simulation"]
+    dx, cfl, nu = s["dx"], s["cfl"], scene.data["fluid"]["viscosity"]
+    explicit_limit = dx * dx / (2 * 2 * nu)
+    cfl_ceiling = cfl * dx / math.sqrt(G * dx)          # the step with the fluid at rest
+    ts = run_case("viscous", tmp_path / "honey")
+    water = run_case("viscous", tmp_path / "water", "fluid.viscosity=0.0")
+    dt = ts["dt"][1:]
+    print(f"viscous: dt {dt.min():.2e} to {dt.max():.2e} s, CFL ceiling {cfl_ceiling:.2e} s, explicit "
+          f"viscous limit {explicit_limit:.1e} s ({dt.min() / explicit_limit:.0f}x); front "
+          f"{ts['fluid.x_max'][-1]:.3f} m against water's {water['fluid.x_max'][-1]:.3f} m")
+    assert dt.max() <= cfl_ceiling * (1 + 1e-9)
+    # The CFL step, not the viscous one: at the honey's speeds (below 1 m/s, the water's
+    # free-fall speed from the column's height being 2 m/s) dt stays above
+    # cfl dx / (1 m/s + sqrt(g dx)), some 60 times the explicit limit.
+    assert dt.min() >= cfl * dx / (1.0 + math.sqrt(G * dx)) * 0.5
+    assert dt.min() > 20 * explicit_limit
+    assert ts["fluid.x_max"][-1] < water["fluid.x_max"][-1] - 0.1
+    assert ts["fluid.kinetic_energy"].max() < 0.1 * water["fluid.kinetic_energy"].max()
+
+
+def mean_height_and_energy(scene: Scene, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Step the core through ``times``: mean particle position along gravity (m, measured
+    down-gravity as a height), total mechanical energy (J per m) and fluid.volume.
+
+    The core's own loop, because these need the particle positions.
+    """
+    core = picin_rs._core
+    sim = core.Simulation(scene.to_json(), 2)
+    s, d = scene.data["simulation"], scene.data["domain"]
+    g = np.array(d["gravity"], dtype=float)
+    up = -g / np.linalg.norm(g)
+    m = scene.data["fluid"]["density"] * s["dx"] ** s["dimension"] / s["particles_per_cell"]
+    height, energy, volume = [], [], []
+    for t in times:
+        if t > 0:
+            sim.advance_to(float(t))
+        x = sim.particle_positions()
+        diag = dict(sim.diagnostics())
+        assert all(math.isfinite(v) for v in diag.values()), diag
+        h = x @ up
+        height.append(h.mean())
+        energy.append(m * np.linalg.norm(g) * h.sum() + diag["fluid.kinetic_energy"])
+        volume.append(diag["fluid.volume"])
+    return np.array(height), np.array(energy), np.array(volume)
+
+
+def test_cfl_at_the_limit_keeps_the_water_incompressible() -> None:
+    """cfl = 1 (the largest accepted): a dam break settles no lower than water at rest.
+
+    The lowest mean height an incompressible layer can have is half its depth; a mean
+    height below that is compression. At cfl 2 the same run ends 31% below it, which is
+    why cfl > 1 is refused (test below).
+    """
+    tolerance = 0.05                 # of the rest height: particle sampling of a 2-cell-deep layer
+    scene = load_scene(CASES / "cfl_1.toml")
+    lo, hi = scene.data["domain"]["min"], scene.data["domain"]["max"]
+    height, energy, _ = mean_height_and_energy(scene, np.linspace(0.0, scene.data["simulation"]["t_end"], 13))
+    rest = 0.2 * 0.4 / (hi[0] - lo[0]) / 2      # the column's area spread over the tank, halved
+    print(f"cfl 1: lowest mean height {height.min():.4f} m, rest {rest:.4f} m; energy at most "
+          f"{energy.max() / energy[0]:.4f} of the initial")
+    assert height.min() >= (1 - tolerance) * rest
+    assert energy.max() <= energy[0] * (1 + 1e-3)
+
+
+@pytest.mark.parametrize("case", ["cfl_2", "cfl_5"])
+def test_cfl_above_1_is_refused_up_front(case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """cfl 2 and 5: refused by the loader and by the core, and by the CLI with exit 2 and
+    nothing written, in one line that names the key, the limit and the fix."""
+    with pytest.raises(SceneError, match=r"^simulation\.cfl: must lie in \(0, 1\].*set simulation\.cfl <= 1"):
+        load_scene(CASES / f"{case}.toml")
+    raw = load_scene(CASES / f"{case}.toml", ["simulation.cfl=0.5"]).data
+    raw["simulation"]["cfl"] = float(case.split("_")[1])
+    with pytest.raises(SceneError, match=r"simulation\.cfl: must lie in \(0, 1\]"):
+        picin_rs._core.Simulation(json.dumps(raw), 1)
+    with pytest.raises(SystemExit) as e:
+        cli.main(["run", str(CASES / f"{case}.toml"), "--out", str(tmp_path / "o")])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("picin: error: simulation.cfl: must lie in (0, 1]")
+    assert not (tmp_path / "o").exists()
+
+
+def test_thin_film_slides_without_losing_water(tmp_path: Path) -> None:
+    """A film two cells thick on a 10 degree incline: it stays in the tank, never sits
+    lower (along gravity) than the film at rest against the downhill wall would, and
+    its energy never exceeds the initial energy."""
+    tolerance = 0.05                 # of the rest state's height: particle sampling of the film
+    scene = load_scene(CASES / "thin_film.toml")
+    ts = run_case("thin_film", tmp_path)
+    times = ts["t"][:: max(1, len(ts["t"]) // 10)]
+    height, energy, _ = mean_height_and_energy(scene, times)
+    g = np.array(scene.data["domain"]["gravity"])
+    up = -g / np.linalg.norm(g)
+    # At rest the film's area A fills the tank's lowest corner (x = 1, z = 0) up to a level
+    # normal to gravity: a right triangle of legs s / sin(theta) along the floor and
+    # s / cos(theta) up the wall, A = s^2 / (2 sin cos), whose centroid lies 2 s / 3 above
+    # the corner. No incompressible arrangement of the film sits lower.
+    corner = np.array([1.0, 0.0]) @ up
+    theta = math.atan2(g[0], -g[1])
+    area = 0.8 * 0.02
+    lowest = 2 / 3 * math.sqrt(2 * area * math.sin(theta) * math.cos(theta))
+    print(f"thin film: front {ts['fluid.x_max'].max():.3f} m, lowest mean height "
+          f"{height.min() - corner:.4f} m above the corner (at rest {lowest:.4f} m), energy at most {energy.max() / energy[0]:.4f} "
+          f"of the initial, fluid.volume {ts['fluid.volume'][0]:.4f} -> {ts['fluid.volume'][-1]:.4f} m^2")
+    assert ts["fluid.x_max"].max() <= 1.0
+    assert height.min() >= corner + (1 - tolerance) * lowest
+    assert energy.max() <= energy[0] * (1 + 1e-3)
+
+
+# ----------------------------------------------------------------------------- long run
+
+@pytest.fixture(scope="module")
+def sloshing() -> dict[str, Any]:
+    """The long sloshing run, once for the tests that read it."""
+    scene = load_scene(CASES / "long_sloshing.toml")
+    times = np.arange(0.0, scene.data["simulation"]["t_end"] + 1e-9, 1.0)
+    height, energy, volume = mean_height_and_energy(scene, times)
+    area = 0.5 * (0.25 + 0.35) * 1.0             # the polygon's area, m^2 per m
+    particles = area / scene.data["simulation"]["dx"] ** 2 * scene.data["simulation"]["particles_per_cell"]
+    mass = RHO * area
+    rest_height = area / 1.0 / 2
+    return {"times": times, "height": height, "energy": energy, "volume": volume,
+            "rest_energy": mass * G * rest_height, "rest_height": rest_height, "particles": particles}
+
+
+def test_long_run_energy_never_grows(sloshing: dict[str, Any]) -> None:
+    """Thousands of steps: the sloshing energy (above the rest state) never exceeds its
+    initial value; FLIP's PIC share may only damp it."""
+    tolerance = 0.01                 # of the initial sloshing energy
+    e = sloshing["energy"] - sloshing["rest_energy"]
+    print(f"long run: sloshing energy at most {e.max() / e[0]:.4f} of the initial, {e[-1] / e[0]:+.3f} at the end")
+    assert e.max() <= e[0] * (1 + tolerance)
+
+
+@pytest.mark.xfail(strict=True, reason="known: FLIP particles cluster over long runs (cells of 20+ particles "
+                   "against 4 after 25 s): with no particle-spacing or density correction the water "
+                   "compresses, about 14% of its volume in 40 s of sloshing")
+def test_long_run_volume_drift_is_bounded(sloshing: dict[str, Any]) -> None:
+    """Volume drift over the long run within 2%, and the mean height never below the
+    rest state's (an incompressible layer cannot sit lower)."""
+    tolerance = 0.02                 # the level-set volume's noise on a flat surface at 4 ppc is below 1%
+    v, h = sloshing["volume"], sloshing["height"]
+    drift = np.abs(v / v[0] - 1).max()
+    print(f"long run: volume drift up to {100 * drift:.1f}%, lowest mean height "
+          f"{h.min():.4f} m against {sloshing['rest_height']:.4f} m at rest")
+    assert drift < tolerance
+    assert h.min() >= (1 - tolerance) * sloshing["rest_height"]
+
+
+# ----------------------------------------------------------------------------- blow-ups
+
+def test_non_finite_diagnostics_never_reach_the_file(fake_core: Any, tmp_path: Path,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    """Should the core's own checks miss a NaN, the driver stops before writing it:
+    rows up to the last good one stay, the status names the column, the CLI exits 3."""
+    diagnostics = fake_core.diagnostics
+
+    def poisoned(self: Any) -> list[tuple[str, float]]:
+        d = diagnostics(self)
+        return [(n, math.nan if n == "fluid.kinetic_energy" and self.time > 0.05 else v) for n, v in d]
+
+    fake_core.diagnostics = poisoned
+    scene_file = tmp_path / "scene.toml"
+    scene_file.write_text((CASES / "viscous.toml").read_text(encoding="utf-8"), encoding="utf-8")
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as e:
+        cli.main(["run", str(scene_file), "--out", str(out), "-q"])
+    assert e.value.code == 3
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "fluid.kinetic_energy not finite" in err[0] and "simulation.cfl" in err[0]
+    ts = read_timeseries(out / "timeseries.csv")
+    assert len(ts["t"]) == 2 and all(np.isfinite(v).all() for v in ts.values())   # t = 0 and 0.05
+    summary = json.loads((out / "summary.json").read_text())
+    assert "fluid.kinetic_energy not finite" in summary["status"] and summary["rows"] == 2
+
+
+def test_pressure_solver_that_cannot_converge_stops_the_run(tmp_path: Path,
+                                                            capsys: pytest.CaptureFixture[str]) -> None:
+    """A real scene whose pressure solve cannot converge (MIC(0)-PCG asked for a relative
+    residual double precision cannot reach): exit 3, one line naming the keys to change."""
+    scene = tmp_path / "scene.toml"
+    scene.write_text((CASES / "viscous.toml").read_text(encoding="utf-8"), encoding="utf-8")
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as e:
+        cli.main(["run", str(scene), "--out", str(out), "-q", "--set", "fluid.viscosity=0.0",
+                  "--set", 'simulation.pressure_solver="pcg"', "--set", "simulation.pressure_tolerance=1e-300"])
+    assert e.value.code == 3
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "pressure solve did not converge" in err[0], err
+    assert "simulation.pressure_tolerance" in err[0] and "simulation.cfl" in err[0]
+    summary = json.loads((out / "summary.json").read_text())
+    assert "did not converge" in summary["status"]
+    ts = read_timeseries(out / "timeseries.csv") if (out / "timeseries.csv").exists() else {}
+    assert all(np.isfinite(v).all() for v in ts.values())
+
+
+# ----------------------------------------------------------------------------- phases
+
+def _dam_break(**extra: Any) -> dict[str, Any]:
+    d: dict[str, Any] = {
+        "simulation": {"dimension": 2, "dx": 0.02, "t_end": 0.1, "seed": 0},
+        "domain": {"min": [0.0, 0.0], "max": [1.0, 0.5]},
+        "fluid": {"region": [{"box": {"min": [0.0, 0.0], "max": [0.2, 0.4]}}]},
+        "output": {"interval": 0.02},
+    }
+    for k, v in extra.items():
+        if k == "viscosity":
+            d["fluid"]["viscosity"] = v
+        else:
+            d[k] = v
+    return d
+
+
+@pytest.mark.parametrize("feature,extra,phase", [
+    ("a body", {"body": [{"name": "b", "circle": {"radius": 0.05}, "center": [0.6, 0.3], "density": 500.0}]}, "structures"),
+    ("a solid", {"solid": [{"name": "step", "box": {"min": [0.6, 0.0], "max": [0.8, 0.05]}}]}, "structures"),
+    ("viscosity", {"viscosity": 1e-6}, "viscosity"),
+    ("a gauge", {"gauge": [{"name": "g", "x": 0.5}]}, "probes"),
+    ("a probe", {"probe": [{"name": "p", "position": [0.1, 0.05]}]}, "probes"),
+])
+def test_a_scene_pays_for_what_it_has(feature: str, extra: dict[str, Any], phase: str) -> None:
+    """A plain dam break has no structures, viscosity or probes phase; adding a feature
+    adds its phase (and no other optional one)."""
+    optional = {"structures", "viscosity", "probes"}
+    plain = run(Scene.from_dict(_dam_break()), threads=1).summary["phases"]
+    assert not optional & {k for k, v in plain.items() if v > 0}, plain
+    with_it = run(Scene.from_dict(_dam_break(**extra)), threads=1).summary["phases"]
+    print(f"{feature}: {phase} {with_it.get(phase, 0.0) * 1e3:.2f} ms")
+    assert with_it.get(phase, 0.0) > 0
+    assert {k for k in optional if with_it.get(k, 0.0) > 0} == {phase}
