@@ -6,6 +6,7 @@ import math
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any, TextIO
 
 import numpy as np
@@ -121,7 +122,19 @@ def run(scene: Scene | str | Path, out: str | Path | None = None, *, threads: in
     times = output_times(sim_cfg["t_end"], scene.data["output"]["interval"])
 
     start = time.perf_counter()
-    sim = core.Simulation(scene.to_json(), threads)  # the core's own scene checks run here
+    try:
+        sim = core.Simulation(scene.to_json(), threads)  # the core's own scene checks run here
+    except UnstableError as e:
+        # The initial (hydrostatic) solve failed: nothing ran, but the folder says why.
+        unstarted = SimpleNamespace(time=0.0, steps=0, num_particles=None, num_cells=None,
+                                    phases=dict)
+        if out_dir is not None:
+            out_dir.mkdir(parents=True, exist_ok=True)
+            (out_dir / SCENE_FILE).write_text(scene.to_toml(), encoding="utf-8")
+            (out_dir / TIMESERIES_FILE).unlink(missing_ok=True)  # of an earlier run
+        e.result = _finish(scene, unstarted, core, out_dir, [], [], None, None, start,  # type: ignore[attr-defined]
+                           0.0, str(e))
+        raise
     t_output = 0.0  # seconds Python spends on rows and files, beyond the core's own phases
     columns: list[str] = []
     rows: list[list[float]] = []

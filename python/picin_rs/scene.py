@@ -299,8 +299,8 @@ def _simulation(raw: Any) -> dict[str, Any]:
     s["t_end"] = _number(k + "t_end", _required("simulation", t, "t_end"), gt=0)
     s["cfl"] = _number(k + "cfl", t.get("cfl", 0.5), gt=0)
     if s["cfl"] > MAX_CFL:
-        # Measured (tests/test_stiff.py): a dam break's water compresses by about 30%
-        # at cfl 2 and collapses onto the floor at cfl 5; at cfl 1 it keeps its volume.
+        # Measured (tests/test_stiff.py): a dam break's lowest mean particle height over
+        # 4 s, against the rest state's, is 0.87 at cfl 0.5, 0.83 at 1, 0.69 at 2, 0.34 at 5.
         _fail(k + "cfl", f"must lie in (0, {MAX_CFL:g}], got {_fmt(t['cfl'])}: a step that carries "
                          f"particles over more than one cell compresses the water; "
                          f"set simulation.cfl <= {MAX_CFL:g} (default 0.5)")

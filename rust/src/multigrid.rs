@@ -527,6 +527,11 @@ impl<const D: usize> Multigrid<D> {
         let mut residual = 1.0;
         for it in 1..=max_iterations {
             let alpha = sigma / fine.multiply(&s, &mut q);
+            if !alpha.is_finite() {
+                // Breakdown (underflow below what double precision reaches, or a NaN): stop
+                // before x takes it.
+                return Err(PressureError::NotConverged { iterations: it, residual });
+            }
             residual = step(&mut x, &mut r, &s, &q, alpha) / scale;
             if residual <= tolerance {
                 let mut out = vec![0.0; n];

@@ -470,6 +470,11 @@ pub fn pcg_mic0(sys: &PressureSystem, b: &[f64], tolerance: f64) -> Result<(Vec<
     for it in 1..=max_iterations {
         sys.multiply(&s, &mut z);
         let alpha = sigma / dot(&z, &s);
+        if !alpha.is_finite() {
+            // Breakdown: the direction's energy underflowed (a tolerance below what double
+            // precision reaches) or a NaN came in; no further progress, and x must not take it.
+            return Err(PressureError::NotConverged { iterations: it, residual });
+        }
         x.par_iter_mut().zip(&s).for_each(|(x, s)| *x += alpha * s);
         r.par_iter_mut().zip(&z).for_each(|(r, z)| *r -= alpha * z);
         residual = max_abs(&r) / scale;

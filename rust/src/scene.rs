@@ -614,8 +614,9 @@ impl Scene {
         positive("simulation.dx", s.dx)?;
         positive("simulation.t_end", s.t_end)?;
         positive("simulation.cfl", s.cfl)?;
-        // Above 1 a step carries particles over more than a cell and the water
-        // compresses (about 30% in a dam break at 2; collapse at 5: tests/test_stiff.py).
+        // Above 1 a step carries particles over more than a cell and the water compresses
+        // (a dam break's lowest mean height 0.83 of the rest state's at 1, 0.69 at 2, 0.34
+        // at 5: tests/test_stiff.py).
         if s.cfl > 1.0 {
             return Err(invalid("simulation.cfl", format!("must lie in (0, 1], got {}: a step that carries particles over more than one cell compresses the water; set simulation.cfl <= 1 (default 0.5)", s.cfl)));
         }

@@ -278,9 +278,10 @@ impl<const D: usize> Simulation<D> {
         &self.phi
     }
 
-    /// Largest particle speed.
+    /// Largest particle speed; NaN if any speed is NaN (`f64::max` would drop it).
     fn measure_max_speed(&self) -> f64 {
-        self.particles.vel.par_iter().map(|v| v.norm()).reduce(|| 0.0, f64::max)
+        let nan_max = |a: f64, b: f64| if a.is_nan() || b.is_nan() { f64::NAN } else { a.max(b) };
+        self.particles.vel.par_iter().map(|v| v.norm()).reduce(|| 0.0, nan_max)
     }
 
     /// The CFL step: `cfl dx / (u_max + sqrt(|g| dx))`; the gravity term
@@ -650,12 +651,24 @@ mod tests {
 
     #[test]
     fn a_pressure_solve_that_cannot_converge_stops_the_run() {
-        // MIC(0)-PCG cannot reach a relative residual of 1e-300 in double precision.
-        let json = r#"{"simulation": {"dimension": 2, "dx": 0.05, "t_end": 1.0, "pressure_solver": "pcg", "pressure_tolerance": 1e-300},
-                       "domain": {"min": [0, 0], "max": [1.0, 0.5]},
-                       "fluid": {"region": [{"box": {"min": [0, 0], "max": [0.2, 0.4]}}]}}"#;
-        let e = Simulation::<2>::new(&Scene::from_json(json).expect("scene"), 1).err().expect("the initial solve must fail");
-        let r = reason(e);
-        assert!(r.contains("did not converge") && r.contains("simulation.pressure_tolerance"), "{r}");
+        // Neither PCG reaches a relative residual of 1e-300 in double precision: their
+        // recurrences underflow (0 / 0), which once let NaN pressures through.
+        for solver in ["pcg", "multigrid"] {
+            let json = format!(
+                r#"{{"simulation": {{"dimension": 2, "dx": 0.05, "t_end": 1.0, "pressure_solver": "{solver}", "pressure_tolerance": 1e-300}},
+                    "domain": {{"min": [0, 0], "max": [1.0, 0.5]}},
+                    "fluid": {{"region": [{{"box": {{"min": [0, 0], "max": [0.2, 0.4]}}}}]}}}}"#
+            );
+            // The initial (hydrostatic) solve may fail already, or a later one.
+            let r = match Simulation::<2>::new(&Scene::from_json(&json).expect("scene"), 1) {
+                Err(e) => reason(e),
+                Ok(mut sim) => {
+                    let e = (0..50).find_map(|_| sim.step(0.005).err()).expect("a solve must fail within 50 steps");
+                    assert!(sim.particles.vel.iter().all(|v| v.iter().all(|c| c.is_finite())), "{solver}: NaN velocities");
+                    reason(e)
+                }
+            };
+            assert!(r.contains("did not converge") && r.contains("simulation.pressure_tolerance"), "{solver}: {r}");
+        }
     }
 }
