@@ -340,6 +340,29 @@ def test_non_finite_diagnostics_never_reach_the_file(fake_core: Any, tmp_path: P
     assert "fluid.kinetic_energy not finite" in summary["status"] and summary["rows"] == 2
 
 
+@pytest.mark.parametrize("density,says", [
+    (10.0, "cells (stopping above 4"),                     # the CFL check: ratio 0.01
+    (50.0, "over 50 times the free-fall speed"),           # the speed check: ratio 0.05
+])
+def test_explicit_coupling_of_a_light_body_blows_up_cleanly(density: float, says: str, tmp_path: Path,
+                                                            capsys: pytest.CaptureFixture[str]) -> None:
+    """A real blow-up: the paper's explicit (staggered) coupling with a light body (the
+    added-mass instability). The run stops at the first bad step with one line saying what
+    to change, keeps its rows, writes the reason as the status and exits 3."""
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as e:
+        cli.main(["run", str(CASES / "light_body.toml"), "--out", str(out), "-q",
+                  "--set", 'body.light.coupling="explicit"', "--set", f"body.light.density={density}"])
+    assert e.value.code == 3
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and says in err[0], err
+    assert 'set body.light.coupling = "implicit"' in err[0] and "simulation.cfl" in err[0]
+    summary = json.loads((out / "summary.json").read_text())
+    assert says in summary["status"] and summary["t_reached"] < summary["t_end"]
+    ts = read_timeseries(out / "timeseries.csv")
+    assert len(ts["t"]) == summary["rows"] >= 1 and all(np.isfinite(v).all() for v in ts.values())
+
+
 def test_pressure_solver_that_cannot_converge_stops_the_run(tmp_path: Path,
                                                             capsys: pytest.CaptureFixture[str]) -> None:
     """A real scene whose pressure solve cannot converge (MIC(0)-PCG asked for a relative

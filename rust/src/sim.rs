@@ -478,23 +478,38 @@ impl<const D: usize> Simulation<D> {
         self.check_health(dt)
     }
 
+    /// What to change after a blow-up: the step, and an explicitly coupled body (the
+    /// staggered scheme's added-mass instability grows for light bodies) if there is one.
+    fn remedy(&self) -> String {
+        match self.scene.body.iter().find(|b| b.coupling == crate::scene::Coupling::Explicit) {
+            Some(b) => format!("reduce simulation.cfl, or set body.{}.coupling = \"implicit\" (explicit coupling is unstable for light bodies)", b.name),
+            None => "reduce simulation.cfl".to_string(),
+        }
+    }
+
     /// Stop on non-finite or absurd velocities before they spread.
     fn check_health(&mut self, dt: f64) -> Result<(), SimError> {
         let speed = self.measure_max_speed();
         self.max_particle_speed = speed;
         if !speed.is_finite() {
-            return Err(self.unstable("a particle velocity is not finite; reduce simulation.cfl or simulation.dx"));
+            return Err(self.unstable(format!("a particle velocity is not finite; {} or simulation.dx", self.remedy())));
         }
         let height = self.grid.upper()[D - 1] - self.grid.origin[D - 1];
         let free_fall = (2.0 * self.gravity.norm() * height).sqrt() + height / self.scene.simulation.t_end;
         if speed > 50.0 * free_fall.max(1.0) {
             return Err(self.unstable(format!(
-                "particle speed {speed:.3e} m/s is over 50 times the free-fall speed of the tank; reduce simulation.cfl"
+                "particle speed {speed:.3e} m/s is over 50 times the free-fall speed of the tank; {}",
+                self.remedy()
             )));
         }
         let cfl = speed * dt / self.grid.dx;
-        if cfl > 4.0 * self.scene.simulation.cfl.max(1.0) {
-            return Err(self.unstable(format!("the step moved particles {cfl:.1} cells; reduce simulation.cfl")));
+        let limit = 4.0 * self.scene.simulation.cfl.max(1.0);
+        if cfl > limit {
+            return Err(self.unstable(format!(
+                "the step moved particles {cfl:.1} cells (stopping above {limit}: far past simulation.cfl = {}); {}",
+                self.scene.simulation.cfl,
+                self.remedy()
+            )));
         }
         Ok(())
     }
