@@ -47,6 +47,8 @@ def variants(dx: float, t_end: float) -> dict[str, dict[str, Any]]:
     body = copy.deepcopy(plain)
     body["body"] = [{"name": "box", "box": {"size": [0.2, 0.1]}, "center": [2.0, 0.14], "density": 500.0}]
     caisson = copy.deepcopy(plain)
+    # The paddle needs water at its face: the downstream layer runs back to the wall.
+    caisson["fluid"]["region"].append({"box": {"min": [0.1, 0.0], "max": [0.3, 0.15]}})
     caisson["solid"] = [{"name": "foundation", "polygon": [[2.2, 0.0], [2.8, 0.0], [2.7, 0.05], [2.3, 0.05]]}]
     caisson["paddle"] = [{"name": "paddle", "kind": "piston", "x": 0.1,
                           "wave": {"height": 0.05, "period": 1.0}, "ramp": 0.5}]
