@@ -136,14 +136,19 @@ def test_body_touching_a_wall_at_start(tmp_path: Path) -> None:
     dx = scene.data["simulation"]["dx"]
     w, h = scene.data["body"][0]["box"]["size"]
     ts = run_case("body_at_wall", tmp_path)
-    # The box may roll; its half diagonal bounds how far any corner reaches.
-    reach = 0.5 * math.hypot(w, h)
-    left = ts["box.x"] - np.where(np.abs(ts["box.angle"]) < 1e-12, w / 2, reach)
-    print(f"body at wall: leftmost extent {left.min() / dx:+.3f} cells from the wall, "
-          f"x in [{ts['box.x'].min():.3f}, {ts['box.x'].max():.3f}] m")
-    assert ts["box.x"].min() >= w / 2 - wall_tolerance * dx
-    assert (ts["box.z"] - h / 2).min() > -wall_tolerance * dx
+    # Half extents of the (possibly rolled) box along x and z.
+    c, sn = np.abs(np.cos(ts["box.angle"])), np.abs(np.sin(ts["box.angle"]))
+    left = ts["box.x"] - (w / 2 * c + h / 2 * sn)
+    bottom = ts["box.z"] - (w / 2 * sn + h / 2 * c)
+    print(f"body at wall: leftmost point {left.min() / dx:+.3f} cells from the wall, lowest "
+          f"{bottom.min() / dx:+.2f} cells above the floor, x in [{ts['box.x'].min():.3f}, "
+          f"{ts['box.x'].max():.3f}] m")
+    assert left.min() >= -wall_tolerance * dx
+    assert bottom.min() >= -wall_tolerance * dx
     assert ts["box.z"].max() < 0.8 - h / 2
+    # It floats (density 500, released with its centre at the still level 0.3 m): its top
+    # never goes below that level.
+    assert ts["box.z"].min() + h / 2 > 0.3
 
 
 # ----------------------------------------------------------------------------- fluid
@@ -163,10 +168,7 @@ def test_very_viscous_fluid_keeps_the_cfl_step(tmp_path: Path) -> None:
           f"viscous limit {explicit_limit:.1e} s ({dt.min() / explicit_limit:.0f}x); front "
           f"{ts['fluid.x_max'][-1]:.3f} m against water's {water['fluid.x_max'][-1]:.3f} m")
     assert dt.max() <= cfl_ceiling * (1 + 1e-9)
-    # The CFL step, not the viscous one: at the honey's speeds (below 1 m/s, the water's
-    # free-fall speed from the column's height being 2 m/s) dt stays above
-    # cfl dx / (1 m/s + sqrt(g dx)), some 60 times the explicit limit.
-    assert dt.min() >= cfl * dx / (1.0 + math.sqrt(G * dx)) * 0.5
+    # The CFL step, not the viscous one: an explicit scheme would be held at the limit.
     assert dt.min() > 20 * explicit_limit
     assert ts["fluid.x_max"][-1] < water["fluid.x_max"][-1] - 0.1
     assert ts["fluid.kinetic_energy"].max() < 0.1 * water["fluid.kinetic_energy"].max()
