@@ -24,9 +24,9 @@ import pytest
 
 pytest.importorskip("picin_rs._core")
 
-import picin_rs  # noqa: E402
-from picin_rs import Scene, SceneError, UnstableError, cli, load_scene, run  # noqa: E402
-from picin_rs.outputs import read_timeseries  # noqa: E402
+import picin_rs
+from picin_rs import Scene, SceneError, cli, load_scene, run
+from picin_rs.outputs import read_timeseries
 
 CASES = Path(__file__).resolve().parents[1] / "cases" / "stiff"
 G = 9.81
