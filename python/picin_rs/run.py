@@ -103,7 +103,9 @@ def run(scene: Scene | str | Path, out: str | Path | None = None, *, threads: in
     UnstableError
         The run blew up; ``summary.json`` holds the message as ``status``, the rows
         written so far stay, and the exception carries the partial ``RunResult`` as
-        its ``result`` attribute. Other errors are handled the same way.
+        its ``result`` attribute. Other errors are handled the same way. A row with a
+        non-finite value is never written: it stops the run instead. If the initial
+        (hydrostatic) solve fails, ``scene.toml`` and ``summary.json`` are still written.
 
     Examples
     --------
