@@ -6,11 +6,12 @@ import math
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any, TextIO
 
 import numpy as np
 
-from .errors import PicinError
+from .errors import PicinError, UnstableError
 from .outputs import SCENE_FILE, SUMMARY_FILE, TIMESERIES_FILE, RunResult, TimeseriesWriter, write_summary
 from .scene import Scene, load_scene
 
@@ -102,7 +103,9 @@ def run(scene: Scene | str | Path, out: str | Path | None = None, *, threads: in
     UnstableError
         The run blew up; ``summary.json`` holds the message as ``status``, the rows
         written so far stay, and the exception carries the partial ``RunResult`` as
-        its ``result`` attribute. Other errors are handled the same way.
+        its ``result`` attribute. Other errors are handled the same way. A row with a
+        non-finite value is never written: it stops the run instead. If the initial
+        (hydrostatic) solve fails, ``scene.toml`` and ``summary.json`` are still written.
 
     Examples
     --------
@@ -121,7 +124,19 @@ def run(scene: Scene | str | Path, out: str | Path | None = None, *, threads: in
     times = output_times(sim_cfg["t_end"], scene.data["output"]["interval"])
 
     start = time.perf_counter()
-    sim = core.Simulation(scene.to_json(), threads)  # the core's own scene checks run here
+    try:
+        sim = core.Simulation(scene.to_json(), threads)  # the core's own scene checks run here
+    except UnstableError as e:
+        # The initial (hydrostatic) solve failed: nothing ran, but the folder says why.
+        unstarted = SimpleNamespace(time=0.0, steps=0, num_particles=None, num_cells=None,
+                                    phases=dict)
+        if out_dir is not None:
+            out_dir.mkdir(parents=True, exist_ok=True)
+            (out_dir / SCENE_FILE).write_text(scene.to_toml(), encoding="utf-8")
+            (out_dir / TIMESERIES_FILE).unlink(missing_ok=True)  # of an earlier run
+        e.result = _finish(scene, unstarted, core, out_dir, [], [], None, None, start,  # type: ignore[attr-defined]
+                           0.0, str(e))
+        raise
     t_output = 0.0  # seconds Python spends on rows and files, beyond the core's own phases
     columns: list[str] = []
     rows: list[list[float]] = []
@@ -152,6 +167,11 @@ def run(scene: Scene | str | Path, out: str | Path | None = None, *, threads: in
                     writer = TimeseriesWriter(out_dir / TIMESERIES_FILE, columns)
             elif names != columns[len(BASE_COLUMNS):]:
                 raise PicinError(f"the core's diagnostics changed from {columns[4:]} to {names}")
+            bad = [name for name, v in diag if not math.isfinite(v)]
+            if bad:  # the core's own checks missed it: stop before a NaN reaches a file
+                raise UnstableError(f"unstable at t = {sim.time:.6f} s (step {sim.steps}): "
+                                    f"{', '.join(bad)} not finite; reduce simulation.cfl "
+                                    "or simulation.dx")
             row = [sim.time, sim.last_dt, sim.steps, t0 - start, *(v for _, v in diag)]
             rows.append(row)
             if writer is not None:

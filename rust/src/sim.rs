@@ -278,9 +278,10 @@ impl<const D: usize> Simulation<D> {
         &self.phi
     }
 
-    /// Largest particle speed.
+    /// Largest particle speed; NaN if any speed is NaN (`f64::max` would drop it).
     fn measure_max_speed(&self) -> f64 {
-        self.particles.vel.par_iter().map(|v| v.norm()).reduce(|| 0.0, f64::max)
+        let nan_max = |a: f64, b: f64| if a.is_nan() || b.is_nan() { f64::NAN } else { a.max(b) };
+        self.particles.vel.par_iter().map(|v| v.norm()).reduce(|| 0.0, nan_max)
     }
 
     /// The CFL step: `cfl dx / (u_max + sqrt(|g| dx))`; the gravity term
@@ -420,7 +421,7 @@ impl<const D: usize> Simulation<D> {
             None => self.solver.solve(&self.grid, &self.system, &self.rhs),
             Some(cb) => solve_with_bodies(&mut self.solver, &self.grid, &self.system, &self.rhs, cb),
         }
-        .map_err(|e: PressureError| SimError::Unstable { time: self.time, step: self.steps, reason: format!("{e}; try a smaller simulation.cfl or simulation.pressure_solver = \"cholesky\"") })?;
+        .map_err(|e: PressureError| SimError::Unstable { time: self.time, step: self.steps, reason: format!("{e}; try a smaller simulation.cfl, a looser simulation.pressure_tolerance or simulation.pressure_solver = \"cholesky\"") })?;
         apply_gradient(&self.grid, &self.system, &q, &self.liquid, &self.phi, open, &mut self.velocity, &mut self.updated);
         if let (Some(cb), Some(st)) = (&coupled, &mut self.structure) {
             st.take_coupled_motion(cb, &q, dt);
@@ -480,23 +481,38 @@ impl<const D: usize> Simulation<D> {
         self.check_health(dt)
     }
 
+    /// What to change after a blow-up: the step, and an explicitly coupled body (the
+    /// staggered scheme's added-mass instability grows for light bodies) if there is one.
+    fn remedy(&self) -> String {
+        match self.scene.body.iter().find(|b| b.coupling == crate::scene::Coupling::Explicit) {
+            Some(b) => format!("reduce simulation.cfl, or set body.{}.coupling = \"implicit\" (explicit coupling is unstable for light bodies)", b.name),
+            None => "reduce simulation.cfl".to_string(),
+        }
+    }
+
     /// Stop on non-finite or absurd velocities before they spread.
     fn check_health(&mut self, dt: f64) -> Result<(), SimError> {
         let speed = self.measure_max_speed();
         self.max_particle_speed = speed;
         if !speed.is_finite() {
-            return Err(self.unstable("a particle velocity is not finite; reduce simulation.cfl or simulation.dx"));
+            return Err(self.unstable(format!("a particle velocity is not finite; {} or simulation.dx", self.remedy())));
         }
         let height = self.grid.upper()[D - 1] - self.grid.origin[D - 1];
         let free_fall = (2.0 * self.gravity.norm() * height).sqrt() + height / self.scene.simulation.t_end;
         if speed > 50.0 * free_fall.max(1.0) {
             return Err(self.unstable(format!(
-                "particle speed {speed:.3e} m/s is over 50 times the free-fall speed of the tank; reduce simulation.cfl"
+                "particle speed {speed:.3e} m/s is over 50 times the free-fall speed of the tank; {}",
+                self.remedy()
             )));
         }
         let cfl = speed * dt / self.grid.dx;
-        if cfl > 4.0 * self.scene.simulation.cfl.max(1.0) {
-            return Err(self.unstable(format!("the step moved particles {cfl:.1} cells; reduce simulation.cfl")));
+        let limit = 4.0 * self.scene.simulation.cfl.max(1.0);
+        if cfl > limit {
+            return Err(self.unstable(format!(
+                "the step moved particles {cfl:.1} cells (stopping above {limit}: far past simulation.cfl = {}); {}",
+                self.scene.simulation.cfl,
+                self.remedy()
+            )));
         }
         Ok(())
     }
@@ -609,6 +625,68 @@ impl AnySimulation {
         match self {
             AnySimulation::Two(_) => 2,
             AnySimulation::Three(_) => 3,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 0.2 x 0.4 m column in a 1 x 0.5 m tank at dx = 0.05; `extra` is spliced into `simulation`.
+    fn column(extra: &str) -> Simulation<2> {
+        let json = format!(
+            r#"{{"simulation": {{"dimension": 2, "dx": 0.05, "t_end": 1.0{extra}}},
+                "domain": {{"min": [0, 0], "max": [1.0, 0.5]}},
+                "fluid": {{"region": [{{"box": {{"min": [0, 0], "max": [0.2, 0.4]}}}}]}}}}"#
+        );
+        Simulation::<2>::new(&Scene::from_json(&json).expect("scene"), 1).expect("simulation")
+    }
+
+    fn reason(e: SimError) -> String {
+        match e {
+            SimError::Unstable { reason, .. } => reason,
+            other => panic!("expected Unstable, got {other}"),
+        }
+    }
+
+    #[test]
+    fn a_step_far_past_the_cfl_limit_stops_the_run() {
+        let mut sim = column("");
+        // 1 s at dx = 0.05: gravity alone moves the column about 200 cells.
+        let r = reason(sim.step(1.0).expect_err("a 1 s step must be refused"));
+        assert!(r.contains("simulation.cfl"), "{r}");
+    }
+
+    #[test]
+    fn a_non_finite_velocity_stops_the_run() {
+        let mut sim = column("");
+        sim.step(0.005).expect("a sound step");
+        sim.particles.vel[3][1] = f64::NAN;
+        let r = reason(sim.check_health(0.005).expect_err("NaN must be caught"));
+        assert!(r.contains("not finite") && r.contains("simulation.cfl"), "{r}");
+    }
+
+    #[test]
+    fn a_pressure_solve_that_cannot_converge_stops_the_run() {
+        // Neither PCG reaches a relative residual of 1e-300 in double precision: their
+        // recurrences underflow (0 / 0), which once let NaN pressures through.
+        for solver in ["pcg", "multigrid"] {
+            let json = format!(
+                r#"{{"simulation": {{"dimension": 2, "dx": 0.05, "t_end": 1.0, "pressure_solver": "{solver}", "pressure_tolerance": 1e-300}},
+                    "domain": {{"min": [0, 0], "max": [1.0, 0.5]}},
+                    "fluid": {{"region": [{{"box": {{"min": [0, 0], "max": [0.2, 0.4]}}}}]}}}}"#
+            );
+            // The initial (hydrostatic) solve may fail already, or a later one.
+            let r = match Simulation::<2>::new(&Scene::from_json(&json).expect("scene"), 1) {
+                Err(e) => reason(e),
+                Ok(mut sim) => {
+                    let e = (0..50).find_map(|_| sim.step(0.005).err()).expect("a solve must fail within 50 steps");
+                    assert!(sim.particles.vel.iter().all(|v| v.iter().all(|c| c.is_finite())), "{solver}: NaN velocities");
+                    reason(e)
+                }
+            };
+            assert!(r.contains("did not converge") && r.contains("simulation.pressure_tolerance"), "{solver}: {r}");
         }
     }
 }
