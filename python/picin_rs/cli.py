@@ -75,7 +75,55 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--threads", "-j", metavar="N", type=_threads, default=0,
                    help="worker threads (default 0: all cores)")
     r.add_argument("--quiet", "-q", action="store_true", help="no progress bar, no summary line")
+    _validate_parser(sub)
     return p
+
+
+def _validate_parser(sub: argparse._SubParsersAction) -> None:
+    from .validate import CASES, CSV_NAME, PLOT_NAME, SUMMARY_NAME
+    v = sub.add_parser(
+        "validate", help="run the validation cases at several resolutions: error against run time",
+        description="Run every validation case (or those named by --case) at three or more cell sizes,\n"
+                    "measure each one's error against its reference (analytic, or the Richardson\n"
+                    "extrapolate of the three finest runs) and write into DIR:\n"
+                    f"  {CSV_NAME}   case, dx, error, wall_s, ..., error_definition\n"
+                    f"  {PLOT_NAME}   error against wall time and against dx, log-log\n"
+                    f"  {SUMMARY_NAME}              per case: reference, error, observed order\n"
+                    "  runs/CASE/dx_<dx>/       each run's outputs\n"
+                    f"Cases: {', '.join(CASES)}.",
+        epilog="Examples:\n  picin validate --quick --out runs/validate-quick\n"
+               "  picin validate --case sloshing --case still_water --out runs/v",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    v.add_argument("--out", "-o", metavar="DIR", type=Path, required=True, help="output folder (created)")
+    v.add_argument("--quick", action="store_true",
+                   help="the quick cell sizes (a few minutes on 2 cores) instead of the full set")
+    v.add_argument("--case", metavar="NAME", action="append", default=[], dest="cases",
+                   help="run only this case; repeatable (default: all)")
+    v.add_argument("--threads", "-j", metavar="N", type=_threads, default=0,
+                   help="worker threads (default 0: all cores)")
+    v.add_argument("--quiet", "-q", action="store_true", help="no progress lines")
+
+
+def _validate(args: argparse.Namespace) -> int:
+    from .validate import CASES, validate
+
+    unknown = [c for c in args.cases if c not in CASES]
+    if unknown:
+        _die(f"--case {unknown[0]}: unknown validation case (known: {', '.join(CASES)})", EXIT_USAGE)
+    out: Path = args.out
+    if out.exists() and not out.is_dir():
+        _die(f"--out {out}: exists and is not a directory", EXIT_USAGE)
+    studies = validate(out, quick=args.quick, cases=args.cases or None, threads=args.threads,
+                       log=None if args.quiet else sys.stderr)
+    # A run that blew up or could not be measured is an error; a study that does not
+    # converge monotonically is a finding, and is in the report.
+    failed = [r for s in studies for r in s.rows if r.status != "ok"]
+    if failed:
+        f = failed[0]
+        _die(f"{len(failed)} run(s) gave no value, first {f.case} at dx = {f.dx:g}: {f.status} "
+             f"(the report is in {out})", EXIT_ERROR)
+    return EXIT_OK
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -104,7 +152,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         _die("no command given (try 'picin run SCENE --out DIR', or 'picin --help')", EXIT_USAGE)
     try:
-        code = _run(args)
+        code = _validate(args) if args.command == "validate" else _run(args)
     except SceneError as e:
         _die(str(e), EXIT_USAGE)
     except UnstableError as e:

@@ -1,0 +1,558 @@
+"""The validation cases as convergence studies (``picin validate``).
+
+Each case is a scene (from ``cases/`` or built here, sized small), the cell sizes to
+run it at (a quick set and a full one), and one or more quantities measured from
+the same runs, each with its reference and a one-line definition of its error
+(``shared/validation/README.md`` has the references). Where an experiment exists
+(Martin & Moyce's dam break), or a theory the solver need not converge to
+(Sainflou's force on the caisson), the difference to it is reported beside the
+error, not instead of it.
+
+Examples
+--------
+>>> from picin_rs.validate import CASES, validate
+>>> sorted(CASES)  # doctest: +SKIP
+>>> studies = validate("out/validate", quick=True, cases=["friction"])  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TextIO
+
+import numpy as np
+
+from .analysis import load_reference, oscillation_amplitudes, sainflou_forces, wave_height, zero_crossing_period
+from .convergence import ConvergenceStudy, plot_error_vs_runtime, run_resolutions, study_from_runs, write_csv
+from .errors import PicinError
+from .outputs import RunResult
+from .scene import Scene, load_scene
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = ["Quantity", "ValidationCase", "CASES", "cases_dir", "validate", "write_summary",
+           "CSV_NAME", "PLOT_NAME", "SUMMARY_NAME"]
+
+CSV_NAME = "error_vs_runtime.csv"
+PLOT_NAME = "error_vs_runtime.png"
+SUMMARY_NAME = "summary.md"
+
+G, RHO = 9.81, 1000.0
+Measure = Callable[[RunResult], float]
+
+
+def cases_dir() -> Path:
+    """The ``cases/`` folder of the checkout (beside ``python/``), where the case files are."""
+    here = Path(__file__).resolve()
+    for d in here.parents:
+        if (d / "cases" / "dam_break_2d.toml").is_file():
+            return d / "cases"
+    raise PicinError("no cases/ folder found beside the picin_rs package (validate needs a source checkout)")
+
+
+@dataclass(frozen=True)
+class Quantity:
+    """One quantity measured from a case's runs, and what its error is.
+
+    Attributes
+    ----------
+    name : str
+        Short name; the study is called ``CASE/NAME`` (or ``CASE`` if it is the only one).
+    measure : callable
+        ``measure(result) -> float``.
+    reference : float or None
+        The analytic value; None for the Richardson extrapolate of the three finest runs.
+    relative : bool
+        Errors relative to ``|reference|``.
+    definition : str
+        One line: what the error is.
+    comparison : callable or None
+        A difference to an experiment or outside theory, reported beside the error.
+    comparison_definition : str
+        One line: what ``comparison`` returns.
+    """
+
+    name: str
+    measure: Measure
+    reference: float | None
+    relative: bool
+    definition: str
+    comparison: Measure | None = None
+    comparison_definition: str = ""
+
+
+@dataclass(frozen=True)
+class ValidationCase:
+    """A validation case: a scene, its cell sizes and what is measured.
+
+    Attributes
+    ----------
+    name : str
+        The name ``picin validate --case`` takes.
+    description : str
+        One line for the summary.
+    scene : callable
+        ``scene() -> Scene`` at any dx (the dx is overridden per run).
+    quick, full : tuple of float
+        Cell sizes, m, of ``--quick`` and of the full run (three or more each).
+    quantities : tuple of Quantity
+    overrides : callable
+        ``overrides(dx) -> list of str``: per-run overrides beside ``simulation.dx``.
+    variants : dict of str to list of str
+        Runs of the same case with other settings (e.g. transfer schemes); each is a
+        separate study ``CASE_VARIANT``. Empty: one study with the scene as it is.
+    full_variants : tuple of str
+        Variants run only in the full set.
+    """
+
+    name: str
+    description: str
+    scene: Callable[[], Scene]
+    quick: tuple[float, ...]
+    full: tuple[float, ...]
+    quantities: tuple[Quantity, ...]
+    overrides: Callable[[float], list[str]] = field(default=lambda dx: [])
+    variants: dict[str, list[str]] = field(default_factory=dict)
+    full_variants: tuple[str, ...] = ()
+
+
+# ----------------------------------------------------------------------------- still water
+
+HYDRO_DEPTH, HYDRO_Z = 0.5, 0.1
+
+
+def _still_water() -> ValidationCase:
+    exact = RHO * G * (HYDRO_DEPTH - HYDRO_Z)
+    window = (0.5, 1.0)  # after the start-up transient of the first pressure solves, s
+
+    def pressure(result: RunResult) -> float:
+        ts = result.timeseries
+        late = ts["t"] >= window[0]
+        return float(ts["deep.p"][late].mean())
+
+    def rms_speed(result: RunResult) -> float:
+        ts = result.timeseries
+        late = ts["t"] >= window[0]
+        volume = float(ts["fluid.volume"][0])
+        return float(np.sqrt(2 * ts["fluid.kinetic_energy"][late] / (RHO * volume)).mean())
+
+    return ValidationCase(
+        name="still_water",
+        description=f"still water {HYDRO_DEPTH} m deep (cases/hydrostatic.toml, {window[1]:g} s)",
+        scene=lambda: load_scene(cases_dir() / "hydrostatic.toml", [f"simulation.t_end={window[1]}"]),
+        quick=(0.1, 0.05, 0.025),
+        full=(0.1, 0.05, 0.025, 0.0125, 0.00625),
+        quantities=(
+            Quantity("pressure", pressure, exact, True,
+                     f"|p - rho g (h - z)| / (rho g (h - z)) at probe 'deep' (z = {HYDRO_Z} m, {exact:.0f} Pa), "
+                     f"mean over {window[0]:g} to {window[1]:g} s"),
+            Quantity("speed", rms_speed, 0.0, False,
+                     f"rms spurious speed of the water (m/s; exact 0), mean over {window[0]:g} to {window[1]:g} s"),
+        ),
+    )
+
+
+# ----------------------------------------------------------------------------- dam break
+
+DAM_A = 0.25          # column width, m (cases/dam_break_2d.toml)
+DAM_T = 2.5           # dimensionless time T = t sqrt(2 g / a) of the front's measure
+
+
+def _front(result: RunResult) -> float:
+    ts = result.timeseries
+    T = ts["t"] * math.sqrt(2 * G / DAM_A)
+    if T[-1] < DAM_T:
+        raise ValueError(f"the run ends at T = {T[-1]:.3f}, before T = {DAM_T}")
+    return float(np.interp(DAM_T, T, ts["fluid.x_max"] / DAM_A))
+
+
+def _front_lead(result: RunResult) -> float:
+    ref = load_reference("martin_moyce_1952_n2_2")
+    return _front(result) / float(np.interp(DAM_T, ref["T"], ref["Z"])) - 1.0
+
+
+def _dam_break() -> ValidationCase:
+    t_end = 1.05 * DAM_T / math.sqrt(2 * G / DAM_A)
+    return ValidationCase(
+        name="dam_break",
+        description=f"Martin & Moyce dam break, a = {DAM_A} m (cases/dam_break_2d.toml): "
+                    f"front Z = x/a at T = t sqrt(2g/a) = {DAM_T}",
+        scene=lambda: load_scene(cases_dir() / "dam_break_2d.toml", [f"simulation.t_end={t_end:.4f}"]),
+        quick=(DAM_A / 10, DAM_A / 20, DAM_A / 40),
+        full=(DAM_A / 10, DAM_A / 20, DAM_A / 40, DAM_A / 80),
+        quantities=(Quantity(
+            "front", _front, None, True,
+            f"|Z - Z*| / Z*, front Z = x_max / a at T = {DAM_T}; Z* the Richardson extrapolate",
+            _front_lead, f"Z / Z_Martin&Moyce - 1 at T = {DAM_T} (signed lead over the experiment)"),),
+        # The transfer matters here: PIC's dissipation slows the front by some 10%.
+        variants={"flip": ["simulation.transfer=flip"], "apic": ["simulation.transfer=apic"],
+                  "pic": ["simulation.transfer=pic"]},
+        full_variants=("pic",),
+    )
+
+
+# ----------------------------------------------------------------------------- sloshing
+
+SLOSH_L, SLOSH_H, SLOSH_A = 1.0, 0.5, 0.03
+
+
+def _slosh_theory() -> tuple[float, float]:
+    """Period (s) with the third-order correction (Tadjbakhsh & Keller 1960), and k (1/m)."""
+    k = math.pi / SLOSH_L
+    s = math.tanh(k * SLOSH_H)
+    w0 = math.sqrt(G * k * s)
+    w = w0 * (1 + (k * SLOSH_A) ** 2 / 64 * (9 / s**4 - 12 / s**2 - 3 - 2 * s**2))
+    return 2 * math.pi / w, k
+
+
+def _sloshing() -> ValidationCase:
+    period, k = _slosh_theory()
+
+    def measured_period(result: RunResult) -> float:
+        ts = result.timeseries
+        return zero_crossing_period(ts["t"], ts["left.surface"] - SLOSH_H)
+
+    def amplitude_kept(result: RunResult) -> float:
+        ts = result.timeseries
+        dx = result.summary["dx"]
+        # The gauge sits dx/2 from the wall, where the first mode is a cos(k dx / 2).
+        amps = oscillation_amplitudes(ts["t"], ts["left.surface"] - SLOSH_H)
+        if len(amps) < 4:
+            raise ValueError(f"only {len(amps)} full periods recorded")
+        return float(amps[-1] / (SLOSH_A * math.cos(k * dx / 2)))
+
+    return ValidationCase(
+        name="sloshing",
+        description=f"first sloshing mode, L = {SLOSH_L} m, h = {SLOSH_H} m, a = {SLOSH_A} m "
+                    "(cases/standing_wave.toml), 5 periods, FLIP 0.97",
+        scene=lambda: load_scene(cases_dir() / "standing_wave.toml", [f"simulation.t_end={5.1 * period:.4f}"]),
+        quick=(0.05, 0.025, 0.0125),
+        full=(0.05, 0.025, 0.0125, 0.00625),
+        overrides=lambda dx: [f"gauge.left.x={dx / 2!r}"],
+        quantities=(
+            Quantity("period", measured_period, period, True,
+                     f"|T - T_theory| / T_theory, first-mode period at the left wall; T_theory = {period:.4f} s "
+                     "(linear + third order)"),
+            Quantity("amplitude", amplitude_kept, 1.0, True,
+                     "|A_5 / a - 1|: amplitude of the 5th period over the initial (inviscid: no decay)"),
+        ),
+    )
+
+
+# ----------------------------------------------------------------------------- floating box
+
+BOX_W, BOX_C, BOX_RHO = 0.3, 0.2, 500.0
+TANK_L, TANK_DEPTH = 1.0, 0.4
+BOX_T_END, BOX_T_MEAN = 4.0, 3.0
+
+
+def _tank_box_scene() -> Scene:
+    draft = BOX_C * BOX_RHO / RHO
+    d: dict[str, Any] = {
+        "simulation": {"dimension": 2, "dx": 0.02, "t_end": BOX_T_END, "seed": 1},
+        "domain": {"min": [0.0, 0.0], "max": [TANK_L, 0.8]},
+        "fluid": {"region": [{"box": {"min": [0.0, 0.0], "max": [TANK_L, TANK_DEPTH]}}]},
+        # released 1 cm above its draft, free to heave only (as tests/test_bodies.py)
+        "body": [{"name": "box", "box": {"size": [BOX_W, BOX_C]},
+                  "center": [0.5, TANK_DEPTH - draft + BOX_C / 2 + 0.01], "density": BOX_RHO, "dofs": ["z"]}],
+        "output": {"interval": 0.02},
+    }
+    return Scene.from_dict(d)
+
+
+def _draft(result: RunResult) -> float:
+    """Draft d (m) from the box's mean height and the still level it makes with the water's volume."""
+    ts = result.timeseries
+    bottom = float(ts["box.z"][ts["t"] >= BOX_T_MEAN].mean()) - BOX_C / 2
+    # L level = V_water + w d and d = level - bottom  =>  d = (V/L - bottom) / (1 - w/L)
+    return (float(ts["fluid.volume"][0]) / TANK_L - bottom) / (1 - BOX_W / TANK_L)
+
+
+def _floating_box() -> ValidationCase:
+    draft = BOX_C * BOX_RHO / RHO
+    return ValidationCase(
+        name="floating_box",
+        description=f"box {BOX_W} x {BOX_C} m of density {BOX_RHO:.0f} heaving in a 1 m tank "
+                    f"(the scene of tests/test_bodies.py), {BOX_T_END:g} s",
+        scene=_tank_box_scene,
+        quick=(0.04, 0.028, 0.02),
+        full=(0.04, 0.028, 0.02, 0.014, 0.01),
+        quantities=(Quantity(
+            "draft", _draft, draft, True,
+            f"|d - d_Archimedes| / d_Archimedes, d_Archimedes = c rho_s / rho = {draft:g} m; d from the mean "
+            f"height over {BOX_T_MEAN:g} to {BOX_T_END:g} s"),),
+    )
+
+
+# ----------------------------------------------------------------------------- friction
+
+def _friction() -> ValidationCase:
+    path = cases_dir() / "friction_block.toml"
+    raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    b = raw["body"][0]
+    mass = b["density"] * b["box"]["size"][0] * b["box"]["size"][1]
+    normal = mass * G
+    force = b["force"][0]
+    oracle = (force - b["friction"]["dynamic"] * normal) / mass
+
+    def acceleration(result: RunResult) -> float:
+        ts = result.timeseries
+        return float(np.polyfit(ts["t"][1:], ts["block.vx"][1:], 1)[0])
+
+    return ValidationCase(
+        name="friction",
+        description="block pushed along a bed with F = 2 mu_s N (cases/friction_block.toml), 0.2 s",
+        scene=lambda: load_scene(path),
+        quick=(0.025, 0.02, 0.0125),
+        full=(0.025, 0.02, 0.0125, 0.01),
+        quantities=(Quantity(
+            "acceleration", acceleration, oracle, True,
+            f"|a - a_oracle| / a_oracle, a_oracle = (F - mu_d N) / M = {oracle:.4f} m/s^2, fitted a"),),
+    )
+
+
+# ----------------------------------------------------------------------------- wavemaker
+
+WAVE_WINDOW = (4.0, 8.0)
+
+
+def _wavemaker() -> ValidationCase:
+    path = cases_dir() / "wavemaker.toml"
+    target = tomllib.loads(path.read_text(encoding="utf-8"))["paddle"][0]["wave"]["height"]
+
+    def height(result: RunResult) -> float:
+        ts = result.timeseries
+        return wave_height(ts["t"], ts["g1.surface"], t_start=WAVE_WINDOW[0], t_end=WAVE_WINDOW[1])
+
+    return ValidationCase(
+        name="wavemaker",
+        description=f"piston paddle, T = 1 s, H = {target} m in h = 0.3 m (cases/wavemaker.toml), "
+                    f"{WAVE_WINDOW[1]:g} s",
+        scene=lambda: load_scene(path, [f"simulation.t_end={WAVE_WINDOW[1]}"]),
+        quick=(0.04, 0.03, 0.02),
+        full=(0.04, 0.028, 0.02, 0.014),
+        quantities=(Quantity(
+            "height", height, target, True,
+            f"|H - H_Biesel| / H_Biesel at gauge g1 (x = 1.5 m), mean zero-crossing height over "
+            f"{WAVE_WINDOW[0]:g} to {WAVE_WINDOW[1]:g} s; H_Biesel = {target} m (the stroke is set for it)"),),
+    )
+
+
+# ----------------------------------------------------------------------------- caisson
+
+CAISSON = dict(period=1.3, height=0.15, depth_over_berm=0.35)
+
+
+def _caisson_scene() -> Scene:
+    path = cases_dir() / "caisson.toml"
+    return load_scene(path, ["simulation.t_end=6.6", "body.caisson.dofs=[]"])
+
+
+def _caisson_force(result: RunResult) -> float:
+    """Mean half crest-to-trough force over the first two periods at the wall (4 to 6.6 s), N/m."""
+    ts = result.timeseries
+    t, fx = ts["t"], ts["caisson.fx"]
+    p = CAISSON["period"]
+    return float(np.mean([np.ptp(fx[(t >= s) & (t < s + p)]) / 2 for s in (4.0, 4.0 + p)]))
+
+
+def _caisson() -> ValidationCase:
+    crest, trough = sainflou_forces(CAISSON["height"], CAISSON["period"], CAISSON["depth_over_berm"])
+    sainflou = (crest + trough) / 2
+
+    def against_sainflou(result: RunResult) -> float:
+        return _caisson_force(result) / sainflou - 1.0
+
+    return ValidationCase(
+        name="caisson",
+        description="the caisson of cases/caisson.toml held fixed, 6.6 s: horizontal wave force amplitude",
+        scene=_caisson_scene,
+        # Coarser than 0.0375 m the 0.075 m berm is under two cells and the force
+        # jumps about (0.039 m: 200 N/m, 0.052 m: 400 N/m): no use to a study.
+        quick=(0.0375, 0.03, 0.025),
+        full=(0.0375, 0.026, 0.0184, 0.013),
+        quantities=(Quantity(
+            "force", _caisson_force, None, True,
+            "|F - F*| / F*, F the mean half crest-to-trough horizontal force on the fixed caisson over 4 to 6.6 s; "
+            "F* the Richardson extrapolate",
+            against_sainflou, f"F / F_Sainflou - 1 (F_Sainflou = {sainflou:.0f} N/m, the mean of crest and trough)"),),
+    )
+
+
+def _registry() -> dict[str, Callable[[], ValidationCase]]:
+    return {"still_water": _still_water, "dam_break": _dam_break, "sloshing": _sloshing,
+            "floating_box": _floating_box, "friction": _friction, "wavemaker": _wavemaker,
+            "caisson": _caisson}
+
+
+#: Validation cases by name; each value builds its ValidationCase (lazily: reading
+#: the case files only when asked).
+CASES: dict[str, Callable[[], ValidationCase]] = _registry()
+
+
+# ----------------------------------------------------------------------------- the run
+
+def _log(stream: TextIO | None, text: str) -> None:
+    if stream is not None:
+        print(text, file=stream, flush=True)
+
+
+def validate(
+    out: str | Path,
+    *,
+    quick: bool = False,
+    cases: Sequence[str] | None = None,
+    threads: int = 0,
+    log: TextIO | None = None,
+    plot: bool = True,
+) -> list[ConvergenceStudy]:
+    """Run the validation cases as convergence studies and write the report.
+
+    Writes ``out/error_vs_runtime.csv`` (one row per run and quantity: ``case, dx,
+    error, wall_s, ...``, ``error_definition``), ``out/error_vs_runtime.png``
+    (error against wall time and against dx, log-log), ``out/summary.md`` and each
+    run's outputs under ``out/runs/CASE/dx_<dx>/``.
+
+    Parameters
+    ----------
+    out : str or Path
+        Output folder (created).
+    quick : bool
+        The quick cell sizes (a few minutes on 2 cores) instead of the full ones.
+    cases : sequence of str, optional
+        Names from ``CASES``; default all.
+    threads : int
+        Worker threads of the core (0: all cores).
+    log : text stream, optional
+        Where progress lines go (e.g. ``sys.stderr``); None: silent.
+    plot : bool
+        Write the PNG (needs matplotlib).
+
+    Returns
+    -------
+    list of ConvergenceStudy
+
+    Raises
+    ------
+    PicinError
+        An unknown case name (before anything runs), or matplotlib missing.
+    """
+    names = list(CASES) if not cases else list(dict.fromkeys(cases))
+    unknown = [n for n in names if n not in CASES]
+    if unknown:
+        raise PicinError(f"unknown validation case {', '.join(map(repr, unknown))} "
+                         f"(known: {', '.join(CASES)})")
+    if plot:
+        try:
+            import matplotlib  # noqa: F401
+        except ImportError:
+            raise PicinError("the plot needs matplotlib: pip install picin_rs[plot]") from None
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    built = [CASES[n]() for n in names]
+    studies: list[ConvergenceStudy] = []
+    descriptions: dict[str, str] = {}
+    start = time.perf_counter()
+    for case in built:
+        dxs = case.quick if quick else case.full
+        variants = {k: v for k, v in case.variants.items() if not quick or k not in case.full_variants}
+        for variant, extra in (variants or {"": []}).items():
+            label = f"{case.name}_{variant}" if variant else case.name
+            scene = case.scene()
+
+            def on_run(dx: float, r: RunResult, label: str = label) -> None:
+                s = r.summary
+                _log(log, f"picin validate: {label} dx = {dx:.5g} m: {s['steps']} steps, "
+                          f"{s['wall_s']:.1f} s ({s['status']})")
+
+            runs = run_resolutions(scene, dxs, overrides=lambda dx, e=extra: [*e, *case.overrides(dx)],
+                                   out=out / "runs" / label, threads=threads, on_run=on_run)
+            for q in case.quantities:
+                name = f"{label}/{q.name}" if len(case.quantities) > 1 else label
+                study = study_from_runs(name, runs, q.measure, q.reference, relative=q.relative,
+                                        error_definition=q.definition, comparison=q.comparison,
+                                        comparison_definition=q.comparison_definition)
+                studies.append(study)
+                descriptions[name] = case.description
+                errs = ", ".join(f"{e:.3g}" for e in study.errors)
+                _log(log, f"picin validate: {name}: errors {errs}; {study.note}")
+    total = time.perf_counter() - start
+    write_csv([r for s in studies for r in s.rows], out / CSV_NAME)
+    if plot:
+        if any(math.isfinite(r.error) for s in studies for r in s.rows):
+            plot_error_vs_runtime(studies, out / PLOT_NAME,
+                                  title=f"picin validate{' --quick' if quick else ''}: error against run time")
+        else:  # e.g. one Richardson study that did not converge: nothing has an error
+            _log(log, f"picin validate: no study has an error to plot; {PLOT_NAME} not written")
+    write_summary(studies, out / SUMMARY_NAME, quick=quick, total_s=total, descriptions=descriptions)
+    _log(log, f"picin validate: {len(studies)} studies in {total:.0f} s -> {out}")
+    return studies
+
+
+def _fmt(v: float, spec: str = ".3g") -> str:
+    return "n/a" if not math.isfinite(v) else format(v, spec)
+
+
+def write_summary(studies: Sequence[ConvergenceStudy], path: str | Path, *, quick: bool = False,
+                  total_s: float | None = None, descriptions: dict[str, str] | None = None) -> Path:
+    """A short markdown report: per study its reference, error definition, errors, order.
+
+    Parameters
+    ----------
+    studies : sequence of ConvergenceStudy
+    path : str or Path
+        The ``.md`` file to write.
+    quick : bool
+        Say that the quick set ran.
+    total_s : float, optional
+        Total wall time, s.
+    descriptions : dict, optional
+        One line per study name, describing its case.
+    """
+    descriptions = descriptions or {}
+    lines = [f"# picin validate{' --quick' if quick else ''}", ""]
+    if total_s is not None:
+        lines.append(f"Total wall time {total_s:.0f} s ({sum(len(s.rows) for s in studies)} rows). "
+                     "Errors are measured against the reference each study names: an analytic "
+                     "value, or the Richardson extrapolate of the three finest runs.")
+        lines.append("")
+    lines += ["| case | dx (m) | error | observed order | wall time (s) |", "|---|---|---|---|---|"]
+    for s in studies:
+        dx = ", ".join(f"{d:.4g}" for d in s.dxs)
+        err = ", ".join(_fmt(e) for e in s.errors)
+        wall = ", ".join(f"{r.wall_s:.1f}" for r in s.rows)
+        lines.append(f"| {s.case} | {dx} | {err} | {_fmt(s.order, '.2f')} | {wall} |")
+    lines.append("")
+    for s in studies:
+        lines += [f"## {s.case}", ""]
+        if s.case in descriptions:
+            lines += [descriptions[s.case], ""]
+        ref = (f"{s.reference:.6g} ({s.reference_kind})" if s.reference_kind != "none"
+               else "none (the runs did not converge monotonically)")
+        lines += [f"- reference: {ref}", f"- error: {s.error_definition}", f"- {s.note}"]
+        if s.richardson is not None and s.reference_kind == "analytic" and s.richardson.kind == "monotone":
+            lines.append(f"- Richardson extrapolate of the values: {s.richardson.extrapolate:.6g}")
+        comp = s.rows[0].comparison_definition if s.rows else ""
+        lines += ["", "| dx (m) | value | signed error | wall (s) | steps | particles"
+                  + (" | beside: " + comp if comp else "") + " |",
+                  "|---|---|---|---|---|---|" + ("---|" if comp else "")]
+        for r in s.rows:
+            cells = [f"{r.dx:.4g}", _fmt(r.value, ".6g"), _fmt(r.signed_error, "+.3g"), f"{r.wall_s:.1f}",
+                     str(r.steps), str(r.particles)]
+            if comp:
+                cells.append(_fmt(r.comparison_difference, "+.3g"))
+            lines.append("| " + " | ".join(cells) + " |")
+            if r.status != "ok":
+                lines.append(f"|  | run: {r.status} | | | | |" + (" |" if comp else ""))
+        lines.append("")
+    p = Path(path)
+    p.write_text("\n".join(lines), encoding="utf-8")
+    return p

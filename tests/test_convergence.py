@@ -1,0 +1,244 @@
+"""Convergence studies (picin_rs.convergence) and ``picin validate``.
+
+The order and extrapolation arithmetic is checked exactly on synthetic data of a
+known order; the user API on a tiny real scene (still water at three dx, about a
+second); the command on its cheapest case (the friction block, a second or two).
+The whole ``picin validate --quick`` set takes minutes and is not run here.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import picin_rs
+import pytest
+from picin_rs import PicinError, RunResult, Scene
+from picin_rs.convergence import (
+    CSV_COLUMNS,
+    convergence_study,
+    fitted_order,
+    plot_error_vs_runtime,
+    probe_mean,
+    richardson,
+    study_from_runs,
+)
+
+ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(
+    [str(Path(picin_rs.__file__).parents[1]), os.environ.get("PYTHONPATH", "")])}
+
+
+def fake_run(value: float, dx: float, status: str = "ok", wall_s: float = 1.0) -> RunResult:
+    """A run result that carries the measured value in its summary (no simulation)."""
+    return RunResult({"t": np.zeros(1)}, {"status": status, "wall_s": wall_s, "steps": 10,
+                                          "particles": 100, "dx": dx, "q": value})
+
+
+def value(result: RunResult) -> float:
+    return float(result.summary["q"])
+
+
+# --- the arithmetic ------------------------------------------------------------
+
+@pytest.mark.parametrize("dxs,p,exact,c", [
+    ((0.4, 0.2, 0.1), 2.0, 1.0, 0.5),            # ratio 2
+    ((0.3, 0.2, 0.12), 1.5, -3.0, 2.0),          # unequal ratios 1.5 and 1.667
+    ((0.1, 0.05, 0.025, 0.0125), 1.0, 10.0, -4.0),  # four runs: the three finest count
+    ((0.05, 0.1, 0.2), 3.0, 0.25, 1.0),          # given fine to coarse
+])
+def test_richardson_recovers_a_known_order_and_limit(dxs, p, exact, c) -> None:
+    values = [exact + c * h**p for h in dxs]
+    r = richardson(dxs, values)
+    assert r.kind == "monotone"
+    assert r.order == pytest.approx(p, rel=1e-10)
+    assert r.extrapolate == pytest.approx(exact, rel=1e-10, abs=1e-12)
+
+
+def test_richardson_uses_only_the_three_finest() -> None:
+    # The coarsest value is off the asymptotic curve; it must not change the answer.
+    dxs = (0.8, 0.4, 0.2, 0.1)
+    values = [5.0, *(1.0 + 0.3 * h**2 for h in dxs[1:])]
+    r = richardson(dxs, values)
+    assert r.order == pytest.approx(2.0, rel=1e-10) and r.extrapolate == pytest.approx(1.0, rel=1e-12)
+
+
+def test_richardson_says_when_there_is_no_order() -> None:
+    assert richardson([0.4, 0.2, 0.1], [1.2, 0.9, 1.05]).kind == "oscillatory"
+    diverging = richardson([0.4, 0.2, 0.1], [1.0, 1.1, 1.3])   # differences grow
+    assert diverging.kind == "diverging"
+    assert math.isnan(diverging.order) and math.isnan(diverging.extrapolate) and not diverging.ok
+    same = richardson([0.4, 0.2, 0.1], [2.0, 1.5, 1.5])
+    assert same.kind == "converged" and same.extrapolate == 1.5 and math.isnan(same.order)
+
+
+def test_fitted_order_is_the_slope_of_log_error_on_log_dx() -> None:
+    assert fitted_order([0.4, 0.2, 0.1], [3 * 0.4**1.7, 3 * 0.2**1.7, 3 * 0.1**1.7]) == pytest.approx(1.7, rel=1e-12)
+    assert math.isnan(fitted_order([0.4, 0.2], [0.0, float("nan")]))
+
+
+@pytest.mark.parametrize("dxs,values,message", [
+    ([0.2, 0.1], [1.0, 2.0], "need at least 3 cell sizes"),
+    ([0.2, 0.1, 0.1], [1.0, 2.0, 3.0], "must all differ"),
+    ([0.2, -0.1, 0.05], [1.0, 2.0, 3.0], "finite and > 0"),
+    ([0.2, 0.1, 0.05], [1.0, 2.0], "of one length"),
+    ([0.2, 0.1, 0.05], [1.0, float("nan"), 3.0], "must be finite"),
+])
+def test_richardson_bad_input(dxs, values, message) -> None:
+    with pytest.raises(PicinError, match=message):
+        richardson(dxs, values)
+
+
+# --- studies from runs -----------------------------------------------------------
+
+def test_study_against_an_analytic_reference() -> None:
+    dxs = (0.4, 0.2, 0.1)
+    runs = [(h, fake_run(2.0 * (1 + 0.5 * h**2), h)) for h in dxs]
+    s = study_from_runs("toy", runs, value, reference=2.0, relative=True, error_definition="|q - 2| / 2")
+    assert s.reference_kind == "analytic"
+    np.testing.assert_allclose(s.errors, [0.5 * h**2 for h in dxs], rtol=1e-12)
+    assert s.order == pytest.approx(2.0, rel=1e-12)
+    assert s.richardson is not None and s.richardson.extrapolate == pytest.approx(2.0, rel=1e-12)
+    assert [r.error_definition for r in s.rows] == ["|q - 2| / 2"] * 3
+
+
+def test_study_against_richardson_and_a_comparison_beside_it() -> None:
+    dxs = (0.1, 0.05, 0.025)
+    runs = [(h, fake_run(3.0 - 2.0 * h, h)) for h in reversed(dxs)]   # given fine first
+    s = study_from_runs("front", runs, value, comparison=lambda r: value(r) / 2.7 - 1,
+                        comparison_definition="q / q_experiment - 1")
+    assert s.reference_kind == "richardson" and s.reference == pytest.approx(3.0, rel=1e-12)
+    assert s.order == pytest.approx(1.0, rel=1e-10)
+    assert list(s.dxs) == list(dxs)                                       # coarse to fine
+    np.testing.assert_allclose([r.signed_error for r in s.rows], [-2.0 * h for h in dxs], rtol=1e-9)
+    np.testing.assert_allclose([r.comparison_difference for r in s.rows], [(3 - 2 * h) / 2.7 - 1 for h in dxs])
+
+
+def test_study_that_does_not_converge_reports_no_order_and_no_error() -> None:
+    runs = [(h, fake_run(v, h)) for h, v in ((0.4, 1.2), (0.2, 0.9), (0.1, 1.05))]
+    s = study_from_runs("noisy", runs, value)
+    assert s.reference_kind == "none" and math.isnan(s.order)
+    assert np.isnan(s.errors).all()
+    assert "oscillatory" in s.note
+
+
+def test_a_failed_run_keeps_its_status_and_the_others_their_errors() -> None:
+    runs = [(0.4, fake_run(1.16, 0.4)), (0.2, fake_run(1.04, 0.2)), (0.1, fake_run(0.0, 0.1, status="unstable"))]
+    s = study_from_runs("partial", runs, value, reference=1.0)
+    assert [r.status for r in s.rows] == ["ok", "ok", "unstable"]
+    np.testing.assert_allclose(s.errors[:2], [0.16, 0.04], rtol=1e-12)
+    assert math.isnan(s.errors[2])
+    assert s.order == pytest.approx(2.0, rel=1e-12)   # from the two runs that gave a value
+
+
+def test_csv_has_the_columns_and_reads_back(tmp_path: Path) -> None:
+    runs = [(h, fake_run(1 + h, h, wall_s=10 * h)) for h in (0.4, 0.2, 0.1)]
+    s = study_from_runs("toy", runs, value, reference=1.0, error_definition="|q - 1|, with a comma")
+    path = s.to_csv(tmp_path / "t.csv")
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert tuple(rows[0]) == CSV_COLUMNS and CSV_COLUMNS[:4] == ("case", "dx", "error", "wall_s")
+    assert [float(r["error"]) for r in rows] == [pytest.approx(h) for h in (0.4, 0.2, 0.1)]
+    assert [float(r["wall_s"]) for r in rows] == [pytest.approx(10 * h) for h in (0.4, 0.2, 0.1)]
+    assert rows[0]["error_definition"] == "|q - 1|, with a comma"
+
+
+def test_plot_writes_a_png_and_names_the_extra_when_matplotlib_is_missing(tmp_path: Path, monkeypatch) -> None:
+    pytest.importorskip("matplotlib")
+    runs = [(h, fake_run(1 + h**2, h, wall_s=1 / h)) for h in (0.4, 0.2, 0.1)]
+    s = study_from_runs("toy", runs, value, reference=1.0)
+    png = plot_error_vs_runtime(s.rows, tmp_path / "p.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    monkeypatch.setitem(sys.modules, "matplotlib", None)   # import matplotlib now fails
+    with pytest.raises(PicinError, match=r"pip install picin_rs\[plot\]"):
+        plot_error_vs_runtime(s.rows, tmp_path / "q.png")
+
+
+def test_convergence_study_refuses_too_few_dx_before_running(fake_core) -> None:
+    scene = Scene.from_dict({"simulation": {"dimension": 2, "dx": 0.1, "t_end": 0.1},
+                             "domain": {"min": [0, 0], "max": [1, 1]},
+                             "fluid": {"region": [{"box": {"min": [0, 0], "max": [0.5, 0.5]}}]}})
+    with pytest.raises(PicinError, match="need at least 3 cell sizes"):
+        convergence_study(scene, [0.1, 0.05], probe_mean("p1"), reference=1.0)
+
+
+# --- on the real solver ------------------------------------------------------------
+
+def test_hydrostatic_probe_error_falls_with_dx() -> None:
+    """p = rho g (h - z) at a probe 0.4 m deep in still water 0.5 m deep, at dx = 0.1,
+    0.05, 0.025 m over 0.5 s: the error must fall at each refinement (measured 2.8e-3,
+    1.7e-3, 3.4e-4: observed order about 1.5)."""
+    pytest.importorskip("picin_rs._core")
+    min_order = 0.5
+    depth, z = 0.5, 0.1
+    scene = Scene.from_dict({
+        "simulation": {"dimension": 2, "dx": 0.1, "t_end": 0.5},
+        "domain": {"min": [0.0, 0.0], "max": [0.8, 0.7]},
+        "fluid": {"region": [{"box": {"min": [0.0, 0.0], "max": [0.8, depth]}}]},
+        "probe": [{"name": "deep", "position": [0.4, z]}],
+        "output": {"interval": 0.02},
+    })
+    exact = 1000.0 * 9.81 * (depth - z)
+    study = convergence_study(scene, [0.1, 0.05, 0.025], probe_mean("deep", "p", t_start=0.25),
+                              reference=exact, relative=True, case="hydrostatic", threads=2)
+    print(f"\nhydrostatic probe: errors {study.errors}, order {study.order:.2f}, "
+          f"wall {[round(r.wall_s, 2) for r in study.rows]} s")
+    assert [r.status for r in study.rows] == ["ok"] * 3
+    assert all(b < a for a, b in zip(study.errors, study.errors[1:]))
+    assert study.order > min_order
+    assert all(r.steps > 0 and r.particles > 0 and r.wall_s > 0 for r in study.rows)
+
+
+def picin(*args: str | Path, timeout: float = 300) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "picin_rs.cli", *map(str, args)],
+                          capture_output=True, text=True, env=ENV, timeout=timeout)
+
+
+def test_validate_quick_one_case_writes_the_report(tmp_path: Path) -> None:
+    pytest.importorskip("picin_rs._core")
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "v"
+    p = picin("validate", "--quick", "--case", "friction", "--out", out, "-j", "2")
+    assert p.returncode == 0, p.stderr
+    assert "picin validate: friction" in p.stderr
+    with open(out / "error_vs_runtime.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert {"case", "dx", "error", "wall_s", "error_definition"} <= set(rows[0])
+    from picin_rs.validate import CASES
+    quick = CASES["friction"]().quick
+    assert sorted(float(r["dx"]) for r in rows) == sorted(quick) and {r["case"] for r in rows} == {"friction"}
+    assert all(r["status"] == "ok" and float(r["wall_s"]) > 0 for r in rows)
+    assert (out / "error_vs_runtime.png").read_bytes()[:4] == b"\x89PNG"
+    summary = (out / "summary.md").read_text()
+    assert "## friction" in summary and rows[0]["error_definition"] in summary
+    for dx in quick:
+        assert (out / "runs" / "friction" / f"dx_{dx:.6g}" / "timeseries.csv").is_file()
+
+
+def test_validate_quiet_prints_nothing(tmp_path: Path) -> None:
+    pytest.importorskip("picin_rs._core")
+    p = picin("validate", "--quick", "--case", "friction", "--out", tmp_path / "v", "-q", "-j", "2")
+    assert p.returncode == 0 and p.stderr == "" and p.stdout == ""
+
+
+@pytest.mark.parametrize("args,start", [
+    (("validate", "--case", "nosuch", "--out", "OUT"), "--case nosuch: unknown validation case (known: "),
+    (("validate", "--quick"), "the following arguments are required: --out"),
+])
+def test_validate_usage_errors_exit_2_with_one_line(tmp_path: Path, args, start) -> None:
+    p = picin(*(tmp_path / "o" if a == "OUT" else a for a in args), timeout=60)
+    assert p.returncode == 2
+    lines = p.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("picin: error: " + start), p.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_validate_api_refuses_an_unknown_case(tmp_path: Path) -> None:
+    from picin_rs.validate import validate
+    with pytest.raises(PicinError, match="unknown validation case 'nosuch'"):
+        validate(tmp_path / "v", cases=["nosuch"])
+    assert not (tmp_path / "v").exists()
