@@ -242,3 +242,17 @@ def test_validate_api_refuses_an_unknown_case(tmp_path: Path) -> None:
     with pytest.raises(PicinError, match="unknown validation case 'nosuch'"):
         validate(tmp_path / "v", cases=["nosuch"])
     assert not (tmp_path / "v").exists()
+
+
+def test_every_validation_dx_divides_its_domain() -> None:
+    """The core rounds the number of cells: a dx that does not divide the domain
+    moves its walls, and the study would measure that instead of convergence."""
+    from picin_rs.validate import CASES
+    for name, build in CASES.items():
+        case = build()
+        assert len(case.quick) >= 3 and len(case.full) >= 3, name
+        data = case.scene().data["domain"]
+        for dx in {*case.quick, *case.full}:
+            for lo, hi in zip(data["min"], data["max"]):
+                n = (hi - lo) / dx
+                assert abs(n - round(n)) < 1e-6, f"{name}: dx = {dx} gives {n} cells"

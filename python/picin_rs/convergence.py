@@ -59,8 +59,9 @@ __all__ = [
 
 Measure = Callable[[RunResult], float]
 
-#: Errors below this are drawn at it on the log-log plot (an exact result has error 0).
-ERROR_FLOOR = 1e-16
+#: Errors below this are exact to round-off: the plot names such a case in its legend
+#: instead of drawing it (it would stretch the error axis over ten decades).
+ERROR_FLOOR = 1e-12
 ReferenceKind = Literal["analytic", "richardson", "none"]
 
 @dataclass(frozen=True)
@@ -692,8 +693,8 @@ def plot_error_vs_runtime(
     Parameters
     ----------
     rows : iterable of StudyRow or ConvergenceStudy
-        What to plot; rows without a finite error are left out, errors below
-        ``ERROR_FLOOR`` (1e-16) are drawn at it.
+        What to plot; rows without a finite error are left out; a case whose errors
+        are all below ``ERROR_FLOOR`` is named in the legend as exact, not drawn.
     path : str or Path
         The image to write (its extension picks the format, e.g. ``.png``).
     title : str, optional
@@ -732,10 +733,12 @@ def plot_error_vs_runtime(
     markers = "osD^v<>pP*Xh"
     for i, (case, rs) in enumerate(cases.items()):
         rs = sorted(rs, key=lambda r: -r.dx)
+        if all(r.error < ERROR_FLOOR for r in rs):
+            ax_t.plot([], [], " ", label=f"{case}: exact to round-off (not drawn)")
+            continue
         order = rs[0].observed_order
         label = case + (f" (p = {order:.2f})" if math.isfinite(order) else "")
         style = dict(marker=markers[i % len(markers)], linestyle="-" if rs[0].reference_kind == "analytic" else "--")
-        # An exact result (error 0 or round-off) is drawn on the floor, not dropped.
         err = [max(r.error, ERROR_FLOOR) for r in rs]
         line, = ax_t.loglog([r.wall_s for r in rs], err, label=label, **style)
         ax_h.loglog([r.dx for r in rs], err, color=line.get_color(), **style)

@@ -5,7 +5,7 @@ run it at (a quick set and a full one), and one or more quantities measured from
 the same runs, each with its reference and a one-line definition of its error
 (``shared/validation/README.md`` has the references). Where an experiment exists
 (Martin & Moyce's dam break), or a theory the solver need not converge to
-(Sainflou's force on the caisson), the difference to it is reported beside the
+(the linear standing-wave force on the caisson), the difference to it is reported beside the
 error, not instead of it.
 
 Examples
@@ -27,7 +27,14 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from .analysis import load_reference, oscillation_amplitudes, sainflou_forces, wave_height, zero_crossing_period
+from .analysis import (
+    _harmonic_fit,
+    load_reference,
+    oscillation_amplitudes,
+    standing_wave_force_amplitude,
+    wave_height,
+    zero_crossing_period,
+)
 from .convergence import ConvergenceStudy, plot_error_vs_runtime, run_resolutions, study_from_runs, write_csv
 from .errors import PicinError
 from .outputs import RunResult
@@ -102,7 +109,10 @@ class ValidationCase:
     scene : callable
         ``scene() -> Scene`` at any dx (the dx is overridden per run).
     quick, full : tuple of float
-        Cell sizes, m, of ``--quick`` and of the full run (three or more each).
+        Cell sizes, m, of ``--quick`` and of the full run (three or more each). Each
+        divides the domain's extents: the core rounds the number of cells, so a dx
+        that does not divide them moves the walls (a sloshing tank 1% short makes
+        its period 0.5% short).
     quantities : tuple of Quantity
     overrides : callable
         ``overrides(dx) -> list of str``: per-run overrides beside ``simulation.dx``.
@@ -232,11 +242,14 @@ def _sloshing() -> ValidationCase:
     return ValidationCase(
         name="sloshing",
         description=f"first sloshing mode, L = {SLOSH_L} m, h = {SLOSH_H} m, a = {SLOSH_A} m "
-                    "(cases/standing_wave.toml), 5 periods, FLIP 0.97",
+                    "(cases/standing_wave.toml), 5 periods",
         scene=lambda: load_scene(cases_dir() / "standing_wave.toml", [f"simulation.t_end={5.1 * period:.4f}"]),
-        quick=(0.05, 0.025, 0.0125),
-        full=(0.05, 0.025, 0.0125, 0.00625),
+        quick=(1 / 40, 1 / 60, 1 / 80),
+        full=(1 / 20, 1 / 40, 1 / 80, 1 / 160),
         overrides=lambda dx: [f"gauge.left.x={dx / 2!r}"],
+        # The transfer matters for the amplitude: APIC keeps it without FLIP's noise.
+        variants={"flip": ["simulation.transfer=flip"], "apic": ["simulation.transfer=apic"]},
+        full_variants=("apic",),
         quantities=(
             Quantity("period", measured_period, period, True,
                      f"|T - T_theory| / T_theory, first-mode period at the left wall; T_theory = {period:.4f} s "
@@ -251,7 +264,7 @@ def _sloshing() -> ValidationCase:
 
 BOX_W, BOX_C, BOX_RHO = 0.3, 0.2, 500.0
 TANK_L, TANK_DEPTH = 1.0, 0.4
-BOX_T_END, BOX_T_MEAN = 4.0, 3.0
+BOX_T_END, BOX_T_MEAN = 4.0, 2.0
 
 
 def _tank_box_scene() -> Scene:
@@ -260,20 +273,25 @@ def _tank_box_scene() -> Scene:
         "simulation": {"dimension": 2, "dx": 0.02, "t_end": BOX_T_END, "seed": 1},
         "domain": {"min": [0.0, 0.0], "max": [TANK_L, 0.8]},
         "fluid": {"region": [{"box": {"min": [0.0, 0.0], "max": [TANK_L, TANK_DEPTH]}}]},
-        # released 1 cm above its draft, free to heave only (as tests/test_bodies.py)
+        # released at its draft (the water's region overlaps it, so the level stays
+        # TANK_DEPTH), free to heave only: any sinking is the solver's; released
+        # higher, its lightly damped heave would not settle in a few seconds
         "body": [{"name": "box", "box": {"size": [BOX_W, BOX_C]},
-                  "center": [0.5, TANK_DEPTH - draft + BOX_C / 2 + 0.01], "density": BOX_RHO, "dofs": ["z"]}],
+                  "center": [0.5, TANK_DEPTH - draft + BOX_C / 2], "density": BOX_RHO, "dofs": ["z"]}],
+        # the still level, away from the box's near field
+        "gauge": [{"name": "left", "x": 0.1}, {"name": "right", "x": 0.9}],
         "output": {"interval": 0.02},
     }
     return Scene.from_dict(d)
 
 
 def _draft(result: RunResult) -> float:
-    """Draft d (m) from the box's mean height and the still level it makes with the water's volume."""
+    """Draft d (m): the still level at the two gauges minus the box's bottom, mean over the window."""
     ts = result.timeseries
-    bottom = float(ts["box.z"][ts["t"] >= BOX_T_MEAN].mean()) - BOX_C / 2
-    # L level = V_water + w d and d = level - bottom  =>  d = (V/L - bottom) / (1 - w/L)
-    return (float(ts["fluid.volume"][0]) / TANK_L - bottom) / (1 - BOX_W / TANK_L)
+    late = ts["t"] >= BOX_T_MEAN
+    level = 0.5 * (ts["left.surface"][late] + ts["right.surface"][late])
+    bottom = ts["box.z"][late] - BOX_C / 2
+    return float((level - bottom).mean())
 
 
 def _floating_box() -> ValidationCase:
@@ -283,12 +301,12 @@ def _floating_box() -> ValidationCase:
         description=f"box {BOX_W} x {BOX_C} m of density {BOX_RHO:.0f} heaving in a 1 m tank "
                     f"(the scene of tests/test_bodies.py), {BOX_T_END:g} s",
         scene=_tank_box_scene,
-        quick=(0.04, 0.028, 0.02),
-        full=(0.04, 0.028, 0.02, 0.014, 0.01),
+        quick=(0.04, 1 / 35, 0.02, 1 / 70),
+        full=(0.04, 1 / 35, 0.02, 1 / 70, 0.01),
         quantities=(Quantity(
             "draft", _draft, draft, True,
-            f"|d - d_Archimedes| / d_Archimedes, d_Archimedes = c rho_s / rho = {draft:g} m; d from the mean "
-            f"height over {BOX_T_MEAN:g} to {BOX_T_END:g} s"),),
+            f"|d - d_Archimedes| / d_Archimedes, d_Archimedes = c rho_s / rho = {draft:g} m; d = level at gauges "
+            f"x = 0.1, 0.9 m minus the box's bottom, mean over {BOX_T_MEAN:g} to {BOX_T_END:g} s"),),
     )
 
 
@@ -337,8 +355,8 @@ def _wavemaker() -> ValidationCase:
         description=f"piston paddle, T = 1 s, H = {target} m in h = 0.3 m (cases/wavemaker.toml), "
                     f"{WAVE_WINDOW[1]:g} s",
         scene=lambda: load_scene(path, [f"simulation.t_end={WAVE_WINDOW[1]}"]),
-        quick=(0.04, 0.03, 0.02),
-        full=(0.04, 0.028, 0.02, 0.014),
+        quick=(0.5 / 12, 0.5 / 16, 0.5 / 24),
+        full=(0.5 / 12, 0.5 / 16, 0.5 / 24, 0.5 / 36),
         quantities=(Quantity(
             "height", height, target, True,
             f"|H - H_Biesel| / H_Biesel at gauge g1 (x = 1.5 m), mean zero-crossing height over "
@@ -357,33 +375,38 @@ def _caisson_scene() -> Scene:
 
 
 def _caisson_force(result: RunResult) -> float:
-    """Mean half crest-to-trough force over the first two periods at the wall (4 to 6.6 s), N/m."""
+    """Amplitude (N/m) of the horizontal force's first harmonic at the wave period, 4 to 6.6 s.
+
+    A least-squares fit, not half the crest-to-trough range: at fine dx the force
+    carries impact spikes of a few kN/m for a sample or two (0.02 m: range 1.6 kN/m
+    against a first harmonic of 0.2 kN/m), which would decide a range alone.
+    """
     ts = result.timeseries
     t, fx = ts["t"], ts["caisson.fx"]
-    p = CAISSON["period"]
-    return float(np.mean([np.ptp(fx[(t >= s) & (t < s + p)]) / 2 for s in (4.0, 4.0 + p)]))
+    m = (t >= 4.0) & (t < 6.6)
+    return abs(_harmonic_fit(t[m], fx[m], 2 * math.pi / CAISSON["period"]))
 
 
 def _caisson() -> ValidationCase:
-    crest, trough = sainflou_forces(CAISSON["height"], CAISSON["period"], CAISSON["depth_over_berm"])
-    sainflou = (crest + trough) / 2
+    linear = standing_wave_force_amplitude(CAISSON["height"], CAISSON["period"], CAISSON["depth_over_berm"])
 
-    def against_sainflou(result: RunResult) -> float:
-        return _caisson_force(result) / sainflou - 1.0
+    def against_linear(result: RunResult) -> float:
+        return _caisson_force(result) / linear - 1.0
 
     return ValidationCase(
         name="caisson",
         description="the caisson of cases/caisson.toml held fixed, 6.6 s: horizontal wave force amplitude",
         scene=_caisson_scene,
         # Coarser than 0.0375 m the 0.075 m berm is under two cells and the force
-        # jumps about (0.039 m: 200 N/m, 0.052 m: 400 N/m): no use to a study.
-        quick=(0.0375, 0.03, 0.025),
-        full=(0.0375, 0.026, 0.0184, 0.013),
+        # jumps about (0.039 m: 200 N/m, 0.052 m: 400 N/m).
+        quick=(0.1 / 3, 0.025, 0.02),
+        full=(0.1 / 3, 0.025, 0.1 / 6, 0.0125),
         quantities=(Quantity(
             "force", _caisson_force, None, True,
-            "|F - F*| / F*, F the mean half crest-to-trough horizontal force on the fixed caisson over 4 to 6.6 s; "
-            "F* the Richardson extrapolate",
-            against_sainflou, f"F / F_Sainflou - 1 (F_Sainflou = {sainflou:.0f} N/m, the mean of crest and trough)"),),
+            "|F - F*| / F*, F the first-harmonic amplitude (T = 1.3 s) of the horizontal force on the fixed "
+            "caisson over 4 to 6.6 s; F* the Richardson extrapolate",
+            against_linear, f"F / F_linear - 1 (linear standing wave at the wall, rho g H tanh(kh) / k = "
+                            f"{linear:.0f} N/m over the berm)"),),
     )
 
 
