@@ -256,3 +256,25 @@ def test_every_validation_dx_divides_its_domain() -> None:
             for lo, hi in zip(data["min"], data["max"]):
                 n = (hi - lo) / dx
                 assert abs(n - round(n)) < 1e-6, f"{name}: dx = {dx} gives {n} cells"
+
+
+def test_reuse_reads_back_finished_runs_of_the_same_scene(fake_core, tmp_path: Path) -> None:
+    from conftest import SCENE_2D
+    made = []
+    original = fake_core.__init__
+
+    def counting(self, scene_json: str, threads: int = 0) -> None:
+        made.append(scene_json)
+        original(self, scene_json, threads)
+
+    fake_core.__init__ = counting
+    scene = Scene.from_toml(SCENE_2D)
+    args = dict(reference=4000.0, out=tmp_path / "s")
+    first = convergence_study(scene, [0.1, 0.05, 0.025], probe_mean("p1"), **args)
+    assert len(made) == 3
+    again = convergence_study(scene, [0.1, 0.05, 0.025], probe_mean("p1"), reuse=True, **args)
+    assert len(made) == 3                                          # nothing ran
+    assert [r.wall_s for r in again.rows] == pytest.approx([r.wall_s for r in first.rows])
+    changed = convergence_study(scene, [0.1, 0.05, 0.025], probe_mean("p1"), reuse=True,
+                                overrides=["simulation.t_end=0.05"], **args)
+    assert len(made) == 6 and all(r.status == "ok" for r in changed.rows)   # another scene: run again

@@ -86,10 +86,10 @@ def _validate_parser(sub: argparse._SubParsersAction) -> None:
         description="Run every validation case (or those named by --case) at three or more cell sizes,\n"
                     "measure each one's error against its reference (analytic, or the Richardson\n"
                     "extrapolate of the three finest runs) and write into DIR:\n"
-                    f"  {CSV_NAME}   case, dx, error, wall_s, ..., error_definition\n"
-                    f"  {PLOT_NAME}   error against wall time and against dx, log-log\n"
-                    f"  {SUMMARY_NAME}              per case: reference, error, observed order\n"
-                    "  runs/CASE/dx_<dx>/       each run's outputs\n"
+                    f"  {CSV_NAME:<22} case, dx, error, wall_s, ..., error_definition\n"
+                    f"  {PLOT_NAME:<22} error against wall time and against dx, log-log\n"
+                    f"  {SUMMARY_NAME:<22} per case: reference, error, observed order\n"
+                    f"  {'runs/CASE/dx_<dx>/':<22} each run's outputs\n"
                     f"Cases: {', '.join(CASES)}.",
         epilog="Examples:\n  picin validate --quick --out runs/validate-quick\n"
                "  picin validate --case sloshing --case still_water --out runs/v",
@@ -102,6 +102,9 @@ def _validate_parser(sub: argparse._SubParsersAction) -> None:
                    help="run only this case; repeatable (default: all)")
     v.add_argument("--threads", "-j", metavar="N", type=_threads, default=0,
                    help="worker threads (default 0: all cores)")
+    v.add_argument("--reuse", action="store_true",
+                   help="read back finished runs of identical scenes already in DIR/runs instead of "
+                        "running them again (remake the report, or resume)")
     v.add_argument("--quiet", "-q", action="store_true", help="no progress lines")
 
 
@@ -115,7 +118,7 @@ def _validate(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         _die(f"--out {out}: exists and is not a directory", EXIT_USAGE)
     studies = validate(out, quick=args.quick, cases=args.cases or None, threads=args.threads,
-                       log=None if args.quiet else sys.stderr)
+                       log=None if args.quiet else sys.stderr, reuse=args.reuse)
     # A run that blew up or could not be measured is an error; a study that does not
     # converge monotonically is a finding, and is in the report.
     failed = [r for s in studies for r in s.rows if r.status != "ok"]

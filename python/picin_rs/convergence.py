@@ -6,7 +6,8 @@ holds each number against a reference the discretisation should converge to:
 
 - an analytic value (``reference=...``): the error is ``|q - q_ref|`` (or relative
   to ``|q_ref|``), and the observed order is the least-squares slope of
-  ``log error`` against ``log dx``;
+  ``log error`` against ``log dx`` over the three finest runs (as Richardson's: the
+  coarse ones are often outside the asymptotic range);
 - none: the Richardson extrapolate ``q*`` of the three finest runs, with the order
   ``p`` they show (Roache 1998; Celik et al. 2008 for unequal ratios). For a
   constant ratio ``r = dx1/dx2 = dx2/dx3``,
@@ -37,7 +38,7 @@ from typing import IO, Any, Literal
 import numpy as np
 
 from .errors import PicinError
-from .outputs import RunResult
+from .outputs import SCENE_FILE, RunResult, read_run
 from .run import run
 from .scene import Scene, load_scene
 
@@ -290,8 +291,8 @@ class ConvergenceStudy:
         The analytic value, or the Richardson extrapolate, or NaN.
     reference_kind : {"analytic", "richardson", "none"}
     order : float
-        Observed order: fitted to the errors against an analytic reference, or
-        Richardson's ``p``; NaN when there is none.
+        Observed order: fitted to the errors of the three finest runs against an
+        analytic reference, or Richardson's ``p``; NaN when there is none.
     richardson : Richardson or None
         The Richardson analysis of the three finest values (also made beside an
         analytic reference, as a check that does not need it); None when fewer than
@@ -363,6 +364,7 @@ def run_resolutions(
     out: str | Path | None = None,
     threads: int = 0,
     on_run: Callable[[float, RunResult], None] | None = None,
+    reuse: bool = False,
 ) -> list[tuple[float, RunResult]]:
     """Run ``scene`` once at each cell size (coarse first).
 
@@ -383,6 +385,11 @@ def run_resolutions(
         Worker threads of the core; 0 uses every core.
     on_run : callable, optional
         Called as ``on_run(dx, result)`` after each run (progress reporting).
+    reuse : bool
+        Read a run back from ``out`` instead of running it again where that folder
+        holds a finished run (status ok) of the very same resolved scene
+        (``scene.toml`` identical): a report can then be remade, or an interrupted
+        study resumed, without rerunning what is done.
 
     Returns
     -------
@@ -403,17 +410,30 @@ def run_resolutions(
         extra = overrides(dx) if callable(overrides) else (overrides or [])
         s = scene.with_overrides([f"simulation.dx={dx!r}", *extra])
         run_out = None if out is None else Path(out) / f"dx_{dx:.6g}"
-        try:
-            result = run(s, run_out, threads=threads)
-        except PicinError as e:
-            partial = getattr(e, "result", None)
-            if partial is None:
-                raise
-            result = partial
+        result = _finished_run(run_out, s) if reuse and run_out is not None else None
+        if result is None:
+            try:
+                result = run(s, run_out, threads=threads)
+            except PicinError as e:
+                partial = getattr(e, "result", None)
+                if partial is None:
+                    raise
+                result = partial
         results.append((dx, result))
         if on_run is not None:
             on_run(dx, result)
     return results
+
+
+def _finished_run(folder: Path, scene: Scene) -> RunResult | None:
+    """The run in ``folder`` if it finished (status ok) and ran exactly ``scene``; else None."""
+    try:
+        if (folder / SCENE_FILE).read_text(encoding="utf-8") != scene.to_toml():
+            return None
+        result = read_run(folder)
+    except (OSError, ValueError, PicinError):
+        return None
+    return result if result.summary.get("status") == "ok" else None
 
 
 def study_from_runs(
@@ -519,7 +539,7 @@ def study_from_runs(
     errors = [abs(s) for s in signed]
 
     if kind == "analytic":
-        ok_e = [(dxs[i], errors[i]) for i in good if errors[i] > 0]
+        ok_e = [(dxs[i], errors[i]) for i in good if errors[i] > 0][-3:]   # the three finest
         order = fitted_order([d for d, _ in ok_e], [e for _, e in ok_e]) if len(ok_e) >= 2 else nan
         scale = abs(ref) if not relative else 1.0
         if good and max(errors[i] for i in good) <= 1e-9 * max(scale, 1e-300):
@@ -529,7 +549,8 @@ def study_from_runs(
         else:
             fine = [errors[i] for i in good]
             mono = all(b < a for a, b in zip(fine, fine[1:]))
-            note = (f"observed order {order:.2f} (least-squares slope of log error on log dx)"
+            note = (f"observed order {order:.2f} (least-squares slope of log error on log dx, "
+                    f"{len(ok_e)} finest)"
                     + ("" if mono else "; the error does not fall at every refinement"))
         if rich is not None:
             note += (f"; Richardson on the values: p = {rich.order:.2f}" if rich.kind == "monotone"
@@ -584,6 +605,7 @@ def convergence_study(
     out: str | Path | None = None,
     threads: int = 0,
     on_run: Callable[[float, RunResult], None] | None = None,
+    reuse: bool = False,
 ) -> ConvergenceStudy:
     """Run a scene at several cell sizes and measure how its error falls.
 
@@ -617,6 +639,8 @@ def convergence_study(
         Worker threads of the core (0: all cores).
     on_run : callable, optional
         ``on_run(dx, result)`` after each run.
+    reuse : bool
+        Reuse finished runs of the same scene found in ``out`` (see ``run_resolutions``).
 
     Returns
     -------
@@ -642,7 +666,8 @@ def convergence_study(
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
     name = case or (scene.source.stem if scene.source is not None else "scene")
-    runs = run_resolutions(scene, dxs, overrides=overrides, out=out, threads=threads, on_run=on_run)
+    runs = run_resolutions(scene, dxs, overrides=overrides, out=out, threads=threads, on_run=on_run,
+                           reuse=reuse)
     return study_from_runs(name, runs, measure, reference, relative=relative,
                            error_definition=error_definition, comparison=comparison,
                            comparison_definition=comparison_definition)

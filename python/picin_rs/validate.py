@@ -436,6 +436,7 @@ def validate(
     threads: int = 0,
     log: TextIO | None = None,
     plot: bool = True,
+    reuse: bool = False,
 ) -> list[ConvergenceStudy]:
     """Run the validation cases as convergence studies and write the report.
 
@@ -458,6 +459,9 @@ def validate(
         Where progress lines go (e.g. ``sys.stderr``); None: silent.
     plot : bool
         Write the PNG (needs matplotlib).
+    reuse : bool
+        Read back the finished runs of identical scenes already under ``out/runs``
+        instead of running them again (their recorded wall times are kept).
 
     Returns
     -------
@@ -497,7 +501,8 @@ def validate(
                           f"{s['wall_s']:.1f} s ({s['status']})")
 
             runs = run_resolutions(scene, dxs, overrides=lambda dx, e=extra: [*e, *case.overrides(dx)],
-                                   out=out / "runs" / label, threads=threads, on_run=on_run)
+                                   out=out / "runs" / label, threads=threads, on_run=on_run,
+                                   reuse=reuse)
             for q in case.quantities:
                 name = f"{label}/{q.name}" if len(case.quantities) > 1 else label
                 study = study_from_runs(name, runs, q.measure, q.reference, relative=q.relative,
@@ -542,17 +547,21 @@ def write_summary(studies: Sequence[ConvergenceStudy], path: str | Path, *, quic
     """
     descriptions = descriptions or {}
     lines = [f"# picin validate{' --quick' if quick else ''}", ""]
+    # Studies of one case share its runs (sloshing: period and amplitude): count each run once.
+    runs = {(s.case.split("/")[0], r.dx): r.wall_s for s in studies for r in s.rows}
     if total_s is not None:
-        lines.append(f"Total wall time {total_s:.0f} s ({sum(len(s.rows) for s in studies)} rows). "
-                     "Errors are measured against the reference each study names: an analytic "
-                     "value, or the Richardson extrapolate of the three finest runs.")
-        lines.append("")
-    lines += ["| case | dx (m) | error | observed order | wall time (s) |", "|---|---|---|---|---|"]
+        lines.append(f"Elapsed {total_s:.0f} s; the {len(runs)} runs took {sum(runs.values()):.0f} s of wall "
+                     "time between them. ")
+    lines += ["Errors are measured against the reference each study names: an analytic value, "
+              "or the Richardson extrapolate of the three finest runs (with their observed order); "
+              "where those do not converge monotonically there is no extrapolate, no error and no order.", ""]
+    lines += ["| case | reference | dx (m) | error | observed order | wall time (s) |",
+              "|---|---|---|---|---|---|"]
     for s in studies:
         dx = ", ".join(f"{d:.4g}" for d in s.dxs)
         err = ", ".join(_fmt(e) for e in s.errors)
         wall = ", ".join(f"{r.wall_s:.1f}" for r in s.rows)
-        lines.append(f"| {s.case} | {dx} | {err} | {_fmt(s.order, '.2f')} | {wall} |")
+        lines.append(f"| {s.case} | {s.reference_kind} | {dx} | {err} | {_fmt(s.order, '.2f')} | {wall} |")
     lines.append("")
     for s in studies:
         lines += [f"## {s.case}", ""]
@@ -564,17 +573,21 @@ def write_summary(studies: Sequence[ConvergenceStudy], path: str | Path, *, quic
         if s.richardson is not None and s.reference_kind == "analytic" and s.richardson.kind == "monotone":
             lines.append(f"- Richardson extrapolate of the values: {s.richardson.extrapolate:.6g}")
         comp = s.rows[0].comparison_definition if s.rows else ""
-        lines += ["", "| dx (m) | value | signed error | wall (s) | steps | particles"
+        lines += ["", "| dx (m) | value | signed error | local order | wall (s) | steps | particles"
                   + (" | beside: " + comp if comp else "") + " |",
-                  "|---|---|---|---|---|---|" + ("---|" if comp else "")]
-        for r in s.rows:
-            cells = [f"{r.dx:.4g}", _fmt(r.value, ".6g"), _fmt(r.signed_error, "+.3g"), f"{r.wall_s:.1f}",
-                     str(r.steps), str(r.particles)]
+                  "|---|---|---|---|---|---|---|" + ("---|" if comp else "")]
+        for i, r in enumerate(s.rows):
+            # log(e_{i-1} / e_i) / log(dx_{i-1} / dx_i): the order between this run and the coarser one
+            prev = s.rows[i - 1] if i else None
+            local = (math.log(prev.error / r.error) / math.log(prev.dx / r.dx)
+                     if prev is not None and prev.error > 0 and r.error > 0 else float("nan"))
+            cells = [f"{r.dx:.4g}", _fmt(r.value, ".6g"), _fmt(r.signed_error, "+.3g"), _fmt(local, ".2f"),
+                     f"{r.wall_s:.1f}", str(r.steps), str(r.particles)]
             if comp:
                 cells.append(_fmt(r.comparison_difference, "+.3g"))
             lines.append("| " + " | ".join(cells) + " |")
             if r.status != "ok":
-                lines.append(f"|  | run: {r.status} | | | | |" + (" |" if comp else ""))
+                lines.append(f"|  | run: {r.status} | | | | | |" + (" |" if comp else ""))
         lines.append("")
     p = Path(path)
     p.write_text("\n".join(lines), encoding="utf-8")
