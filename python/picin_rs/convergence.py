@@ -750,30 +750,39 @@ def plot_error_vs_runtime(
         flat.extend(item.rows if isinstance(item, ConvergenceStudy) else [item])
     cases: dict[str, list[StudyRow]] = {}
     for r in flat:
-        if math.isfinite(r.error) and math.isfinite(r.wall_s) and r.wall_s > 0:
-            cases.setdefault(r.case, []).append(r)
-    if not cases:
+        cases.setdefault(r.case, []).append(r)
+    drawn = {c: [r for r in rs if math.isfinite(r.error) and math.isfinite(r.wall_s) and r.wall_s > 0]
+             for c, rs in cases.items()}
+    if not any(drawn.values()):
         raise PicinError("nothing to plot: no row has a finite error and wall time")
-    fig, (ax_t, ax_h) = plt.subplots(1, 2, figsize=(11, 4.6), constrained_layout=True)
+    fig, (ax_t, ax_h) = plt.subplots(1, 2, figsize=(11, 5.6), constrained_layout=True)
     markers = "osD^v<>pP*Xh"
-    for i, (case, rs) in enumerate(cases.items()):
+    colors = plt.get_cmap("tab20").colors  # 20 distinct: the default cycle repeats after 10
+    for i, (case, rs) in enumerate(drawn.items()):
         rs = sorted(rs, key=lambda r: -r.dx)
+        if not rs:  # e.g. a Richardson study whose runs did not converge monotonically
+            ax_t.plot([], [], " ", label=f"{case}: no error (no converged reference; not drawn)")
+            continue
         if all(r.error < ERROR_FLOOR for r in rs):
             ax_t.plot([], [], " ", label=f"{case}: exact to round-off (not drawn)")
             continue
         order = rs[0].observed_order
-        label = case + (f" (p = {order:.2f})" if math.isfinite(order) else "")
-        style = dict(marker=markers[i % len(markers)], linestyle="-" if rs[0].reference_kind == "analytic" else "--")
+        falls = all(b.error < a.error for a, b in zip(rs, rs[1:]))
+        label = case + (f" (p = {order:.2f}" + ("" if falls else ", not monotone") + ")"
+                        if math.isfinite(order) else "")
+        style = dict(marker=markers[i % len(markers)], color=colors[(2 * i) % 20 if i < 10 else (2 * i + 1) % 20],
+                     linestyle="-" if rs[0].reference_kind == "analytic" else "--")
         err = [max(r.error, ERROR_FLOOR) for r in rs]
-        line, = ax_t.loglog([r.wall_s for r in rs], err, label=label, **style)
-        ax_h.loglog([r.dx for r in rs], err, color=line.get_color(), **style)
+        ax_t.loglog([r.wall_s for r in rs], err, label=label, **style)
+        ax_h.loglog([r.dx for r in rs], err, **style)
     ax_t.set_xlabel("wall time per run (s)")
     ax_h.set_xlabel("cell size dx (m)")
     for ax in (ax_t, ax_h):
         ax.set_ylabel("error (as each case defines it)")
         ax.grid(True, which="both", alpha=0.3)
     ax_h.invert_xaxis()  # finer to the right, as on the wall-time panel
-    ax_t.legend(fontsize=7, loc="best")
+    handles, labels = ax_t.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=3, fontsize=7, frameon=False)
     fig.suptitle(title or "error against run time (solid: analytic reference, dashed: Richardson)")
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)

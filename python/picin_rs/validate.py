@@ -35,7 +35,14 @@ from .analysis import (
     wave_height,
     zero_crossing_period,
 )
-from .convergence import ConvergenceStudy, plot_error_vs_runtime, run_resolutions, study_from_runs, write_csv
+from .convergence import (
+    ERROR_FLOOR,
+    ConvergenceStudy,
+    plot_error_vs_runtime,
+    run_resolutions,
+    study_from_runs,
+    write_csv,
+)
 from .errors import PicinError
 from .outputs import RunResult
 from .scene import Scene, load_scene
@@ -555,13 +562,16 @@ def write_summary(studies: Sequence[ConvergenceStudy], path: str | Path, *, quic
     lines += ["Errors are measured against the reference each study names: an analytic value, "
               "or the Richardson extrapolate of the three finest runs (with their observed order); "
               "where those do not converge monotonically there is no extrapolate, no error and no order.", ""]
-    lines += ["| case | reference | dx (m) | error | observed order | wall time (s) |",
-              "|---|---|---|---|---|---|"]
+    lines += ["| case | reference | dx (m) | error | falls at each refinement | observed order | wall time (s) |",
+              "|---|---|---|---|---|---|---|"]
     for s in studies:
         dx = ", ".join(f"{d:.4g}" for d in s.dxs)
         err = ", ".join(_fmt(e) for e in s.errors)
         wall = ", ".join(f"{r.wall_s:.1f}" for r in s.rows)
-        lines.append(f"| {s.case} | {s.reference_kind} | {dx} | {err} | {_fmt(s.order, '.2f')} | {wall} |")
+        e = s.errors
+        falls = ("n/a" if not np.isfinite(e).all() else "exact" if bool(np.all(e < ERROR_FLOOR))
+                 else "yes" if bool(np.all(e[1:] < e[:-1])) else "no")
+        lines.append(f"| {s.case} | {s.reference_kind} | {dx} | {err} | {falls} | {_fmt(s.order, '.2f')} | {wall} |")
     lines.append("")
     for s in studies:
         lines += [f"## {s.case}", ""]
