@@ -181,8 +181,8 @@ def richardson(dxs: Sequence[float], values: Sequence[float], *, max_order: floa
     values : sequence of float
         The measured quantity at each ``dx``.
     max_order : float
-        Largest order searched; a ratio that needs more is reported as ``"converged"``
-        only if ``q2 == q3``, else as ``"monotone"`` at ``max_order``.
+        Largest order searched; a ratio that needs more is reported as ``"monotone"``
+        with ``order = max_order``.
 
     Returns
     -------

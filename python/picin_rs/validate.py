@@ -404,8 +404,8 @@ def _caisson() -> ValidationCase:
         name="caisson",
         description="the caisson of cases/caisson.toml held fixed, 6.6 s: horizontal wave force amplitude",
         scene=_caisson_scene,
-        # Coarser than 0.0375 m the 0.075 m berm is under two cells and the force
-        # jumps about (0.039 m: 200 N/m, 0.052 m: 400 N/m).
+        # The coarsest keeps the 0.075 m berm over two cells; coarser, the force jumps
+        # about (half its range: 0.039 m 200 N/m, 0.052 m 400 N/m).
         quick=(0.1 / 3, 0.025, 0.02),
         full=(0.1 / 3, 0.025, 0.1 / 6, 0.0125),
         quantities=(Quantity(
