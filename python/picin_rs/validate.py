@@ -203,8 +203,8 @@ def _dam_break() -> ValidationCase:
         description=f"Martin & Moyce dam break, a = {DAM_A} m (cases/dam_break_2d.toml): "
                     f"front Z = x/a at T = t sqrt(2g/a) = {DAM_T}",
         scene=lambda: load_scene(cases_dir() / "dam_break_2d.toml", [f"simulation.t_end={t_end:.4f}"]),
-        # a/10 is outside the asymptotic range (a/10, a/20, a/40 do not converge
-        # monotonically): the quick set starts at a/20.
+        # a/10 is outside the asymptotic range (the front moves more from a/20 to a/40
+        # than from a/10 to a/20: no Richardson order), so the quick set starts at a/20.
         quick=(DAM_A / 20, DAM_A / 40, DAM_A / 80),
         full=(DAM_A / 10, DAM_A / 20, DAM_A / 40, DAM_A / 80),
         quantities=(Quantity(
