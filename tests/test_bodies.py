@@ -36,11 +36,10 @@ def tank(t_end: float, bodies: list[dict[str, Any]], **extra: Any) -> Scene:
     return Scene.from_dict(d)
 
 
-@pytest.mark.xfail(reason="known: moving boxes sit 0.46 to 0.56 cells below their draft (buoyancy about 1% low, "
-                   "as for the neutral body); see the issue 3 note")
 @pytest.mark.parametrize("density", [250.0, 500.0, 750.0])
 def test_box_floats_at_its_archimedes_draft(density: float) -> None:
-    """Archimedes: a box of height c floats with draft d = c rho_s / rho."""
+    """Archimedes: a box of height c floats with draft d = c rho_s / rho. Measured: 0.33 to
+    0.46 cells deep (the low buoyancy of moving bodies, as for the neutral body below)."""
     tolerance_cells = 0.5            # mean centre height over the last second
     height, width = 0.2, 0.3
     draft = height * density / RHO

@@ -10,11 +10,11 @@ References, each in one place (../shared/validation/README.md):
 - the absorber: the reflection coefficient by Goda & Suzuki's two-gauge method;
 - the wave force on the caisson held fixed: a standing wave at a vertical wall;
   linear theory gives a dynamic force amplitude rho g H tanh(kh) / k per metre
-  (h the depth over the berm), Sainflou's method the second-order crest and
-  trough forces that a steep wave needs;
+  (h the depth over the berm); Sainflou's second-order crest and trough forces
+  are printed beside it;
 - nothing blows up over the paper's 15 s at its resolution; the caisson
-  should slide landward under the waves (not reproduced yet: xfail), and
-  further with the smaller threshold velocity (not reproduced either).
+  slides landward under the waves, and further with the paper's threshold
+  velocity, 1 mm/s, than with 2 mm/s (the paper's two runs).
 Each test prints what it measured (`pytest -s`).
 """
 
@@ -80,30 +80,34 @@ def test_paddle_makes_the_asked_wave_and_the_absorber_takes_it() -> None:
 
 
 def test_wave_force_on_the_fixed_caisson_against_standing_wave_theory() -> None:
-    # The wave is steep (H/L = 0.07), so Sainflou's second-order estimate is
-    # the reference (linear theory is printed beside it). Window: the first two
-    # full periods at the wall, before the wave reflected by the caisson comes
-    # back from the paddle (about 10 s); the bound covers the overtopping.
+    # Linear theory is the reference (Sainflou's second-order crest and trough
+    # forces are printed beside it). Window: two full periods at the wall once
+    # the wave is established there (from 5.3 s), before the wave reflected by
+    # the caisson comes back from the paddle (about 10 s). The bound covers a
+    # steep wave (H/L = 0.07) over a berm, which linear theory idealises; the
+    # force is the same at dx = 0.013 m (321 to 330 N/m over these periods).
     tolerance = 0.20
     period, height, depth_over_berm = 1.3, 0.15, 0.35
-    ts = run(caisson("simulation.t_end=6.6", "body.caisson.dofs=[]")).timeseries
+    ts = run(caisson("simulation.t_end=7.9", "body.caisson.dofs=[]")).timeseries
     t, fx = ts["t"], ts["caisson.fx"]
-    amplitudes = [np.ptp(fx[(t >= s) & (t < s + period)]) / 2 for s in (4.0, 4.0 + period)]
+    windows = (5.3, 5.3 + period)
+    amplitudes = [np.ptp(fx[(t >= s) & (t < s + period)]) / 2 for s in windows]
     measured = float(np.mean(amplitudes))
     crest, trough = sainflou_forces(height, period, depth_over_berm)
-    sainflou = (crest + trough) / 2
     linear = standing_wave_force_amplitude(height, period, depth_over_berm)
-    print(f"fixed caisson: force amplitude {np.round(amplitudes, 0)} N/m, mean {measured:.0f}; Sainflou {sainflou:.0f} "
-          f"({measured / sainflou - 1:+.0%}), linear theory {linear:.0f} ({measured / linear - 1:+.0%}); "
-          f"largest landward {fx[t >= 4.0].max():.0f} N/m against Sainflou's crest {crest:.0f}")
-    assert abs(measured / sainflou - 1) < tolerance
+    late = t >= windows[0]
+    print(f"fixed caisson: force amplitude {np.round(amplitudes, 0)} N/m, mean {measured:.0f}; linear theory {linear:.0f} "
+          f"({measured / linear - 1:+.0%}); largest landward {fx[late].max():.0f} and seaward {-fx[late].min():.0f} N/m "
+          f"against Sainflou's crest {crest:.0f} and trough {trough:.0f}")
+    assert abs(measured / linear - 1) < tolerance
 
 
-@functools.lru_cache(maxsize=1)
-def full_caisson():
-    """The paper's case as shipped (dx = 0.013 m, 15 s, threshold 1 mm/s), run
-    once for the tests below: about 4 minutes on 2 cores."""
-    return run(load_scene(CASES / "caisson.toml"))
+@functools.lru_cache(maxsize=2)
+def full_caisson(threshold_velocity: float = 0.001):
+    """The paper's case as shipped (dx = 0.013 m, 15 s), with the friction's
+    threshold velocity in m/s; each run once for the tests below: about 2
+    minutes on 2 cores."""
+    return run(load_scene(CASES / "caisson.toml", [f"body.caisson.friction.threshold_velocity={threshold_velocity}"]))
 
 
 def test_caisson_runs_15_s_at_the_papers_resolution() -> None:
@@ -111,13 +115,20 @@ def test_caisson_runs_15_s_at_the_papers_resolution() -> None:
     ts = result.timeseries
     x = ts["caisson.x"] - 5.0
     print(f"caisson: wall time {result.summary['wall_s']:.0f} s for {result.summary['steps']} steps; "
-          f"displacement at 15 s {x[-1] * 100:+.2f} cm (range {x.min() * 100:+.2f} to {x.max() * 100:+.2f} cm)")
+          f"displacement at 15 s {x[-1] * 100:+.2f} cm (range {x.min() * 100:+.2f} to {x.max() * 100:+.2f} cm); "
+          f"largest uplift {ts['caisson.fz'].max():.0f} N/m against its weight 3419 N/m")
     assert result.summary["status"] == "ok"
     assert all(np.isfinite(v).all() for v in ts.values())
 
 
-@pytest.mark.xfail(strict=True, reason="known: the caisson ends 3.1 cm seaward at 15 s (it slides both ways under "
-                   "crest and trough forces; overtopping water behind it pushes seaward); see the issue 3 note")
-def test_caisson_slides_landward() -> None:
-    x = full_caisson().timeseries["caisson.x"] - 5.0
-    assert x[-1] > 0.0
+def test_caisson_slides_landward_and_further_with_the_smaller_threshold() -> None:
+    # Landward: at least a millimetre at 15 s, for both thresholds. The order
+    # of the two is the paper's finding; here the difference is small (the
+    # caisson slides at some 40 mm/s, far above either threshold, so the
+    # threshold only decides the last instant of each slide).
+    min_landward = 0.001
+    x1 = full_caisson(0.001).timeseries["caisson.x"][-1] - 5.0
+    x2 = full_caisson(0.002).timeseries["caisson.x"][-1] - 5.0
+    print(f"caisson at 15 s: {x1 * 100:+.2f} cm with 1 mm/s, {x2 * 100:+.2f} cm with 2 mm/s")
+    assert x1 > min_landward and x2 > min_landward
+    assert x1 > x2

@@ -116,7 +116,7 @@ def test_heavy_body_hits_the_floor_and_not_through_it(case: str, tmp_path: Path)
     speed = np.hypot(ts[f"{name}.vx"], ts[f"{name}.vz"])
     print(f"{case}: lowest point {lowest / dx:+.3f} cells, kinetic energy at most "
           f"{np.max(ke / np.maximum(bound, 1e-9)):.3f} of the bound, smallest dt {ts['dt'][1:].min():.2e} s, "
-          f"final speed {speed[-1]:.2e} m/s")
+          f"final speed {speed[-1]:.2e} m/s (vertical {ts[f'{name}.vz'][-1]:+.2e})")
     assert np.all(ke <= (1 + energy_tolerance) * bound)
     assert lowest > -floor_tolerance * dx
     # The CFL rule sees the body: dt <= cfl dx / (|v| + sqrt(g dx)) with |v| the body's speed
@@ -126,7 +126,9 @@ def test_heavy_body_hits_the_floor_and_not_through_it(case: str, tmp_path: Path)
     assert np.all(ts["dt"][1:] <= (1 + 1e-9) * cfl * dx / (start + math.sqrt(G * dx)))
     if case == "heavy_body":
         assert abs(ts[f"{name}.z"][-1] - r) < 0.5 * dx
-        assert speed[-1] < 0.02          # m/s: at rest, against an impact speed of about 2.6 m/s
+        # Settled: no vertical motion, against an impact speed of about 2.6 m/s. The
+        # circle has no friction, so the sloshing water may roll it along the floor.
+        assert abs(ts[f"{name}.vz"][-1]) < 0.02   # m/s
 
 
 def test_body_touching_a_wall_at_start(tmp_path: Path) -> None:

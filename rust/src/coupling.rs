@@ -682,17 +682,15 @@ impl<const D: usize> Structure<D> {
                     b.stuck = normal_force > 0.0;
                     continue;
                 }
-                let direction = if old_slip.norm() >= law.threshold_velocity {
-                    old_slip.normalize()
-                } else if drive.norm() > 0.0 {
-                    drive.normalize()
-                } else {
+                // Dynamic: friction opposes the slip as it stands after the
+                // fluid's impulse, and may stop it but never reverse it (also
+                // when the drive has turned against a slip still under way).
+                let speed = slip.norm();
+                if speed == 0.0 {
                     continue;
-                };
+                }
                 let dv = law.dynamic_coefficient * normal_force * dt / b.mass;
-                let along = slip.dot(&direction);
-                // Friction stops the slip but never reverses it.
-                let change = direction * -dv.min(along.max(0.0));
+                let change = slip * (-dv.min(speed) / speed);
                 b.velocity += change;
                 b.friction_force = change[0] * b.mass / dt;
             }
