@@ -13,8 +13,8 @@ References, each in one place (../shared/validation/README.md):
   (h the depth over the berm); Sainflou's second-order crest and trough forces
   are printed beside it;
 - nothing blows up over the paper's 15 s at its resolution; the caisson
-  slides landward under the waves, and further with the paper's threshold
-  velocity, 1 mm/s, than with 2 mm/s (the paper's two runs).
+  slides landward under the waves; the paper's finding that it slides further
+  with the 1 mm/s threshold than with 2 mm/s is not reproduced (xfail).
 Each test prints what it measured (`pytest -s`).
 """
 
@@ -121,14 +121,21 @@ def test_caisson_runs_15_s_at_the_papers_resolution() -> None:
     assert all(np.isfinite(v).all() for v in ts.values())
 
 
-def test_caisson_slides_landward_and_further_with_the_smaller_threshold() -> None:
-    # Landward: at least a millimetre at 15 s, for both thresholds. The order
-    # of the two is the paper's finding; here the difference is small (the
-    # caisson slides at some 40 mm/s, far above either threshold, so the
-    # threshold only decides the last instant of each slide).
+def test_caisson_slides_landward() -> None:
+    # Landward at 15 s, by at least a millimetre, with either threshold velocity.
     min_landward = 0.001
-    x1 = full_caisson(0.001).timeseries["caisson.x"][-1] - 5.0
-    x2 = full_caisson(0.002).timeseries["caisson.x"][-1] - 5.0
-    print(f"caisson at 15 s: {x1 * 100:+.2f} cm with 1 mm/s, {x2 * 100:+.2f} cm with 2 mm/s")
-    assert x1 > min_landward and x2 > min_landward
+    for threshold in (0.001, 0.002):
+        x = full_caisson(threshold).timeseries["caisson.x"] - 5.0
+        print(f"caisson, threshold {threshold * 1000:g} mm/s: {x[-1] * 100:+.2f} cm at 15 s "
+              f"(range {x.min() * 100:+.2f} to {x.max() * 100:+.2f} cm)")
+        assert x[-1] > min_landward
+
+
+@pytest.mark.xfail(strict=True, reason="not reproduced: the paper's caisson slides further with the 1 mm/s "
+                   "threshold than with 2 mm/s; here the two end within 0.1 cm of each other (3.08 and 3.18 cm): "
+                   "the caisson slides at some 40 mm/s, far above either threshold, which only decides the "
+                   "last instant of each slide")
+def test_caisson_slides_further_with_the_smaller_threshold() -> None:
+    x1 = full_caisson(0.001).timeseries["caisson.x"][-1]
+    x2 = full_caisson(0.002).timeseries["caisson.x"][-1]
     assert x1 > x2
