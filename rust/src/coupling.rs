@@ -552,6 +552,24 @@ impl<const D: usize> Structure<D> {
                 }
             }
         }
+        // Bodies that went into each other move apart, by their inverse masses.
+        for i in 0..self.bodies.len() {
+            for j in i + 1..self.bodies.len() {
+                let (gap, n) = self.body_contact(grid, i, j);
+                let (wi, wj) = (self.inverse_mass_along(i, &n), self.inverse_mass_along(j, &n));
+                if gap >= 0.0 || wi + wj == 0.0 {
+                    continue;
+                }
+                for (k, w, sign) in [(i, wi, 1.0), (j, wj, -1.0)] {
+                    let b = &mut self.bodies[k];
+                    for a in 0..D {
+                        if b.free_translation[a] {
+                            b.position[a] -= sign * gap * w / (wi + wj) * n[a];
+                        }
+                    }
+                }
+            }
+        }
     }
 
     /// Write each moving body's rigid velocity into its faces (before the
@@ -695,6 +713,63 @@ impl<const D: usize> Structure<D> {
                 b.friction_force = change[0] * b.mass / dt;
             }
             b.apply_locks();
+        }
+        self.collide_bodies(grid);
+    }
+
+    /// Deepest contact between bodies `i` and `j`: `(gap, normal out of `j`
+    /// toward `i`)`, from each body's surface points in the other's distance.
+    fn body_contact(&self, grid: &Grid<D>, i: usize, j: usize) -> (f64, Vector<D>) {
+        let deepest = |a: &RigidBody<D>, b: &RigidBody<D>| {
+            let sdf = |p: &Vector<D>| b.signed_distance(p);
+            let (gap, at) = a.surface.iter().map(|p| a.to_world(p)).map(|p| (sdf(&p), p)).fold((f64::INFINITY, Vector::<D>::zeros()), |m, c| if c.0 < m.0 { c } else { m });
+            (gap, gradient(&sdf, &at, 1e-3 * grid.dx))
+        };
+        let (bi, bj) = (&self.bodies[i], &self.bodies[j]);
+        let (gap_i, n_i) = deepest(bi, bj);
+        let (gap_j, n_j) = deepest(bj, bi);
+        if gap_i <= gap_j {
+            (gap_i, n_i)
+        } else {
+            (gap_j, -n_j)
+        }
+    }
+
+    /// Inverse mass of body `i` along `n`, over its free translations (a held
+    /// body does not move).
+    fn inverse_mass_along(&self, i: usize, n: &Vector<D>) -> f64 {
+        let b = &self.bodies[i];
+        if b.is_held() {
+            return 0.0;
+        }
+        (0..D).filter(|&a| b.free_translation[a]).map(|a| n[a] * n[a]).sum::<f64>() / b.mass
+    }
+
+    /// Bodies against each other: an inelastic impulse along the contact
+    /// normal stops their approach, shared by their inverse masses (at the
+    /// centroids: contacts exert no torque in this version).
+    fn collide_bodies(&mut self, grid: &Grid<D>) {
+        let tolerance = 0.25 * grid.dx;
+        for i in 0..self.bodies.len() {
+            for j in i + 1..self.bodies.len() {
+                let (gap, n) = self.body_contact(grid, i, j);
+                let (wi, wj) = (self.inverse_mass_along(i, &n), self.inverse_mass_along(j, &n));
+                if gap >= tolerance || wi + wj == 0.0 {
+                    continue;
+                }
+                let approach = (self.bodies[i].velocity - self.bodies[j].velocity).dot(&n);
+                if approach >= 0.0 {
+                    continue;
+                }
+                let impulse = -approach / (wi + wj);
+                for (k, w, sign) in [(i, wi, 1.0), (j, wj, -1.0)] {
+                    if w > 0.0 {
+                        let b = &mut self.bodies[k];
+                        let dv = Self::free_part(b, n * (sign * impulse / b.mass));
+                        b.velocity += dv;
+                    }
+                }
+            }
         }
     }
 

@@ -124,3 +124,31 @@ fn explicit_scheme_loses_light_bodies() {
     println!("explicit, density 2000: centre {z:.4} m, sinking at {v:.3} m/s");
     assert!(z < 0.3 && v > 0.0 && v < 2.0, "{z} {v}");
 }
+
+/// Bodies do not pass through each other: a heavy circle dropped onto
+/// another that rests on the floor (both free only along z, so it cannot
+/// roll off) comes to rest on it.
+#[test]
+fn bodies_do_not_pass_through_each_other() {
+    let s = tank(
+        r#", "body": [{"name": "lower", "circle": {"radius": 0.08}, "center": [0.5, 0.1], "density": 3000, "dofs": ["z"]},
+                      {"name": "upper", "circle": {"radius": 0.08}, "center": [0.5, 0.6], "density": 3000, "dofs": ["z"]}]"#,
+        1.5,
+    );
+    let mut sim = Simulation::<2>::new(&s, 2).unwrap();
+    let mut closest = f64::INFINITY;
+    let mut t = 0.0;
+    while t < 1.5 - 1e-9 {
+        t += 0.05;
+        sim.advance_to(t).unwrap();
+        let d = sim.diagnostics();
+        let gap = (column(&d, "upper.x") - column(&d, "lower.x")).hypot(column(&d, "upper.z") - column(&d, "lower.z")) - 0.16;
+        closest = closest.min(gap);
+    }
+    let d = sim.diagnostics();
+    println!("closest approach of the two circles: {:+.3} cells; upper at z = {:.3} m", closest / 0.02, column(&d, "upper.z"));
+    // The contact band lets them touch to within a quarter cell, not overlap by more.
+    assert!(closest > -0.25 * 0.02, "{closest}");
+    let stacked = column(&d, "upper.z") - column(&d, "lower.z");
+    assert!((stacked - 0.16).abs() < 0.25 * 0.02, "the upper circle ended {stacked} m above the lower one");
+}
