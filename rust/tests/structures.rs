@@ -1,6 +1,6 @@
 //! Solids and bodies in a tank: still water stays still around fixed
 //! solids, a fixed body feels the Archimedes force, a box floats at its
-//! draft (not yet: ignored).
+//! draft (within half a cell; measured 0.18 to 0.32 cells deep).
 
 use picin::scene::Scene;
 use picin::sim::Simulation;
@@ -21,7 +21,6 @@ fn column(d: &[(String, f64)], name: &str) -> f64 {
 }
 
 #[test]
-#[ignore = "known: moving boxes sit about half a cell below their draft (buoyancy about 1% low); see the issue 3 note"]
 fn floating_box_settles_at_its_draft() {
     for density in [300.0, 500.0, 800.0] {
         // Box of height 0.2 placed one cell above its draft.
