@@ -315,9 +315,20 @@ impl<const D: usize> RigidBody<D> {
     }
 
     /// Move to the pose at the end of a step of `dt` at the current velocity.
+    /// In 3D the angular momentum `L = I w` is carried through the turn and
+    /// the spin recovered from the turned inertia, which is the gyroscopic
+    /// term `-w x I w` of Euler's equations: a body spinning off its principal
+    /// axes wobbles, with `L` kept exactly.
     pub fn advance_pose(&mut self, dt: f64) {
         self.position += self.velocity * dt;
+        let momentum = self.world_inertia() * self.spin;
         self.orientation = UnitQuaternion::from_scaled_axis(self.spin * dt) * self.orientation;
+        if D == 3 {
+            if let Some(inverse) = self.world_inertia().try_inverse() {
+                self.spin = inverse * momentum;
+                self.apply_locks();
+            }
+        }
     }
 
     /// 2D rotation angle, rad (counter-clockwise in the x-z plane).
@@ -485,6 +496,25 @@ mod tests {
         b2.spin = Vector3::new(0.0, 0.0, -0.4);
         b2.advance_pose(0.5);
         assert!((b2.angle() + 0.2).abs() < 1e-14);
+    }
+
+    #[test]
+    fn a_free_box_spinning_off_its_axes_keeps_its_angular_momentum() {
+        let body: Body = serde_json::from_str(r#"{"name": "b", "box": {"size": [0.4, 0.2, 0.1]}, "center": [0, 0, 0], "density": 800.0}"#).unwrap();
+        let mut b = RigidBody::<3>::new(&body, &[], 0.01).unwrap();
+        b.spin = Vector3::new(0.3, 2.0, 0.2);
+        let momentum = b.world_inertia() * b.spin;
+        let energy = 0.5 * b.spin.dot(&momentum);
+        let start = b.spin;
+        for _ in 0..2000 {
+            b.advance_pose(1e-3);
+        }
+        let l = b.world_inertia() * b.spin;
+        assert!((l - momentum).norm() < 1e-12 * momentum.norm(), "{l} vs {momentum}");
+        // Near the intermediate axis the spin wanders (a constant spin would keep L only on a principal axis).
+        assert!((b.spin - start).norm() > 0.1, "{}", b.spin);
+        let e = 0.5 * b.spin.dot(&l);
+        assert!((e / energy - 1.0).abs() < 2e-2, "energy {e} vs {energy}");
     }
 
     #[test]
