@@ -18,6 +18,7 @@ Examples
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -64,12 +65,21 @@ Measure = Callable[[RunResult], float]
 
 
 def cases_dir() -> Path:
-    """The ``cases/`` folder of the checkout (beside ``python/``), where the case files are."""
-    here = Path(__file__).resolve()
-    for d in here.parents:
-        if (d / "cases" / "dam_break_2d.toml").is_file():
-            return d / "cases"
-    raise PicinError("no cases/ folder found beside the picin_rs package (validate needs a source checkout)")
+    """The ``cases/`` folder of the checkout, where the case files are.
+
+    ``$PICIN_CASES_DIR`` if set; else the first ``cases/`` (holding
+    ``dam_break_2d.toml``) found walking up from the working directory and from
+    this package (an installed wheel run from a checkout finds the checkout's).
+    """
+    env = os.environ.get("PICIN_CASES_DIR")
+    if env:
+        return Path(env)
+    for start in (Path.cwd().resolve(), Path(__file__).resolve().parent):
+        for d in (start, *start.parents):
+            if (d / "cases" / "dam_break_2d.toml").is_file():
+                return d / "cases"
+    raise PicinError("no cases/ folder found from the working directory or beside the picin_rs package: "
+                     "run from a picin checkout or set PICIN_CASES_DIR")
 
 
 @dataclass(frozen=True)
