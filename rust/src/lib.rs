@@ -9,6 +9,7 @@
 
 pub mod bodies;
 pub mod coupling;
+pub mod density;
 pub mod extrapolate;
 pub mod geometry;
 pub mod grid;

@@ -82,6 +82,10 @@ pub struct SimulationSection {
     /// Relative residual at which PCG stops.
     #[serde(default = "default_tolerance")]
     pub pressure_tolerance: f64,
+    /// Spread compressed particles back to rest density each step
+    /// (`density.rs`, Kugelstadt et al. 2019).
+    #[serde(default = "default_volume_correction")]
+    pub volume_correction: bool,
 }
 
 fn default_cfl() -> f64 {
@@ -98,6 +102,9 @@ fn default_solver() -> PressureSolverKind {
 }
 fn default_tolerance() -> f64 {
     1e-8
+}
+fn default_volume_correction() -> bool {
+    true
 }
 
 /// `[domain]`: the tank, closed free-slip walls on every side.

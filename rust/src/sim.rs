@@ -2,6 +2,7 @@
 //! work the scene does not need (viscosity, probes) is never done.
 
 use crate::coupling::{CouplingError, Structure};
+use crate::density::{density_excess, displacement, shift_particles};
 use crate::extrapolate::extrapolate;
 use crate::grid::{deterministic_sum, FaceField, Grid, Vector};
 use crate::levelset::{cell_liquid_fraction, level_set};
@@ -73,6 +74,9 @@ pub struct Simulation<const D: usize> {
     weight: FaceField<D>,
     open: FaceField<D>,
     updated: FaceField<D>,
+    /// Volume correction's particle displacement (cells) and its scratch; empty when off.
+    shift: FaceField<D>,
+    shift_marks: FaceField<D>,
     fraction: Vec<f64>,
     phi: Vec<f64>,
     liquid: Vec<bool>,
@@ -149,6 +153,8 @@ impl<const D: usize> Simulation<D> {
             weight: FaceField::zeros(&grid),
             open: FaceField::open_tank(&grid),
             updated: FaceField::zeros(&grid),
+            shift: if s.volume_correction { FaceField::zeros(&grid) } else { FaceField { comp: std::array::from_fn(|_| Vec::new()) } },
+            shift_marks: if s.volume_correction { FaceField::zeros(&grid) } else { FaceField { comp: std::array::from_fn(|_| Vec::new()) } },
             fraction: vec![0.0; ncells],
             phi: vec![0.0; ncells],
             liquid: vec![false; ncells],
@@ -429,6 +435,24 @@ impl<const D: usize> Simulation<D> {
         Ok(())
     }
 
+    /// Volume correction (`density.rs`): with this step's pressure matrix,
+    /// solve `A q = e` for the density excess and move the particles by
+    /// `-dx grad q`, before grid-to-particle so that they read the velocity
+    /// where they now are.
+    fn correct_volume(&mut self) -> Result<(), SimError> {
+        let open = self.structure.as_ref().map_or(&self.open, |st| &st.open);
+        let structure = self.structure.as_ref();
+        // Cells mostly inside a solid hold an extended, not a measured, fraction.
+        let e = density_excess(&self.grid, &self.system, &self.liquid, open, &self.fraction, |i| structure.is_none_or(|st| st.open_volume(i) > 0.5));
+        if e.iter().all(|&x| x == 0.0) {
+            return Ok(());
+        }
+        let q = self.solver.solve(&self.grid, &self.system, &e).map_err(|e| SimError::Unstable { time: self.time, step: self.steps, reason: format!("volume correction: {e}") })?;
+        displacement(&self.grid, &self.system, &q, &self.liquid, &self.phi, open, &mut self.shift, &mut self.shift_marks);
+        shift_particles(&self.grid, &mut self.particles, &self.shift);
+        Ok(())
+    }
+
     /// Faces with a sound velocity: projected, or reached by a particle.
     fn known_faces(&self) -> [Vec<bool>; D] {
         std::array::from_fn(|a| self.updated.comp[a].par_iter().zip(self.weight.comp[a].par_iter()).map(|(&u, &w)| u > 0.0 || w > 0.0).collect())
@@ -462,7 +486,11 @@ impl<const D: usize> Simulation<D> {
         }
         let t = Instant::now();
         self.project_with_structures(dt)?;
-        let t = self.phases.add("pressure", t);
+        let mut t = self.phases.add("pressure", t);
+        if self.scene.simulation.volume_correction {
+            self.correct_volume()?;
+            t = self.phases.add("volume", t);
+        }
         self.extrapolate_velocity();
         let t = self.phases.add("extrapolate", t);
         grid_to_particles(&self.grid, &mut self.particles, &self.velocity, &self.velocity_before_forces, self.scene.simulation.transfer, self.scene.simulation.flip_ratio, &mut self.velocity_at_particles);
