@@ -79,6 +79,7 @@ BAD = [
     ("solver-unknown", edit("dx = 0.1", 'dx = 0.1\npressure_solver = "lu"'), "simulation.pressure_solver: must be one of"),
     ("tolerance-zero", edit("dx = 0.1", "dx = 0.1\npressure_tolerance = 0.0"), "simulation.pressure_tolerance: must be > 0"),
     ("tolerance-one", edit("dx = 0.1", "dx = 0.1\npressure_tolerance = 1.0"), "simulation.pressure_tolerance: must be < 1"),
+    ("volume-correction-not-bool", edit("dx = 0.1", "dx = 0.1\nvolume_correction = 1"), "simulation.volume_correction: expected true or false"),
     ("density-zero", edit("[[fluid.region]]", "[fluid]\ndensity = 0\n[[fluid.region]]"), "fluid.density: must be > 0, got 0"),
     ("viscosity-negative", edit("[[fluid.region]]", "[fluid]\nviscosity = -1e-6\n[[fluid.region]]"), "fluid.viscosity: must be >= 0"),
     ("interval-zero", edit("interval = 0.02", "interval = 0.0"), "output.interval: must be > 0"),
@@ -161,7 +162,7 @@ def test_defaults_2d(write_scene) -> None:
     assert d["simulation"] == {
         "dimension": 2, "dx": 0.1, "t_end": 0.1, "cfl": 0.5, "transfer": "flip",
         "flip_ratio": 0.97, "particles_per_cell": 4, "seed": 0,
-        "pressure_solver": "auto", "pressure_tolerance": 1e-8,
+        "pressure_solver": "auto", "pressure_tolerance": 1e-8, "volume_correction": True,
     }
     assert d["domain"]["gravity"] == [0.0, -9.81]
     assert d["fluid"] == {"density": 1000.0, "viscosity": 0.0,

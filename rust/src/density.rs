@@ -97,3 +97,127 @@ pub fn shift_particles<const D: usize>(grid: &Grid<D>, parts: &mut Particles<D>,
         *x = y;
     });
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::levelset::level_set;
+    use crate::particles::SortScratch;
+    use crate::pressure::{assemble, PressureSolver};
+    use crate::scene::PressureSolverKind;
+    use crate::transfer::volume_fraction;
+
+    /// Water in the lower 5/8 of a 16 x 16 tank, 4 particles per cell, with
+    /// a block of it squeezed to 0.6 of its size: a cluster at 2.8 times rest
+    /// density inside a ring of void, as FLIP drift leaves them.
+    fn squeezed() -> (Grid<2>, Particles<2>) {
+        let grid = Grid::<2>::new([16, 16], 1.0 / 16.0, Vector::<2>::zeros());
+        let mut parts = Particles::seed(&grid, 2, 7, false, |x| x[1] < 0.625);
+        let centre = Vector::<2>::new(0.5, 0.3125);
+        for x in parts.pos.iter_mut() {
+            let r = *x - centre;
+            if r[0].abs() < 0.1875 && r[1].abs() < 0.1875 {
+                *x = centre + 0.6 * r;
+            }
+        }
+        (grid, parts)
+    }
+
+    struct State {
+        fraction: Vec<f64>,
+        phi: Vec<f64>,
+        liquid: Vec<bool>,
+        sys: PressureSystem,
+    }
+
+    fn measure(grid: &Grid<2>, parts: &mut Particles<2>) -> State {
+        let mut start = Vec::new();
+        parts.sort_by_cell(grid, &mut start, &mut SortScratch::default());
+        let mut fraction = vec![0.0; grid.num_cells()];
+        volume_fraction(grid, parts, &start, 4, true, &mut fraction);
+        let mut phi = vec![0.0; grid.num_cells()];
+        level_set(&fraction, grid.dx, &mut phi);
+        let liquid: Vec<bool> = phi.iter().map(|&p| p < 0.0).collect();
+        let sys = assemble(grid, &liquid, &phi, &FaceField::open_tank(grid));
+        State { fraction, phi, liquid, sys }
+    }
+
+    /// Largest density error over the cells two or more cells below the
+    /// rest surface (z = 0.625), where the water is full at rest density.
+    fn worst_interior_error(grid: &Grid<2>, s: &State) -> f64 {
+        (0..grid.num_cells()).filter(|&i| grid.cell_coords(i)[1] < 8).map(|i| (s.fraction[i] - 1.0).abs()).fold(0.0, f64::max)
+    }
+
+    fn correct(grid: &Grid<2>, parts: &mut Particles<2>, solver: &mut PressureSolver) -> (State, FaceField<2>, Vec<f64>) {
+        let s = measure(grid, parts);
+        let open = FaceField::open_tank(grid);
+        let e = density_excess(grid, &s.sys, &s.liquid, &open, &s.fraction, |_| true);
+        let q = solver.solve(grid, &s.sys, &e).expect("solve");
+        let mut shift = FaceField::zeros(grid);
+        let mut marks = FaceField::zeros(grid);
+        displacement(grid, &s.sys, &q, &s.liquid, &s.phi, &open, &mut shift, &mut marks);
+        shift_particles(grid, parts, &shift);
+        (s, shift, e)
+    }
+
+    #[test]
+    fn displacement_divergence_is_the_excess() {
+        let (grid, mut parts) = squeezed();
+        let mut solver = PressureSolver::new(PressureSolverKind::Cholesky, 1e-10);
+        let (s, shift, e) = correct(&grid, &mut parts, &mut solver);
+        assert!(e.iter().any(|&x| x >= MAX_EXCESS), "the squeeze makes a cluster");
+        assert!((0..grid.num_cells()).any(|i| !s.liquid[i] && grid.cell_coords(i)[1] < 8), "and a void, marked air, inside the water");
+        for (row, &cell) in s.sys.cell_of_row.iter().enumerate() {
+            let c = grid.cell_coords(cell as usize);
+            let mut div = 0.0;
+            for a in 0..2 {
+                let mut cu = c;
+                cu[a] += 1;
+                div += shift.comp[a][grid.face_index(a, cu)] - shift.comp[a][grid.face_index(a, c)];
+            }
+            assert!((div - e[row]).abs() < 1e-9, "cell {c:?}: div {div} against excess {}", e[row]);
+        }
+    }
+
+    #[test]
+    fn a_squeezed_cluster_spreads_back_to_rest_density() {
+        let (grid, mut parts) = squeezed();
+        // Distinct velocities, to check that they travel unchanged.
+        for (p, v) in parts.vel.iter_mut().enumerate() {
+            *v = Vector::<2>::new(p as f64, -(p as f64));
+        }
+        let count = parts.len();
+        let mut solver = PressureSolver::new(PressureSolverKind::Cholesky, 1e-10);
+        let before = worst_interior_error(&grid, &measure(&grid, &mut parts));
+        assert!(before > 1.0, "squeezed to {before}");
+        for _ in 0..10 {
+            correct(&grid, &mut parts, &mut solver);
+        }
+        let after = measure(&grid, &mut parts);
+        let worst = worst_interior_error(&grid, &after);
+        // Seeded jitter alone gives about 0.1; the correction must get there.
+        assert!(worst < 0.2, "worst interior density error {worst} (was {before})");
+        assert!(after.liquid.iter().enumerate().all(|(i, &l)| l || grid.cell_coords(i)[1] >= 9), "no void left below the surface");
+        assert_eq!(parts.len(), count);
+        // Positions move, velocities do not (the sort reorders them): no energy is put in.
+        let mut u: Vec<f64> = parts.vel.iter().map(|v| v[0]).collect();
+        u.sort_by(f64::total_cmp);
+        assert!(u.iter().enumerate().all(|(p, &x)| x == p as f64));
+        assert!(parts.vel.iter().all(|v| v[1] == -v[0]));
+    }
+
+    #[test]
+    fn the_correction_is_the_same_on_any_number_of_threads() {
+        let run = |threads: usize| {
+            rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| {
+                let (grid, mut parts) = squeezed();
+                let mut solver = PressureSolver::new(PressureSolverKind::Cholesky, 1e-10);
+                for _ in 0..3 {
+                    correct(&grid, &mut parts, &mut solver);
+                }
+                parts.pos
+            })
+        };
+        assert_eq!(run(1), run(3));
+    }
+}

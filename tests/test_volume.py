@@ -1,0 +1,78 @@
+"""Liquid volume over long runs: FLIP particles drift into clusters and voids
+unless the volume correction (rust/src/density.rs, Kugelstadt et al. 2019)
+spreads them back to rest density.
+
+``fluid.volume`` is the particle-marked liquid volume of the grid, so it reads the
+compression directly: a cell at more than rest density holds volume the grid does
+not see, and a void inside the water counts as air.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("picin_rs._core")
+
+from picin_rs import load_scene, run  # noqa: E402
+
+CASES = Path(__file__).resolve().parents[1] / "cases"
+
+# 40 s of sloshing in a closed tank (L = 1 m, h = 0.3 m, surface tilted +-0.05 m),
+# about 2,900 steps: the case of branch `stiff` (cases/stiff/long_sloshing.toml).
+LONG_SLOSHING = """\
+[simulation]
+dimension = 2
+dx = 0.02
+t_end = 40.0
+seed = 0
+
+[domain]
+min = [0.0, 0.0]
+max = [1.0, 0.6]
+
+[[fluid.region]]
+polygon = [[0.0, 0.0], [1.0, 0.0], [1.0, 0.25], [0.0, 0.35]]
+
+[output]
+interval = 0.1
+"""
+SLOSHING_VOLUME = 0.3 * 1.0
+
+
+def drift(volume: np.ndarray, exact: float) -> np.ndarray:
+    return volume / exact - 1
+
+
+def test_long_sloshing_keeps_its_volume(tmp_path: Path) -> None:
+    """40 s of sloshing: within 1% with the correction (measured +0.5%); without it
+    the particles compress and the volume falls (measured -14.5%)."""
+    max_drift = 0.01
+    min_drift_uncorrected = 0.05
+    path = tmp_path / "long_sloshing.toml"
+    path.write_text(LONG_SLOSHING)
+    on = drift(run(load_scene(path)).timeseries["fluid.volume"], SLOSHING_VOLUME)
+    off = drift(run(load_scene(path, ["simulation.volume_correction=false"])).timeseries["fluid.volume"],
+                SLOSHING_VOLUME)
+    print(f"\nlong sloshing 40 s: volume drift {100 * np.abs(on).max():.2f}% corrected, "
+          f"{100 * off[-1]:+.2f}% at the end uncorrected")
+    assert np.abs(on).max() < max_drift
+    assert off[-1] < -min_drift_uncorrected
+
+
+def test_dam_break_keeps_its_volume_for_4_seconds() -> None:
+    """Dam break (a = 0.25 m, a/20) through impact, run-up and sloshing back, 4 s:
+    within 1% once the splash has settled (t >= 2.5 s, measured 0.3%), within 2.5%
+    during it (thin sheets under a cell thick read as air; measured 1.9%).
+    Uncorrected it loses 21% by 4 s."""
+    max_drift_settled = 0.01
+    max_drift_splash = 0.025
+    ts = run(load_scene(CASES / "dam_break_2d.toml", ["simulation.t_end=4.0", "output.interval=0.05"])).timeseries
+    d = drift(ts["fluid.volume"], 0.25 * 0.5)
+    settled = ts["t"] >= 2.5
+    print(f"\ndam break 4 s: volume drift {100 * np.abs(d).max():.2f}% worst, "
+          f"{100 * np.abs(d[settled]).max():.2f}% after 2.5 s")
+    assert np.abs(d[settled]).max() < max_drift_settled
+    assert np.abs(d).max() < max_drift_splash
