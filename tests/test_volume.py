@@ -53,7 +53,8 @@ def test_long_sloshing_keeps_its_volume(tmp_path: Path) -> None:
     min_drift_uncorrected = 0.05
     path = tmp_path / "long_sloshing.toml"
     path.write_text(LONG_SLOSHING)
-    on = drift(run(load_scene(path)).timeseries["fluid.volume"], SLOSHING_VOLUME)
+    on = drift(run(load_scene(path, ["simulation.volume_correction=true"])).timeseries["fluid.volume"],
+               SLOSHING_VOLUME)
     off = drift(run(load_scene(path, ["simulation.volume_correction=false"])).timeseries["fluid.volume"],
                 SLOSHING_VOLUME)
     print(f"\nlong sloshing 40 s: volume drift {100 * np.abs(on).max():.2f}% corrected, "
@@ -63,14 +64,15 @@ def test_long_sloshing_keeps_its_volume(tmp_path: Path) -> None:
 
 
 def test_dam_break_keeps_its_volume_for_4_seconds() -> None:
-    """Dam break (a = 0.25 m, a/20) through impact, run-up and sloshing back, 4 s:
+    """Dam break (a = 0.25 m, a/20), corrected, through impact, run-up and sloshing back, 4 s:
     within 1% once the splash has settled (t >= 2.5 s). During the plunge off the
     far wall (t = 1 to 1.4 s) about 5% of the particles fly as spray in cells too
     sparse to be liquid, and the level set reads them as air; the bound there is 5%
     (measured 4.0%; uncorrected the drift is 11% at that time and 21% by 4 s)."""
     max_drift_settled = 0.01
     max_drift_splash = 0.05
-    ts = run(load_scene(CASES / "dam_break_2d.toml", ["simulation.t_end=4.0", "output.interval=0.05"])).timeseries
+    ts = run(load_scene(CASES / "dam_break_2d.toml", ["simulation.t_end=4.0", "output.interval=0.05",
+                                                         "simulation.volume_correction=true"])).timeseries
     d = drift(ts["fluid.volume"], 0.25 * 0.5)
     settled = ts["t"] >= 2.5
     print(f"\ndam break 4 s: volume drift {100 * np.abs(d).max():.2f}% worst, "

@@ -52,7 +52,7 @@ _SIM_DEFAULTS: dict[str, Any] = {
     "seed": 0,
     "pressure_solver": "auto",
     "pressure_tolerance": 1e-8,
-    "volume_correction": True,
+    "volume_correction": False,
 }
 _SECTIONS = ("simulation", "domain", "fluid", "solid", "paddle", "absorber", "body",
              "gauge", "probe", "output")
@@ -312,7 +312,7 @@ def _simulation(raw: Any) -> dict[str, Any]:
     if tol >= 1:
         _fail(k + "pressure_tolerance", f"must be < 1 (a relative residual), got {_fmt(tol)}")
     s["pressure_tolerance"] = tol
-    vc = t.get("volume_correction", True)
+    vc = t.get("volume_correction", False)
     if not isinstance(vc, bool):
         _fail(k + "volume_correction", f"expected true or false, {_got(vc)}")
     s["volume_correction"] = vc

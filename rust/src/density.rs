@@ -18,6 +18,15 @@
 //! cells next to air correct compression only (`e = max(F - 1, 0)`, their
 //! clamp of the density to rest density); inside the liquid both signs count,
 //! which fills voids and leaves the mean density of noisy seeding at 1.
+//!
+//! Off by default (`simulation.volume_correction`): it keeps the volume (40 s
+//! of sloshing: -14.5% without, +0.6% with) and passes the dam-break, sloshing
+//! and hydrostatic checks, but the viscous sloshing decay at L/40 then reads
+//! -11.8% against Lamb's rate (bound 10%; -6.9% without). Over seeds 0 to 3 the
+//! uncorrected run reads -6.9, -9.8, -4.7 and 0.0%, the corrected one -11.8,
+//! -12.9, -9.9, -10.3%; at L/80 both decay too fast (+20% and +26%). The
+//! uncorrected agreement at L/40 may lean on the compression draining
+//! potential energy (the water sinks as it compresses); not yet settled.
 
 use crate::grid::{FaceField, Grid, Vector};
 use crate::particles::Particles;

@@ -1,14 +1,15 @@
 //! Same scene and seed give bit-identical particles on 1 or 2 threads, for
-//! every transfer scheme and both pressure solvers.
+//! every transfer scheme and both pressure solvers, with and without the
+//! volume correction.
 
 use picin::scene::Scene;
 use picin::sim::Simulation;
 
-fn scene(dimension: usize, transfer: &str, solver: &str) -> Scene {
+fn scene(dimension: usize, transfer: &str, solver: &str, volume_correction: bool) -> Scene {
     let (min, max, column) = if dimension == 2 { ("[0, 0]", "[0.6, 0.3]", "[0.2, 0.25]") } else { ("[0, 0, 0]", "[0.3, 0.1, 0.2]", "[0.1, 0.1, 0.15]") };
     let min_c = min;
     Scene::from_json(&format!(
-        r#"{{"simulation": {{"dimension": {dimension}, "dx": 0.02, "t_end": 0.1, "transfer": "{transfer}", "pressure_solver": "{solver}", "seed": 11}},
+        r#"{{"simulation": {{"dimension": {dimension}, "dx": 0.02, "t_end": 0.1, "transfer": "{transfer}", "pressure_solver": "{solver}", "seed": 11, "volume_correction": {volume_correction}}},
             "domain": {{"min": {min}, "max": {max}}},
             "fluid": {{"region": [{{"box": {{"min": {min_c}, "max": {column}}}}}]}}}}"#
     ))
@@ -25,9 +26,11 @@ fn positions<const D: usize>(scene: &Scene, threads: usize) -> Vec<f64> {
 fn bit_identical_on_one_and_two_threads_2d() {
     for transfer in ["flip", "pic", "apic"] {
         for solver in ["cholesky", "pcg", "multigrid"] {
-            let s = scene(2, transfer, solver);
-            let (a, b) = (positions::<2>(&s, 1), positions::<2>(&s, 2));
-            assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "{transfer} {solver}");
+            for vc in [false, true] {
+                let s = scene(2, transfer, solver, vc);
+                let (a, b) = (positions::<2>(&s, 1), positions::<2>(&s, 2));
+                assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "{transfer} {solver} volume_correction {vc}");
+            }
         }
     }
 }
@@ -35,8 +38,10 @@ fn bit_identical_on_one_and_two_threads_2d() {
 #[test]
 fn bit_identical_on_one_and_two_threads_3d() {
     for solver in ["pcg", "multigrid"] {
-        let s = scene(3, "flip", solver);
-        let (a, b) = (positions::<3>(&s, 1), positions::<3>(&s, 2));
-        assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "{solver}");
+        for vc in [false, true] {
+            let s = scene(3, "flip", solver, vc);
+            let (a, b) = (positions::<3>(&s, 1), positions::<3>(&s, 2));
+            assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "{solver} volume_correction {vc}");
+        }
     }
 }
