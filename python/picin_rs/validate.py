@@ -390,19 +390,18 @@ CAISSON = dict(period=1.3, height=0.15, depth_over_berm=0.35)
 
 def _caisson_scene() -> Scene:
     path = cases_dir() / "caisson.toml"
-    return load_scene(path, ["simulation.t_end=6.6", "body.caisson.dofs=[]"])
+    return load_scene(path, ["simulation.t_end=7.9", "body.caisson.dofs=[]"])
 
 
 def _caisson_force(result: RunResult) -> float:
-    """Amplitude (N/m) of the horizontal force's first harmonic at the wave period, 4 to 6.6 s.
-
-    A least-squares fit, not half the crest-to-trough range: at fine dx the force
-    carries impact spikes of a few kN/m for a sample or two (0.02 m: range 1.6 kN/m
-    against a first harmonic of 0.2 kN/m), which would decide a range alone.
+    """Amplitude (N/m) of the horizontal force's first harmonic at the wave period over
+    5.3 to 7.9 s: two periods once the wave is established at the wall, before the
+    wave the caisson reflects comes back from the paddle (the window of
+    ``tests/test_caisson.py``). A least-squares fit, which a short peak cannot decide.
     """
     ts = result.timeseries
     t, fx = ts["t"], ts["caisson.fx"]
-    m = (t >= 4.0) & (t < 6.6)
+    m = (t >= 5.3) & (t < 7.9)
     return abs(_harmonic_fit(t[m], fx[m], 2 * math.pi / CAISSON["period"]))
 
 
@@ -414,7 +413,7 @@ def _caisson() -> ValidationCase:
 
     return ValidationCase(
         name="caisson",
-        description="the caisson of cases/caisson.toml held fixed, 6.6 s: horizontal wave force amplitude",
+        description="the caisson of cases/caisson.toml held fixed, 7.9 s: horizontal wave force amplitude",
         scene=_caisson_scene,
         # The coarsest keeps the 0.075 m berm over two cells; coarser, the force jumps
         # about (half its range: 0.039 m 200 N/m, 0.052 m 400 N/m).
@@ -423,7 +422,7 @@ def _caisson() -> ValidationCase:
         quantities=(Quantity(
             "force", _caisson_force, None, True,
             "|F - F*| / F*, F the first-harmonic amplitude (T = 1.3 s) of the horizontal force on the fixed "
-            "caisson over 4 to 6.6 s; F* the Richardson extrapolate",
+            "caisson over 5.3 to 7.9 s; F* the Richardson extrapolate",
             against_linear, f"F / F_linear - 1 (linear standing wave at the wall, rho g H tanh(kh) / k = "
                             f"{linear:.0f} N/m over the berm)"),),
     )
