@@ -56,7 +56,7 @@ pub fn fill_enclosed_voids<const D: usize>(grid: &Grid<D>, open: &FaceField<D>, 
     let mut state = vec![UNSEEN; liquid.len()];
     let mut void = Vec::new();
     let mut joined = 0;
-    // Each open face of `cell`: (neighbour, ...).
+    // The cells across the open faces of `cell`.
     let open_neighbours = |cell: usize, out: &mut Vec<usize>| {
         out.clear();
         let c = grid.cell_coords(cell);
