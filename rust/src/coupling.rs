@@ -10,7 +10,7 @@ use crate::geometry::{solid_shape, GeometryError, Shape};
 use crate::grid::{FaceField, Grid, Vector};
 use crate::particles::Particles;
 use crate::scene::{Absorber, Coupling, PaddleKind, Scene};
-use crate::solids::{add_kernel_volume, cell_box, close_faces, cut_cells, open_kernel_mass, pressure_force, CutCells};
+use crate::solids::{add_kernel_volume, cell_box, close_faces, cut_cells, cut_cells_fine, open_kernel_mass, pressure_force, CutCells};
 use crate::waves::{absorber_rate, PaddleMotion, WavesError};
 use rayon::prelude::*;
 
@@ -429,7 +429,7 @@ impl<const D: usize> Structure<D> {
         }
         for (b, cut) in self.bodies.iter().zip(self.body_cuts.iter_mut()) {
             let (lo, hi) = b.bounds();
-            *cut = cut_cells(grid, &lo, &hi, |x| b.signed_distance(x));
+            *cut = cut_cells_fine(grid, &lo, &hi, |x| b.signed_distance(x));
             if b.is_held() || b.coupling == Coupling::Implicit || self.bodies_as_walls {
                 Self::close(grid, cut, &mut self.open, &mut self.wall_flux, &mut self.touched_faces, &mut self.solid, &mut self.occupied, &mut self.touched_cells, |x, a| b.velocity_at(x)[a]);
                 boxes.push(cell_box(grid, &lo, &hi));

@@ -104,6 +104,83 @@ pub fn cut_cells<const D: usize>(grid: &Grid<D>, lo: &Vector<D>, hi: &Vector<D>,
     CutCells { faces, cells }
 }
 
+/// As [`cut_cells`], but cell and face fractions from a lattice of half
+/// cells, so a face's fraction is that of its own control volume (exact for a
+/// planar boundary) rather than the mean of its two cells.
+pub fn cut_cells_fine<const D: usize>(grid: &Grid<D>, lo: &Vector<D>, hi: &Vector<D>, sdf: impl Fn(&Vector<D>) -> f64 + Sync) -> CutCells<D> {
+    let (clo, chi) = cell_box(grid, lo, hi);
+    // Half-cell lattice: nodes every dx/2 over cells clo..=chi, so each cell
+    // is 2^D sub-cells and each face's control volume is the 2^D sub-cells
+    // next to it.
+    let nd: [usize; D] = std::array::from_fn(|a| 2 * (chi[a] - clo[a] + 1) + 1);
+    let count: usize = nd.iter().product();
+    let h = 0.5 * grid.dx;
+    let tiny = 1e-9 * grid.dx;
+    let node_phi: Vec<f64> = (0..count)
+        .into_par_iter()
+        .map(|i| {
+            let c = unravel(nd, i);
+            let phi = sdf(&(grid.origin + Vector::<D>::from_fn(|a, _| clo[a] as f64 * grid.dx + c[a] as f64 * h)));
+            // A node on the boundary counts as inside, so a boundary along
+            // grid lines gives whole cells, not corner triangles.
+            if phi.abs() < tiny {
+                -tiny
+            } else {
+                phi
+            }
+        })
+        .collect();
+    let sd: [usize; D] = std::array::from_fn(|b| nd[b] - 1);
+    let sub: Vec<f64> = (0..sd.iter().product())
+        .into_par_iter()
+        .map(|i| {
+            let c = unravel(sd, i);
+            let corner = |k: usize| node_phi[ravel(nd, std::array::from_fn(|b| c[b] + ((k >> b) & 1)))];
+            cell_fraction_inside::<D>(corner)
+        })
+        .collect();
+    // Mean over the 2^D sub-cells whose lower corner (in sub-cell units) is `s0 + {0,1}^D`.
+    let block = |s0: [isize; D]| -> f64 {
+        let mut sum = 0.0;
+        for k in 0..(1usize << D) {
+            let sc: [isize; D] = std::array::from_fn(|b| s0[b] + ((k >> b) & 1) as isize);
+            if (0..D).all(|b| sc[b] >= 0 && (sc[b] as usize) < sd[b]) {
+                sum += sub[ravel(sd, sc.map(|v| v as usize))];
+            }
+        }
+        sum / (1usize << D) as f64
+    };
+    let cd: [usize; D] = std::array::from_fn(|b| chi[b] - clo[b] + 1);
+    let ccount: usize = cd.iter().product();
+    let cells = (0..ccount)
+        .filter_map(|i| {
+            let l = unravel(cd, i);
+            let frac = block(std::array::from_fn(|b| 2 * l[b] as isize));
+            (frac > 0.0).then(|| (grid.cell_index(std::array::from_fn(|b| l[b] + clo[b])), frac))
+        })
+        .collect();
+    let faces: [Vec<(usize, f64)>; D] = std::array::from_fn(|a| {
+        // Interior faces whose lower or upper cell lies in the box; the
+        // control volume of face c spans sub-cells 2c - 1 and 2c along a.
+        let mut out = Vec::new();
+        let fd: [usize; D] = std::array::from_fn(|b| if b == a { cd[b] + 1 } else { cd[b] });
+        for i in 0..fd.iter().product() {
+            let l = unravel(fd, i);
+            let c: [usize; D] = std::array::from_fn(|b| l[b] + clo[b]);
+            if c[a] == 0 || c[a] >= grid.n[a] {
+                continue;
+            }
+            let s0: [isize; D] = std::array::from_fn(|b| if b == a { 2 * l[b] as isize - 1 } else { 2 * l[b] as isize });
+            let frac = block(s0);
+            if frac > 0.0 {
+                out.push((grid.face_index(a, c), frac));
+            }
+        }
+        out
+    });
+    CutCells { faces, cells }
+}
+
 /// Volume fraction of a cell inside, from the signed distance at its `2^D`
 /// corners (`corner(k)`, bit `b` of `k` the offset along axis `b`).
 #[inline]
