@@ -109,3 +109,36 @@ def test_friction_oracle(push: float) -> None:
         a = np.polyfit(t[1:], ts["block.vx"][1:], 1)[0]
         print(f"F = {push} mu_s N: acceleration {a:.4f} m/s^2, oracle {expected:.4f} ({a / expected - 1:+.2%})")
         assert abs(a / expected - 1) < tolerance
+
+
+@pytest.mark.parametrize("threshold", [0.005, 0.02])
+def test_friction_switches_at_the_threshold_velocity(threshold: float) -> None:
+    """The static/dynamic switch (Rogers et al. 2010): a block pushed a little over
+    mu_s N breaks loose under the static coefficient, accelerating at
+    (F - mu_s N) / M until it passes the threshold velocity, then at
+    (F - mu_d N) / M; so a larger threshold leaves it slower."""
+    mu_s, mu_d = 0.5, 0.3
+    size, density = [0.1, 0.05], 2000.0
+    mass = density * size[0] * size[1]
+    normal = mass * G
+    force = 1.2 * mu_s * normal
+    bed_top = 0.1
+    scene = tank(
+        0.2,
+        [{"name": "block", "box": {"size": size}, "center": [0.3, bed_top + size[1] / 2], "density": density, "dofs": ["x"],
+          "force": [force, 0.0], "friction": {"against": "bed", "static": mu_s, "dynamic": mu_d, "threshold_velocity": threshold}}],
+        solid=[{"name": "bed", "box": {"min": [0.0, 0.0], "max": [1.0, bed_top]}}],
+        fluid={"region": [{"box": {"min": [0.8, bed_top], "max": [1.0, 0.2]}}]},
+        output={"interval": 0.002},   # steps of at most 2 ms
+    )
+    ts = run(scene).timeseries
+    t, v = ts["t"], ts["block.vx"]
+    a_static, a_dynamic = (force - mu_s * normal) / mass, (force - mu_d * normal) / mass
+    t_switch = threshold / a_static
+    oracle = np.where(t < t_switch, a_static * t, threshold + a_dynamic * (t - t_switch))
+    # The switch falls on a step, so the velocity may be off by the difference
+    # of the two accelerations over the largest step.
+    tolerance = (a_dynamic - a_static) * ts["dt"].max() + 1e-9
+    print(f"threshold {threshold * 1000:g} mm/s: velocity at {t[-1]:.2f} s {v[-1]:.4f} m/s, oracle {oracle[-1]:.4f}, "
+          f"with no switch {a_dynamic * t[-1]:.4f}; largest error {np.abs(v - oracle).max():.1e} (bound {tolerance:.1e})")
+    assert np.abs(v - oracle).max() < tolerance

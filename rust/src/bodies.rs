@@ -28,8 +28,21 @@ pub struct FrictionLaw {
     pub static_coefficient: f64,
     /// Dynamic coefficient.
     pub dynamic_coefficient: f64,
-    /// Below this sliding speed the body may stick, m/s.
+    /// Below this sliding speed the static coefficient applies and the body
+    /// may stick, m/s.
     pub threshold_velocity: f64,
+}
+
+impl FrictionLaw {
+    /// Coefficient at sliding speed `speed`: static below the threshold
+    /// velocity, dynamic at or above it.
+    pub fn coefficient(&self, speed: f64) -> f64 {
+        if speed < self.threshold_velocity {
+            self.static_coefficient
+        } else {
+            self.dynamic_coefficient
+        }
+    }
 }
 
 /// One rigid body and its state.
@@ -77,6 +90,8 @@ pub struct RigidBody<const D: usize> {
     pub fluid_torque: Vector3<f64>,
     /// Friction force along x over the last step.
     pub friction_force: f64,
+    /// Friction force this step's prediction carries into the coupled solve.
+    pub friction_applied: Vector<D>,
     /// Surface sample points in the body frame, for contacts.
     pub surface: Vec<Vector<D>>,
     /// Largest distance of the surface from the centroid.
@@ -200,6 +215,7 @@ impl<const D: usize> RigidBody<D> {
             fluid_force: Vector::<D>::zeros(),
             fluid_torque: Vector3::zeros(),
             friction_force: 0.0,
+            friction_applied: Vector::<D>::zeros(),
             surface,
             radius,
         };

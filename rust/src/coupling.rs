@@ -370,13 +370,17 @@ impl<const D: usize> Structure<D> {
     pub fn begin_step(&mut self, grid: &Grid<D>, dt: f64, t_new: f64, particles: &mut Particles<D>) {
         self.time = t_new;
         let g = self.gravity;
+        self.predict_friction(grid);
         for b in self.bodies.iter_mut().filter(|b| !b.is_held()) {
             b.advance_pose(dt);
             b.start_velocity = b.velocity;
             b.start_spin = b.spin;
             if b.coupling == Coupling::Implicit {
-                // The wall moves at the predicted velocity; the solve adds the fluid's impulse.
+                // The wall moves at the predicted velocity; the solve adds the
+                // fluid's impulse, so friction in the prediction is shared with
+                // the water the body drags along (its added mass).
                 b.free_flight(&g, dt);
+                b.velocity += Self::free_part(b, b.friction_applied * (dt / b.mass));
             }
         }
         self.separate_bodies_from_walls(grid);
@@ -534,6 +538,36 @@ impl<const D: usize> Structure<D> {
         out
     }
 
+    /// Friction for the coming step, from the state at its start, with the
+    /// static/dynamic switch of Rogers et al. (2010): a body at rest on its
+    /// friction solid is held while the drive along the contact (weight,
+    /// external force and the last fluid force) is within `mu_s N`; otherwise
+    /// friction opposes the slip, or from rest the drive, with the static
+    /// coefficient below the threshold velocity and the dynamic one above.
+    fn predict_friction(&mut self, grid: &Grid<D>) {
+        let tolerance = 0.25 * grid.dx;
+        for i in 0..self.bodies.len() {
+            let b = &self.bodies[i];
+            let Some(law) = b.friction.clone().filter(|_| !b.is_held()) else { continue };
+            let contact = self.contacts(grid, i).into_iter().find(|c| c.2 == Some(law.solid) && c.0 < tolerance);
+            let b = &mut self.bodies[i];
+            b.friction_applied = Vector::<D>::zeros();
+            let Some((_, n, _)) = contact else { continue };
+            let load = b.fluid_force + self.gravity * b.mass + b.external_force;
+            let normal_force = (-load.dot(&n)).max(0.0);
+            let drive = Self::free_part(b, load - n * load.dot(&n));
+            let slip = Self::free_part(b, b.velocity - n * b.velocity.dot(&n));
+            let speed = slip.norm();
+            if speed > 0.0 {
+                b.friction_applied = slip * (-law.coefficient(speed) * normal_force / speed);
+            } else if normal_force > 0.0 && drive.norm() <= law.static_coefficient * normal_force {
+                b.stuck = true;
+            } else if drive.norm() > 0.0 {
+                b.friction_applied = drive * (-law.coefficient(0.0) * normal_force / drive.norm());
+            }
+        }
+    }
+
     /// Positional correction: a body that went into the tank walls or a
     /// solid is moved back out along its free translations.
     fn separate_bodies_from_walls(&mut self, grid: &Grid<D>) {
@@ -653,7 +687,6 @@ impl<const D: usize> Structure<D> {
             let contacts = self.contacts(grid, i);
             let tolerance = 0.25 * grid.dx;
             let b = &mut self.bodies[i];
-            b.friction_force = 0.0;
             if b.coupling == Coupling::Explicit {
                 match rigid_fit(grid, &self.body_cuts[i], vel, &self.open, &b.position) {
                     Some(fit) => b.take_projected_motion(fit, &g, self.fluid_density, dt),
@@ -679,7 +712,7 @@ impl<const D: usize> Structure<D> {
                     pressure_force[a] + g[a] * b.mass + b.external_force[a]
                 }
             });
-            for &(gap, n, solid) in &contacts {
+            for &(gap, n, _) in &contacts {
                 if gap >= tolerance {
                     continue;
                 }
@@ -688,29 +721,22 @@ impl<const D: usize> Structure<D> {
                 if vn < 0.0 {
                     b.velocity -= Self::free_part(b, n * vn);
                 }
-                let Some(law) = b.friction.clone().filter(|f| Some(f.solid) == solid) else { continue };
-                let normal_force = (-total.dot(&n)).max(0.0);
-                let drive = Self::free_part(b, total - n * total.dot(&n));
-                let old_slip = Self::free_part(b, old - n * old.dot(&n));
+            }
+            // Friction rode in the prediction (explicit coupling: here). It
+            // may stop the slip but never reverse it: a slip that ends up along
+            // the friction was stopped within the step, and the body sticks.
+            let friction = b.friction_applied;
+            if b.coupling == Coupling::Explicit {
+                b.velocity += Self::free_part(b, friction * (dt / b.mass));
+            }
+            b.friction_force = friction[0];
+            if let Some(&(_, n, _)) = contacts.iter().find(|c| b.friction.as_ref().is_some_and(|f| Some(f.solid) == c.2) && c.0 < tolerance) {
                 let slip = Self::free_part(b, b.velocity - n * b.velocity.dot(&n));
-                if old_slip.norm() < law.threshold_velocity && drive.norm() <= law.static_coefficient * normal_force {
-                    // Static: friction cancels the drive and the body sticks.
+                if friction.norm() > 0.0 && slip.dot(&friction) >= 0.0 {
                     b.velocity -= slip;
-                    b.friction_force = -drive[0];
-                    b.stuck = normal_force > 0.0;
-                    continue;
+                    b.friction_force -= slip[0] * b.mass / dt;
+                    b.stuck = (-total.dot(&n)) > 0.0;
                 }
-                // Dynamic: friction opposes the slip as it stands after the
-                // fluid's impulse, and may stop it but never reverse it (also
-                // when the drive has turned against a slip still under way).
-                let speed = slip.norm();
-                if speed == 0.0 {
-                    continue;
-                }
-                let dv = law.dynamic_coefficient * normal_force * dt / b.mass;
-                let change = slip * (-dv.min(speed) / speed);
-                b.velocity += change;
-                b.friction_force = change[0] * b.mass / dt;
             }
             b.apply_locks();
         }
@@ -776,7 +802,7 @@ impl<const D: usize> Structure<D> {
     /// Forces from the final pressure (Pa) on paddles and held bodies; a
     /// body held by static friction breaks loose when the drive along the
     /// contact exceeds `mu_s N`.
-    pub fn measure_forces(&mut self, grid: &Grid<D>, pressure: &[f64], dt: f64) {
+    pub fn measure_forces(&mut self, grid: &Grid<D>, pressure: &[f64]) {
         let g = self.gravity;
         for p in &mut self.paddles {
             p.force = pressure_force(grid, &p.cut, pressure, &Vector::<D>::zeros()).0[0];
@@ -808,12 +834,11 @@ impl<const D: usize> Structure<D> {
                 b.friction_force = -tangential[0];
                 continue;
             }
-            // Breaks loose: slides under the dynamic coefficient.
+            // Breaks loose: it starts from rest next step, under the static
+            // coefficient (`predict_friction`), the fluid force of this step
+            // driving it.
             b.stuck = false;
-            let friction = if t > 0.0 { tangential * (-law.dynamic_coefficient * normal_force / t) } else { Vector::<D>::zeros() };
-            b.friction_force = friction[0];
-            b.velocity = Self::free_part(b, (total + friction) * (dt / b.mass));
-            b.apply_locks();
+            b.friction_force = if t > 0.0 { -tangential[0] * law.coefficient(0.0) * normal_force / t } else { 0.0 };
         }
     }
 

@@ -410,7 +410,7 @@ impl<const D: usize> Simulation<D> {
             self.project(dt)?;
         }
         let st = self.structure.as_mut().expect("structure");
-        st.measure_forces(&self.grid, &self.pressure, dt);
+        st.measure_forces(&self.grid, &self.pressure);
         Ok(())
     }
 

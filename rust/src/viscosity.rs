@@ -61,114 +61,71 @@ impl<'a, const D: usize> Strains<'a, D> {
         Strains { grid, liquid, edge_weight }
     }
 
-    /// `dt nu (2 G_c^T G_c + G_e^T W G_e) u` on every face (gather form).
-    fn apply(&self, u: &FaceField<D>, scale: f64, out: &mut FaceField<D>) {
+    /// Normal strain `d_a` of cell `c` (zero outside the liquid).
+    #[inline]
+    fn normal_strain(&self, u: &FaceField<D>, a: usize, c: [usize; D]) -> f64 {
         let g = self.grid;
-        let inv_dx = 1.0 / g.dx;
-        // Normal strains at cell centres (zero outside the liquid).
-        let normal: Vec<[f64; 3]> = (0..g.num_cells())
-            .into_par_iter()
-            .map(|i| {
-                let mut d = [0.0; 3];
-                if self.liquid[i] {
-                    let c = g.cell_coords(i);
-                    for a in 0..D {
-                        let lo = g.face_index(a, c);
-                        d[a] = (u.comp[a][lo + g.face_stride(a, a)] - u.comp[a][lo]) * inv_dx;
-                    }
-                }
-                d
-            })
-            .collect();
-        // Weighted shear strains on the edges.
-        let shear: Vec<Vec<f64>> = self
-            .edge_weight
-            .iter()
-            .map(|(a, b, w)| {
-                let (a, b) = (*a, *b);
-                let dims = edge_dims(g, a, b);
-                w.par_iter()
-                    .enumerate()
-                    .map(|(e, &w)| {
-                        if w == 0.0 {
-                            return 0.0;
-                        }
-                        let c = unravel(dims, e);
-                        let fa = g.face_index(a, c);
-                        let fb = g.face_index(b, c);
-                        let s = (u.comp[a][fa] - u.comp[a][fa - g.face_stride(a, b)] + u.comp[b][fb] - u.comp[b][fb - g.face_stride(b, a)]) * inv_dx;
-                        w * s
-                    })
-                    .collect()
-            })
-            .collect();
-        for a in 0..D {
-            let dims = g.face_dims(a);
-            out.comp[a].par_iter_mut().enumerate().for_each(|(f, o)| {
-                let c = unravel(dims, f);
-                let mut sum = 0.0;
-                // d_a of the cells below (f = c + e_a: +1/dx) and above (f = c: -1/dx).
-                if c[a] > 0 {
-                    let mut below = c;
-                    below[a] -= 1;
-                    sum += 2.0 * normal[g.cell_index(below)][a] * inv_dx;
-                }
-                if c[a] < g.n[a] {
-                    sum -= 2.0 * normal[g.cell_index(c)][a] * inv_dx;
-                }
-                // Shear of the edges on either side along each other axis b.
-                for (k, (p, q, _)) in self.edge_weight.iter().enumerate() {
-                    let other = if *p == a { *q } else if *q == a { *p } else { continue };
-                    let edims = edge_dims(g, *p, *q);
-                    // As u_a[e] (e = f): +1/dx; as u_a[e - e_other] (e = f + e_other): -1/dx.
-                    if c[other] < g.n[other] {
-                        sum += shear[k][ravel(edims, c)] * inv_dx;
-                    }
-                    let mut up = c;
-                    up[other] += 1;
-                    if up[other] <= g.n[other] {
-                        sum -= shear[k][ravel(edims, up)] * inv_dx;
-                    }
-                }
-                *o = scale * sum;
-            });
+        if !self.liquid[g.cell_index(c)] {
+            return 0.0;
         }
+        let lo = g.face_index(a, c);
+        (u.comp[a][lo + g.face_stride(a, a)] - u.comp[a][lo]) / g.dx
     }
 
-    /// Diagonal of `dt nu (2 G_c^T G_c + G_e^T W G_e)` on each face.
-    fn diagonal(&self, scale: f64) -> FaceField<D> {
-        let g = self.grid;
-        let inv_dx2 = 1.0 / (g.dx * g.dx);
-        let mut diag = FaceField::zeros(g);
-        for a in 0..D {
-            let dims = g.face_dims(a);
-            diag.comp[a].par_iter_mut().enumerate().for_each(|(f, o)| {
-                let c = unravel(dims, f);
-                let mut sum = 0.0;
-                if c[a] > 0 {
-                    let mut below = c;
-                    below[a] -= 1;
-                    sum += 2.0 * self.liquid[g.cell_index(below)] as u8 as f64;
-                }
-                if c[a] < g.n[a] {
-                    sum += 2.0 * self.liquid[g.cell_index(c)] as u8 as f64;
-                }
-                for (p, q, w) in &self.edge_weight {
-                    let other = if *p == a { *q } else if *q == a { *p } else { continue };
-                    let edims = edge_dims(g, *p, *q);
-                    if c[other] < g.n[other] {
-                        sum += w[ravel(edims, c)];
-                    }
-                    let mut up = c;
-                    up[other] += 1;
-                    if up[other] <= g.n[other] {
-                        sum += w[ravel(edims, up)];
-                    }
-                }
-                *o = scale * sum * inv_dx2;
-            });
+    /// Weighted shear strain `w s_pq` on edge `e` (coordinates `c`) of pair `k`.
+    #[inline]
+    fn shear_strain(&self, u: &FaceField<D>, k: usize, c: [usize; D], e: usize) -> f64 {
+        let (g, (p, q, w)) = (self.grid, &self.edge_weight[k]);
+        let (p, q, w) = (*p, *q, w[e]);
+        if w == 0.0 {
+            return 0.0;
         }
-        diag
+        let fp = g.face_index(p, c);
+        let fq = g.face_index(q, c);
+        w * (u.comp[p][fp] - u.comp[p][fp - g.face_stride(p, q)] + u.comp[q][fq] - u.comp[q][fq - g.face_stride(q, p)]) / g.dx
+    }
+
+    /// `(2 G_c^T G_c + G_e^T W G_e) u` on face `f` normal to `a` (gather form),
+    /// or, with `diagonal`, that operator's diagonal entry there.
+    fn row(&self, u: &FaceField<D>, a: usize, f: usize, diagonal: bool) -> f64 {
+        let g = self.grid;
+        let inv_dx = 1.0 / g.dx;
+        let c = unravel(g.face_dims(a), f);
+        let mut sum = 0.0;
+        // d_a of the cells below (f = c + e_a: +1/dx) and above (f = c: -1/dx).
+        if c[a] > 0 {
+            let mut below = c;
+            below[a] -= 1;
+            sum += 2.0 * inv_dx * if diagonal { self.liquid[g.cell_index(below)] as u8 as f64 * inv_dx } else { self.normal_strain(u, a, below) };
+        }
+        if c[a] < g.n[a] {
+            sum += 2.0 * inv_dx * if diagonal { self.liquid[g.cell_index(c)] as u8 as f64 * inv_dx } else { -self.normal_strain(u, a, c) };
+        }
+        // Shear of the edges on either side along each other axis b.
+        for (k, (p, q, w)) in self.edge_weight.iter().enumerate() {
+            let other = if *p == a { *q } else if *q == a { *p } else { continue };
+            let edims = edge_dims(g, *p, *q);
+            // As u_a[e] (e = f): +1/dx; as u_a[e - e_other] (e = f + e_other): -1/dx.
+            if c[other] < g.n[other] {
+                let e = ravel(edims, c);
+                sum += inv_dx * if diagonal { w[e] * inv_dx } else { self.shear_strain(u, k, c, e) };
+            }
+            let mut up = c;
+            up[other] += 1;
+            if up[other] <= g.n[other] {
+                let e = ravel(edims, up);
+                sum += inv_dx * if diagonal { w[e] * inv_dx } else { -self.shear_strain(u, k, up, e) };
+            }
+        }
+        sum
+    }
+
+    /// `scale (2 G_c^T G_c + G_e^T W G_e) u` on every face.
+    #[cfg(test)]
+    fn apply(&self, u: &FaceField<D>, scale: f64, out: &mut FaceField<D>) {
+        for a in 0..D {
+            out.comp[a].par_iter_mut().enumerate().for_each(|(f, o)| *o = scale * self.row(u, a, f, false));
+        }
     }
 }
 
@@ -182,87 +139,70 @@ fn edge_dims<const D: usize>(grid: &Grid<D>, a: usize, b: usize) -> [usize; D] {
 
 /// Diffuse `vel` over `dt` with kinematic viscosity `nu` in the liquid
 /// cells. Unknowns are the faces next to liquid, walls excluded; other faces
-/// keep their values. Returns the CG iterations.
+/// keep their values. The solve runs over those faces only, so the air costs
+/// nothing. Returns the CG iterations.
 pub fn diffuse<const D: usize>(grid: &Grid<D>, vel: &mut FaceField<D>, liquid: &[bool], nu: f64, dt: f64) -> Result<usize, ViscosityError> {
     let strains = Strains::new(grid, liquid);
     let scale = dt * nu;
-    let unknown: [Vec<bool>; D] = std::array::from_fn(|a| {
-        let dims = grid.face_dims(a);
-        (0..grid.num_faces(a))
-            .into_par_iter()
-            .map(|f| {
-                let c = unravel(dims, f);
-                if c[a] == 0 || c[a] == grid.n[a] {
-                    return false;
-                }
-                let mut below = c;
-                below[a] -= 1;
-                liquid[grid.cell_index(below)] || liquid[grid.cell_index(c)]
-            })
-            .collect()
-    });
-    let mask = |field: &mut FaceField<D>, keep_unknown: bool| {
-        for a in 0..D {
-            field.comp[a].par_iter_mut().zip(unknown[a].par_iter()).for_each(|(v, &k)| {
-                if k != keep_unknown {
-                    *v = 0.0;
-                }
-            });
+    // The unknowns, as (axis, face), in face order.
+    let unknowns: Vec<(usize, usize)> = (0..D)
+        .flat_map(|a| {
+            let dims = grid.face_dims(a);
+            (0..grid.num_faces(a))
+                .into_par_iter()
+                .filter(move |&f| {
+                    let c = unravel(dims, f);
+                    if c[a] == 0 || c[a] == grid.n[a] {
+                        return false;
+                    }
+                    let mut below = c;
+                    below[a] -= 1;
+                    liquid[grid.cell_index(below)] || liquid[grid.cell_index(c)]
+                })
+                .map(move |f| (a, f))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    // rhs = u* - scale A u_fixed, with the unknowns zeroed in u_fixed.
+    let mut field = vel.clone();
+    for &(a, f) in &unknowns {
+        field.comp[a][f] = 0.0;
+    }
+    let b: Vec<f64> = unknowns.par_iter().map(|&(a, f)| vel.comp[a][f] - scale * strains.row(&field, a, f, false)).collect();
+    let diag: Vec<f64> = unknowns.par_iter().map(|&(a, f)| 1.0 + scale * strains.row(&field, a, f, true)).collect();
+    // `field` now holds the unknowns' current values (zero elsewhere) for the
+    // operator to gather from.
+    for a in 0..D {
+        field.comp[a].iter_mut().for_each(|v| *v = 0.0);
+    }
+    let apply = |x: &[f64], field: &mut FaceField<D>, y: &mut [f64]| {
+        for (&(a, f), &v) in unknowns.iter().zip(x) {
+            field.comp[a][f] = v;
         }
+        let field = &*field;
+        y.par_iter_mut().zip(unknowns.par_iter()).zip(x.par_iter()).for_each(|((y, &(a, f)), x)| *y = x + scale * strains.row(field, a, f, false));
     };
-    // rhs = u* - A_fixed u_fixed, on the unknowns.
-    let mut fixed = vel.clone();
-    mask(&mut fixed, false);
-    let mut b = FaceField::zeros(grid);
-    strains.apply(&fixed, scale, &mut b);
-    for a in 0..D {
-        b.comp[a].par_iter_mut().zip(vel.comp[a].par_iter()).for_each(|(b, u)| *b = u - *b);
-    }
-    mask(&mut b, true);
-    let mut diag = strains.diagonal(scale);
-    for a in 0..D {
-        diag.comp[a].par_iter_mut().for_each(|d| *d += 1.0);
-    }
     // Warm start from u*: the solution for nu -> 0.
-    let mut x = vel.clone();
-    mask(&mut x, true);
-    let apply = |x: &FaceField<D>, y: &mut FaceField<D>| {
-        strains.apply(x, scale, y);
-        for a in 0..D {
-            y.comp[a].par_iter_mut().zip(x.comp[a].par_iter()).for_each(|(y, x)| *y += x);
-        }
-        mask(y, true);
-    };
-    let iterations = jacobi_cg(&apply, &diag, &b, &mut x, 1e-10)?;
-    for a in 0..D {
-        vel.comp[a].par_iter_mut().zip(x.comp[a].par_iter()).zip(unknown[a].par_iter()).for_each(|((v, x), &k)| {
-            if k {
-                *v = *x;
-            }
-        });
+    let mut x: Vec<f64> = unknowns.iter().map(|&(a, f)| vel.comp[a][f]).collect();
+    let iterations = jacobi_cg(&apply, &mut field, &diag, &b, &mut x, 1e-10)?;
+    for (&(a, f), v) in unknowns.iter().zip(x) {
+        vel.comp[a][f] = v;
     }
     Ok(iterations)
 }
 
-fn dot<const D: usize>(x: &FaceField<D>, y: &FaceField<D>) -> f64 {
-    (0..D).map(|a| deterministic_sum(x.comp[a].len(), |i| x.comp[a][i] * y.comp[a][i])).sum()
+fn dot(x: &[f64], y: &[f64]) -> f64 {
+    deterministic_sum(x.len(), |i| x[i] * y[i])
 }
 
-fn jacobi_cg<const D: usize>(apply: &dyn Fn(&FaceField<D>, &mut FaceField<D>), diag: &FaceField<D>, b: &FaceField<D>, x: &mut FaceField<D>, tol: f64) -> Result<usize, ViscosityError> {
-    let mut r = b.clone();
-    let mut ax = b.clone();
-    apply(x, &mut ax);
-    for a in 0..D {
-        r.comp[a].par_iter_mut().zip(ax.comp[a].par_iter()).for_each(|(r, ax)| *r -= ax);
-    }
-    let precondition = |r: &FaceField<D>, z: &mut FaceField<D>| {
-        for a in 0..D {
-            z.comp[a].par_iter_mut().zip(r.comp[a].par_iter().zip(diag.comp[a].par_iter())).for_each(|(z, (r, d))| *z = r / d);
-        }
-    };
+/// Jacobi-preconditioned CG on the unknowns; `apply(x, scratch, y)` sets `y = A x`.
+fn jacobi_cg<S>(apply: &dyn Fn(&[f64], &mut S, &mut [f64]), scratch: &mut S, diag: &[f64], b: &[f64], x: &mut [f64], tol: f64) -> Result<usize, ViscosityError> {
+    let n = b.len();
+    let mut ax = vec![0.0; n];
+    apply(x, scratch, &mut ax);
+    let mut r: Vec<f64> = b.iter().zip(&ax).map(|(b, ax)| b - ax).collect();
     let scale = dot(b, b).sqrt().max(1e-300);
-    let mut z = r.clone();
-    precondition(&r, &mut z);
+    let mut z: Vec<f64> = r.iter().zip(diag).map(|(r, d)| r / d).collect();
     let mut p = z.clone();
     let mut rz = dot(&r, &z);
     let max_it = 2000;
@@ -271,18 +211,14 @@ fn jacobi_cg<const D: usize>(apply: &dyn Fn(&FaceField<D>, &mut FaceField<D>), d
         if res <= tol {
             return Ok(it);
         }
-        apply(&p, &mut ax);
+        apply(&p, scratch, &mut ax);
         let alpha = rz / dot(&p, &ax);
-        for a in 0..D {
-            x.comp[a].par_iter_mut().zip(p.comp[a].par_iter()).for_each(|(x, p)| *x += alpha * p);
-            r.comp[a].par_iter_mut().zip(ax.comp[a].par_iter()).for_each(|(r, ap)| *r -= alpha * ap);
-        }
-        precondition(&r, &mut z);
+        x.par_iter_mut().zip(p.par_iter()).for_each(|(x, p)| *x += alpha * p);
+        r.par_iter_mut().zip(ax.par_iter()).for_each(|(r, ap)| *r -= alpha * ap);
+        z.par_iter_mut().zip(r.par_iter().zip(diag.par_iter())).for_each(|(z, (r, d))| *z = r / d);
         let rz_new = dot(&r, &z);
         let beta = rz_new / rz;
-        for a in 0..D {
-            p.comp[a].par_iter_mut().zip(z.comp[a].par_iter()).for_each(|(p, z)| *p = z + beta * *p);
-        }
+        p.par_iter_mut().zip(z.par_iter()).for_each(|(p, z)| *p = z + beta * *p);
         rz = rz_new;
     }
     Err(ViscosityError { iterations: max_it, residual: dot(&r, &r).sqrt() / scale })
@@ -292,6 +228,10 @@ fn jacobi_cg<const D: usize>(apply: &dyn Fn(&FaceField<D>, &mut FaceField<D>), d
 mod tests {
     use super::*;
     use crate::grid::Vector;
+
+    fn dot_faces(x: &FaceField<2>, y: &FaceField<2>) -> f64 {
+        (0..2).map(|a| dot(&x.comp[a], &y.comp[a])).sum()
+    }
 
     fn pool_of_liquid(n: usize) -> (Grid<2>, Vec<bool>) {
         let grid = Grid::<2>::new([n, n], 1.0 / n as f64, Vector::<2>::zeros());
@@ -338,9 +278,42 @@ mod tests {
     fn shear_flow_loses_energy() {
         let (grid, liquid) = pool_of_liquid(16);
         let mut u = field(&grid, |a, x| if a == 0 { (std::f64::consts::PI * x[1] * 2.0).cos() } else { 0.0 });
-        let before = dot(&u, &u);
+        let before = dot_faces(&u, &u);
         diffuse(&grid, &mut u, &liquid, 0.01, 0.1).unwrap();
-        assert!(dot(&u, &u) < before);
+        assert!(dot_faces(&u, &u) < before);
+    }
+
+    /// The solve over the faces next to liquid is backward Euler on the
+    /// whole grid: `u + dt nu A u = u*` there (A reading every face, the
+    /// fixed ones included), every other face unchanged.
+    #[test]
+    fn the_solve_meets_backward_euler_on_its_faces() {
+        let (grid, liquid) = pool_of_liquid(12);
+        let start = field(&grid, |a, x| (5.0 * x[0] + a as f64).sin() * (3.0 * x[1]).cos() + 0.3);
+        let (nu, dt) = (0.02, 0.05);
+        let mut u = start.clone();
+        diffuse(&grid, &mut u, &liquid, nu, dt).unwrap();
+        let mut au = FaceField::zeros(&grid);
+        Strains::new(&grid, &liquid).apply(&u, dt * nu, &mut au);
+        let mut changed = 0;
+        for a in 0..2 {
+            for f in 0..grid.num_faces(a) {
+                let c = grid.face_coords(a, f);
+                let next_to_liquid = c[a] > 0 && c[a] < grid.n[a] && {
+                    let mut below = c;
+                    below[a] -= 1;
+                    liquid[grid.cell_index(below)] || liquid[grid.cell_index(c)]
+                };
+                if next_to_liquid {
+                    let residual = u.comp[a][f] + au.comp[a][f] - start.comp[a][f];
+                    assert!(residual.abs() < 1e-8, "face {a} {c:?}: residual {residual}");
+                    changed += (u.comp[a][f] != start.comp[a][f]) as usize;
+                } else {
+                    assert_eq!(u.comp[a][f], start.comp[a][f]);
+                }
+            }
+        }
+        assert!(changed > 100, "{changed}");
     }
 
     /// The operator is symmetric: <A x, y> = <x, A y>.
@@ -353,8 +326,8 @@ mod tests {
         let (mut ax, mut ay) = (FaceField::zeros(&grid), FaceField::zeros(&grid));
         s.apply(&x, 1.0, &mut ax);
         s.apply(&y, 1.0, &mut ay);
-        let (l, r) = (dot(&ax, &y), dot(&x, &ay));
+        let (l, r) = (dot_faces(&ax, &y), dot_faces(&x, &ay));
         assert!((l - r).abs() < 1e-9 * l.abs().max(1.0), "{l} vs {r}");
-        assert!(dot(&ax, &x) >= 0.0);
+        assert!(dot_faces(&ax, &x) >= 0.0);
     }
 }
