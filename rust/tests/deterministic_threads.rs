@@ -45,3 +45,19 @@ fn bit_identical_on_one_and_two_threads_3d() {
         }
     }
 }
+
+/// The same with viscosity, a fixed solid and a body sliding on it with friction.
+#[test]
+fn bit_identical_with_viscosity_and_a_sliding_body_2d() {
+    let s = Scene::from_json(
+        r#"{"simulation": {"dimension": 2, "dx": 0.02, "t_end": 0.1, "seed": 3},
+            "domain": {"min": [0, 0], "max": [0.6, 0.3]},
+            "fluid": {"viscosity": 1e-3, "region": [{"box": {"min": [0, 0.04], "max": [0.2, 0.25]}}]},
+            "solid": [{"name": "bed", "box": {"min": [0, 0], "max": [0.6, 0.04]}}],
+            "body": [{"name": "block", "box": {"size": [0.06, 0.04]}, "center": [0.3, 0.06], "density": 2000, "dofs": ["x"],
+                      "force": [30, 0], "friction": {"against": "bed", "static": 0.5, "dynamic": 0.3}}]}"#,
+    )
+    .unwrap();
+    let (a, b) = (positions::<2>(&s, 1), positions::<2>(&s, 2));
+    assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+}
