@@ -6,6 +6,8 @@ Each run here is a few hundred particles for a few steps, so the file is quick o
 from __future__ import annotations
 
 import math
+import shutil
+import subprocess
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -299,3 +301,18 @@ def test_plot_without_matplotlib_names_the_extra(still_run: Path,
     monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib -> ImportError
     with pytest.raises(PicinError, match=r"pip install picin_rs\[plot\]"):
         plot.fluid_timeseries(still_run)
+
+
+def test_animation_as_mp4(still_run: Path, tmp_path: Path) -> None:
+    """MP4 through ffmpeg, where it is installed: an ISO media file whose video
+    stream has one frame per frame of the run."""
+    pytest.importorskip("matplotlib")
+    if shutil.which("ffmpeg") is None or shutil.which("ffprobe") is None:
+        pytest.skip("ffmpeg is not installed")
+    from picin_rs.plot import animation
+    out = animation(still_run, tmp_path / "run.mp4", fps=5)
+    assert out.read_bytes()[4:8] == b"ftyp"
+    probe = subprocess.run(["ffprobe", "-v", "error", "-count_frames", "-select_streams", "v:0",
+                            "-show_entries", "stream=nb_read_frames", "-of", "csv=p=0", str(out)],
+                           capture_output=True, text=True, check=True)
+    assert int(probe.stdout.strip()) == 3
