@@ -11,8 +11,9 @@
 //! `A q = e` with `e_i = F_i - 1` the density excess of cell `i` (`F` the
 //! particle volume fraction, 1 at rest density), and move the particles by the
 //! displacement `s = -dx grad q`, whose discrete divergence is `e`: each cell
-//! grows (or shrinks) by exactly its excess. Only positions change, so no
-//! kinetic energy is injected (their eq. 13 rather than a velocity source).
+//! grows (or shrinks) by exactly its excess. Only positions change (their
+//! eq. 13 rather than a velocity source), so the shift itself adds no kinetic
+//! energy; it does add potential energy wherever it lifts water.
 //!
 //! At the free surface a fraction below 1 is the surface, not a deficit, so
 //! cells next to air correct compression only (`e = max(F - 1, 0)`, their
@@ -20,13 +21,38 @@
 //! which fills voids and leaves the mean density of noisy seeding at 1.
 //!
 //! Off by default (`simulation.volume_correction`): it keeps the volume (40 s
-//! of sloshing: -14.5% without, +0.6% with) and passes the dam-break, sloshing
-//! and hydrostatic checks, but the viscous sloshing decay at L/40 then reads
-//! -11.8% against Lamb's rate (bound 10%; -6.9% without). Over seeds 0 to 3 the
-//! uncorrected run reads -6.9, -9.8, -4.7 and 0.0%, the corrected one -11.8,
-//! -12.9, -9.9, -10.3%; at L/80 both decay too fast (+20% and +26%). The
-//! uncorrected agreement at L/40 may lean on the compression draining
-//! potential energy (the water sinks as it compresses); not yet settled.
+//! of sloshing: -14.5% without, +0.5% with) and passes the dam-break, sloshing
+//! and hydrostatic checks, but (`benchmarks/sloshing_energy.py`):
+//! - In `cases/stiff/long_sloshing.toml` the wave grows: the amplitude of the
+//!   wall-to-wall surface difference goes from 0.88 to 1.08 of its initial
+//!   value over 40 s (uncorrected it decays to 0.77), and the sloshing energy
+//!   above rest to 2.6-2.9 times its initial value. The growth scales with the
+//!   step: +5% at cfl 0.25, +23% at 0.5, +92% at 1.0. It is not the shift's own
+//!   work: the shifts' direct change of the first mode is about 4% of its
+//!   energy over the run; the rest enters through the dynamics that follow.
+//!   Measured and not the cause (each still grows the wave as much or more):
+//!   surface cells at `e = 0`, only cells whose 3^D block is liquid, a
+//!   relaxation factor of 0.5 or 0.2, a dead band of 0.1 to 0.5, a smoothed
+//!   fraction, correcting every 5th step, the shift after grid-to-particle or
+//!   before particle-to-grid (pressure sees the corrected particles), APIC
+//!   instead of FLIP, and holding the total at the initial volume (a global
+//!   offset on interior cells). Dropping the negative excess inflates the
+//!   water (+17% volume).
+//! - Even without the growth, the energy bound there is finer than the
+//!   correction's volume error: 1% of the initial sloshing energy is 0.0094%
+//!   of the layer's potential energy, a volume change of 0.0094%; the
+//!   correction settles at +0.3 to +0.5%, which alone lifts the rest state by
+//!   0.3 to 0.5 of the sloshing energy.
+//! - The viscous sloshing decay at L/40 reads -11.8% against Lamb's rate
+//!   (bound 10%; -6.9% without): over seeds 0 to 3 the uncorrected run reads
+//!   -6.9, -9.8, -4.7 and 0.0%, the corrected one -11.8, -12.9, -9.9, -10.3%,
+//!   the same at cfl 0.25. The correction does not damp the wave: inviscid,
+//!   the corrected standing wave keeps 0.91-0.96 of its amplitude over 12 s
+//!   and the uncorrected one falls to 0.65 (rate 0.03 1/s, 16% of the viscous
+//!   rate tested) with -1.5% volume. So the corrected figure is the viscous
+//!   operator's own (about 11% slow at L/40); the uncorrected agreement leans
+//!   on the compression's damping. At L/80 both decay too fast (+20% and
+//!   +26%).
 
 use crate::grid::{FaceField, Grid, Vector};
 use crate::particles::Particles;
