@@ -303,8 +303,9 @@ def test_long_run_energy_never_grows(sloshing: dict[str, Any]) -> None:
 
 
 @pytest.mark.xfail(strict=True, reason="known: FLIP particles cluster (cells of 20+ particles against 4 after "
-                   "25 s): with no particle-spacing or density correction the water compresses, about "
-                   "14% of its volume in 40 s of sloshing (a dam break: 13% in 4 s)")
+                   "25 s) and the water compresses, about 14% of its volume in 40 s of sloshing (a dam "
+                   "break: 13% in 4 s); simulation.volume_correction keeps it (+0.5%) but is off by "
+                   "default: with it the sloshing wave grows (BENCHMARKS.md)")
 def test_long_run_volume_drift_is_bounded(sloshing: dict[str, Any]) -> None:
     """Volume drift over the long run within 2%, and the mean height never below the
     rest state's (an incompressible layer cannot sit lower)."""
