@@ -37,7 +37,8 @@
 //!   before particle-to-grid (pressure sees the corrected particles), APIC
 //!   instead of FLIP, and holding the total at the initial volume (a global
 //!   offset on interior cells). Dropping the negative excess inflates the
-//!   water (+17% volume).
+//!   water (+17% volume); the excess as a divergence target of the step's
+//!   pressure solve (a velocity source) grows the wave 2.5 to 4 times.
 //! - Even without the growth, the energy bound there is finer than the
 //!   correction's volume error: 1% of the initial sloshing energy is 0.0094%
 //!   of the layer's potential energy, a volume change of 0.0094%; the
@@ -48,8 +49,8 @@
 //!   -6.9, -9.8, -4.7 and 0.0%, the corrected one -11.8, -12.9, -9.9, -10.3%,
 //!   the same at cfl 0.25. The correction does not damp the wave: inviscid,
 //!   the corrected standing wave keeps 0.91-0.96 of its amplitude over 12 s
-//!   and the uncorrected one falls to 0.65 (rate 0.03 1/s, 16% of the viscous
-//!   rate tested) with -1.5% volume. So the corrected figure is the viscous
+//!   and the uncorrected one falls to 0.65 (rate 0.03 1/s, 14-18% of the
+//!   viscous rate tested) with -1.5% volume. So the corrected figure is the viscous
 //!   operator's own (about 11% slow at L/40); the uncorrected agreement leans
 //!   on the compression's damping. At L/80 both decay too fast (+20% and
 //!   +26%).
