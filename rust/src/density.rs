@@ -30,6 +30,10 @@
 //!   step: +5% at cfl 0.25, +23% at 0.5, +92% at 1.0. It is not the shift's own
 //!   work: the shifts' direct change of the first mode is about 4% of its
 //!   energy over the run; the rest enters through the dynamics that follow.
+//!   The growth belongs to the step: uncorrected APIC grows the wave too at
+//!   cfl 1.0 (+44% while losing 35% of the volume), and with the correction
+//!   the wave stops growing at cfl 0.125 (amplitude 0.88 to 0.85); the
+//!   compression's damping hides a first-order-in-dt anti-damping.
 //!   Measured and not the cause (each still grows the wave as much or more):
 //!   surface cells at `e = 0`, only cells whose 3^D block is liquid, a
 //!   relaxation factor of 0.5 or 0.2, a dead band of 0.1 to 0.5, a smoothed
