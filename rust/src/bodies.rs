@@ -447,7 +447,7 @@ mod tests {
         b.velocity = Vector::<2>::new(0.3, -0.2);
         b.spin = Vector3::new(0.0, 0.0, 1.7);
         let (lo, hi) = b.bounds();
-        let cut = cut_cells(&g, &lo, &hi, |x| b.signed_distance(x));
+        let cut = cut_cells(&g, &lo, &hi, 1, |x| b.signed_distance(x));
         let mut vel = FaceField::zeros(&g);
         for a in 0..2 {
             for f in 0..g.num_faces(a) {
@@ -468,7 +468,7 @@ mod tests {
         b.velocity = Vector::<3>::new(0.1, -0.4, 0.2);
         b.spin = Vector3::new(0.5, -1.0, 2.0);
         let (lo, hi) = b.bounds();
-        let cut = cut_cells(&g, &lo, &hi, |x| b.signed_distance(x));
+        let cut = cut_cells(&g, &lo, &hi, 1, |x| b.signed_distance(x));
         let mut vel = FaceField::zeros(&g);
         for a in 0..3 {
             for f in 0..g.num_faces(a) {

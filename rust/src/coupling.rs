@@ -10,7 +10,7 @@ use crate::geometry::{solid_shape, GeometryError, Shape};
 use crate::grid::{FaceField, Grid, Vector};
 use crate::particles::Particles;
 use crate::scene::{Absorber, Coupling, PaddleKind, Scene};
-use crate::solids::{add_kernel_volume, cell_box, close_faces, cut_cells, cut_cells_fine, open_kernel_mass, pressure_force, CutCells};
+use crate::solids::{add_kernel_volume, cell_box, close_faces, cut_cells, open_kernel_mass, pressure_force, CutCells};
 use crate::waves::{absorber_rate, PaddleMotion, WavesError};
 use rayon::prelude::*;
 
@@ -37,6 +37,16 @@ pub enum CouplingError {
     #[error(transparent)]
     Body(#[from] BodyError),
 }
+
+/// Lattice refinement of the cut of fixed solids and paddles: each face
+/// takes the mean of its two cells (the wave and caisson validation was
+/// measured with it).
+const SOLID_REFINE: usize = 1;
+
+/// Lattice refinement of the cut of bodies: each face's fraction from its own
+/// control volume, exact for a planar boundary, so the pressure on a body's
+/// faces integrates to the volume the faces close.
+const BODY_REFINE: usize = 2;
 
 struct SolidObject<const D: usize> {
     shape: Shape<D>,
@@ -192,7 +202,7 @@ impl<const D: usize> Structure<D> {
         if let Some(first) = solids.first() {
             // One cut of the union, so solids that overlap close each face once.
             let (lo, hi) = solids.iter().fold((first.lo, first.hi), |(lo, hi), s| (lo.inf(&s.lo), hi.sup(&s.hi)));
-            let cut = cut_cells(grid, &lo, &hi, |x| solids.iter().map(|s| s.shape.signed_distance(x)).fold(f64::INFINITY, f64::min));
+            let cut = cut_cells(grid, &lo, &hi, SOLID_REFINE, |x| solids.iter().map(|s| s.shape.signed_distance(x)).fold(f64::INFINITY, f64::min));
             close_faces(&cut, &mut fixed_open);
             for &(c, beta) in &cut.cells {
                 fixed_solid[c] = beta;
@@ -413,7 +423,7 @@ impl<const D: usize> Structure<D> {
             let mut hi = hi_tank;
             hi[0] = (p.x + 2.0 * reach + 2.0 * grid.dx).min(hi_tank[0]);
             let motion = &p.motion;
-            p.cut = cut_cells(grid, &lo_tank, &hi, |x| motion.signed_distance(x.as_slice(), t));
+            p.cut = cut_cells(grid, &lo_tank, &hi, SOLID_REFINE, |x| motion.signed_distance(x.as_slice(), t));
             let wall = |x: &Vector<D>, a: usize| {
                 let (ux, uz) = motion.wall_velocity(x.as_slice(), t);
                 if a == 0 {
@@ -429,7 +439,7 @@ impl<const D: usize> Structure<D> {
         }
         for (b, cut) in self.bodies.iter().zip(self.body_cuts.iter_mut()) {
             let (lo, hi) = b.bounds();
-            *cut = cut_cells_fine(grid, &lo, &hi, |x| b.signed_distance(x));
+            *cut = cut_cells(grid, &lo, &hi, BODY_REFINE, |x| b.signed_distance(x));
             if b.is_held() || b.coupling == Coupling::Implicit || self.bodies_as_walls {
                 Self::close(grid, cut, &mut self.open, &mut self.wall_flux, &mut self.touched_faces, &mut self.solid, &mut self.occupied, &mut self.touched_cells, |x, a| b.velocity_at(x)[a]);
                 boxes.push(cell_box(grid, &lo, &hi));

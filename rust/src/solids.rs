@@ -33,22 +33,30 @@ pub fn cell_box<const D: usize>(grid: &Grid<D>, lo: &Vector<D>, hi: &Vector<D>) 
 }
 
 /// Cut cells of an object with signed distance `sdf` (negative inside) whose
-/// world bounding box is `[lo, hi]`. A cell's fraction is its volume inside,
-/// from the signed distance at its corners (exact for planar boundaries in
-/// 2D; four slices in 3D). A face's fraction is that of its control volume,
-/// the mean of its two cells (Batty et al. 2007's variational weights): a
-/// boundary that lies on a face closes it by half.
-pub fn cut_cells<const D: usize>(grid: &Grid<D>, lo: &Vector<D>, hi: &Vector<D>, sdf: impl Fn(&Vector<D>) -> f64 + Sync) -> CutCells<D> {
+/// world bounding box is `[lo, hi]`, from the signed distance at the nodes of
+/// a lattice `refine` times finer than the grid. Each sub-cell's fraction
+/// inside comes from its corners (exact for planar boundaries in 2D; four
+/// slices in 3D); a cell's fraction is the mean of its `refine^D` sub-cells,
+/// and a face's that of its control volume, the cell-sized box centred on it
+/// (Batty et al. 2007's variational weights). With `refine = 1` the control
+/// volume is half of each of its two cells, so a face takes the mean of its
+/// cells and a boundary that lies on a face closes it by half; with
+/// `refine = 2` the control volume is whole sub-cells, and a face's fraction
+/// is exact for a planar boundary.
+pub fn cut_cells<const D: usize>(grid: &Grid<D>, lo: &Vector<D>, hi: &Vector<D>, refine: usize, sdf: impl Fn(&Vector<D>) -> f64 + Sync) -> CutCells<D> {
+    assert!(refine >= 1, "a lattice of at least one node a cell");
+    let r = refine as isize;
     let (clo, chi) = cell_box(grid, lo, hi);
-    // Nodes clo..=chi+1 per axis.
-    let nd: [usize; D] = std::array::from_fn(|a| chi[a] - clo[a] + 2);
-    let count: usize = nd.iter().product();
+    let cd: [usize; D] = std::array::from_fn(|a| chi[a] - clo[a] + 1);
+    // Nodes every dx / refine over cells clo..=chi.
+    let nd: [usize; D] = std::array::from_fn(|a| refine * cd[a] + 1);
+    let h = grid.dx / refine as f64;
     let tiny = 1e-9 * grid.dx;
-    let node_phi: Vec<f64> = (0..count)
+    let node_phi: Vec<f64> = (0..nd.iter().product())
         .into_par_iter()
         .map(|i| {
             let c = unravel(nd, i);
-            let phi = sdf(&(grid.origin + Vector::<D>::from_fn(|a, _| (c[a] + clo[a]) as f64 * grid.dx)));
+            let phi = sdf(&(grid.origin + Vector::<D>::from_fn(|a, _| (refine * clo[a] + c[a]) as f64 * h)));
             // A node on the boundary counts as inside, so a boundary along
             // grid lines gives whole cells, not corner triangles.
             if phi.abs() < tiny {
@@ -58,79 +66,7 @@ pub fn cut_cells<const D: usize>(grid: &Grid<D>, lo: &Vector<D>, hi: &Vector<D>,
             }
         })
         .collect();
-    let cd: [usize; D] = std::array::from_fn(|b| nd[b] - 1);
-    let ccount: usize = cd.iter().product();
-    let local: Vec<f64> = (0..ccount)
-        .into_par_iter()
-        .map(|i| {
-            let c = unravel(cd, i);
-            let corner = |k: usize| node_phi[ravel(nd, std::array::from_fn(|b| c[b] + ((k >> b) & 1)))];
-            cell_fraction_inside::<D>(corner)
-        })
-        .collect();
-    let beta = |c: [usize; D]| -> f64 {
-        if (0..D).all(|b| c[b] >= clo[b] && c[b] <= chi[b]) {
-            local[ravel(cd, std::array::from_fn(|b| c[b] - clo[b]))]
-        } else {
-            0.0
-        }
-    };
-    let faces: [Vec<(usize, f64)>; D] = std::array::from_fn(|a| {
-        // Interior faces whose lower or upper cell lies in the box.
-        let mut out = Vec::new();
-        let fd: [usize; D] = std::array::from_fn(|b| if b == a { cd[b] + 1 } else { cd[b] });
-        for i in 0..fd.iter().product() {
-            let l = unravel(fd, i);
-            let c: [usize; D] = std::array::from_fn(|b| l[b] + clo[b]);
-            if c[a] == 0 || c[a] >= grid.n[a] {
-                continue;
-            }
-            let mut below = c;
-            below[a] -= 1;
-            let frac = 0.5 * (beta(below) + beta(c));
-            if frac > 0.0 {
-                out.push((grid.face_index(a, c), frac));
-            }
-        }
-        out
-    });
-    let cells = (0..ccount)
-        .filter(|&i| local[i] > 0.0)
-        .map(|i| {
-            let l = unravel(cd, i);
-            (grid.cell_index(std::array::from_fn(|b| l[b] + clo[b])), local[i])
-        })
-        .collect();
-    CutCells { faces, cells }
-}
-
-/// As [`cut_cells`], but cell and face fractions from a lattice of half
-/// cells, so a face's fraction is that of its own control volume (exact for a
-/// planar boundary) rather than the mean of its two cells.
-pub fn cut_cells_fine<const D: usize>(grid: &Grid<D>, lo: &Vector<D>, hi: &Vector<D>, sdf: impl Fn(&Vector<D>) -> f64 + Sync) -> CutCells<D> {
-    let (clo, chi) = cell_box(grid, lo, hi);
-    // Half-cell lattice: nodes every dx/2 over cells clo..=chi, so each cell
-    // is 2^D sub-cells and each face's control volume is the 2^D sub-cells
-    // next to it.
-    let nd: [usize; D] = std::array::from_fn(|a| 2 * (chi[a] - clo[a] + 1) + 1);
-    let count: usize = nd.iter().product();
-    let h = 0.5 * grid.dx;
-    let tiny = 1e-9 * grid.dx;
-    let node_phi: Vec<f64> = (0..count)
-        .into_par_iter()
-        .map(|i| {
-            let c = unravel(nd, i);
-            let phi = sdf(&(grid.origin + Vector::<D>::from_fn(|a, _| clo[a] as f64 * grid.dx + c[a] as f64 * h)));
-            // A node on the boundary counts as inside, so a boundary along
-            // grid lines gives whole cells, not corner triangles.
-            if phi.abs() < tiny {
-                -tiny
-            } else {
-                phi
-            }
-        })
-        .collect();
-    let sd: [usize; D] = std::array::from_fn(|b| nd[b] - 1);
+    let sd: [usize; D] = std::array::from_fn(|a| nd[a] - 1);
     let sub: Vec<f64> = (0..sd.iter().product())
         .into_par_iter()
         .map(|i| {
@@ -139,29 +75,37 @@ pub fn cut_cells_fine<const D: usize>(grid: &Grid<D>, lo: &Vector<D>, hi: &Vecto
             cell_fraction_inside::<D>(corner)
         })
         .collect();
-    // Mean over the 2^D sub-cells whose lower corner (in sub-cell units) is `s0 + {0,1}^D`.
-    let block = |s0: [isize; D]| -> f64 {
+    // Mean of the sub-cells in the box from `s0` (sub-cell units) of `span`
+    // sub-cells per axis, the first and last along `halved` (if any) at half
+    // weight; sub-cells beyond the lattice are outside.
+    let mean = |s0: [isize; D], span: [usize; D], halved: Option<usize>| -> f64 {
         let mut sum = 0.0;
-        for k in 0..(1usize << D) {
-            let sc: [isize; D] = std::array::from_fn(|b| s0[b] + ((k >> b) & 1) as isize);
+        for k in 0..span.iter().product() {
+            let o = unravel(span, k);
+            let sc: [isize; D] = std::array::from_fn(|b| s0[b] + o[b] as isize);
             if (0..D).all(|b| sc[b] >= 0 && (sc[b] as usize) < sd[b]) {
-                sum += sub[ravel(sd, sc.map(|v| v as usize))];
+                let v = sub[ravel(sd, sc.map(|v| v as usize))];
+                sum += match halved {
+                    Some(a) if o[a] == 0 || o[a] + 1 == span[a] => 0.5 * v,
+                    _ => v,
+                };
             }
         }
-        sum / (1usize << D) as f64
+        sum / refine.pow(D as u32) as f64
     };
-    let cd: [usize; D] = std::array::from_fn(|b| chi[b] - clo[b] + 1);
-    let ccount: usize = cd.iter().product();
-    let cells = (0..ccount)
+    let cells = (0..cd.iter().product())
         .filter_map(|i| {
             let l = unravel(cd, i);
-            let frac = block(std::array::from_fn(|b| 2 * l[b] as isize));
+            let frac = mean(std::array::from_fn(|b| r * l[b] as isize), [refine; D], None);
             (frac > 0.0).then(|| (grid.cell_index(std::array::from_fn(|b| l[b] + clo[b])), frac))
         })
         .collect();
     let faces: [Vec<(usize, f64)>; D] = std::array::from_fn(|a| {
-        // Interior faces whose lower or upper cell lies in the box; the
-        // control volume of face c spans sub-cells 2c - 1 and 2c along a.
+        // Interior faces whose lower or upper cell lies in the box. Face c's
+        // control volume runs from c - 1/2 to c + 1/2 cells along `a`: the
+        // sub-cells from r c - r/2 (even r), or r c - (r + 1)/2 and one more
+        // with both ends halved (odd r).
+        let (back, span, halved) = if refine % 2 == 0 { (r / 2, refine, None) } else { ((r + 1) / 2, refine + 1, Some(a)) };
         let mut out = Vec::new();
         let fd: [usize; D] = std::array::from_fn(|b| if b == a { cd[b] + 1 } else { cd[b] });
         for i in 0..fd.iter().product() {
@@ -170,8 +114,8 @@ pub fn cut_cells_fine<const D: usize>(grid: &Grid<D>, lo: &Vector<D>, hi: &Vecto
             if c[a] == 0 || c[a] >= grid.n[a] {
                 continue;
             }
-            let s0: [isize; D] = std::array::from_fn(|b| if b == a { 2 * l[b] as isize - 1 } else { 2 * l[b] as isize });
-            let frac = block(s0);
+            let s0: [isize; D] = std::array::from_fn(|b| if b == a { r * l[b] as isize - back } else { r * l[b] as isize });
+            let frac = mean(s0, std::array::from_fn(|b| if b == a { span } else { refine }), halved);
             if frac > 0.0 {
                 out.push((grid.face_index(a, c), frac));
             }
@@ -324,7 +268,7 @@ mod tests {
         let g = Grid::<2>::new([8, 8], 0.125, Vector::<2>::zeros());
         // Solid below z = 0.3 + 0.2 x (a straight slope).
         let below = |x: f64| 0.3 + 0.2 * x;
-        let cut = cut_cells(&g, &Vector::<2>::new(0.0, 0.0), &Vector::<2>::new(1.0, 1.0), |x| (x[1] - below(x[0])) / (1.0f64 + 0.04).sqrt());
+        let cut = cut_cells(&g, &Vector::<2>::new(0.0, 0.0), &Vector::<2>::new(1.0, 1.0), 1, |x| (x[1] - below(x[0])) / (1.0f64 + 0.04).sqrt());
         let mut total = 0.0;
         for &(i, frac) in &cut.cells {
             // Area under the slope within the cell, by fine quadrature of the clipped height.
@@ -336,6 +280,36 @@ mod tests {
             total += frac * g.dx * g.dx;
         }
         assert!((total - 0.4).abs() < 1e-6, "area under the slope {total}");
+    }
+
+    #[test]
+    fn half_cell_lattice_gives_each_face_its_own_control_volume() {
+        // A slope: on the half-cell lattice every face's fraction is that of
+        // the cell-sized box centred on it (exact for a plane in 2D), and the
+        // cells agree with the plain lattice's.
+        let g = Grid::<2>::new([8, 8], 0.125, Vector::<2>::zeros());
+        let below = |x: f64| 0.3 + 0.2 * x;
+        let sdf = |x: &Vector<2>| (x[1] - below(x[0])) / (1.0f64 + 0.04).sqrt();
+        let (lo, hi) = (Vector::<2>::new(0.0, 0.0), Vector::<2>::new(1.0, 1.0));
+        let (plain, fine) = (cut_cells(&g, &lo, &hi, 1, sdf), cut_cells(&g, &lo, &hi, 2, sdf));
+        assert_eq!(plain.cells.len(), fine.cells.len());
+        for (p, f) in plain.cells.iter().zip(&fine.cells) {
+            // Up to the 1e-9 dx by which a node on the boundary counts as inside.
+            assert!(p.0 == f.0 && (p.1 - f.1).abs() < 1e-8, "cell {p:?} vs {f:?}");
+        }
+        // Fraction of the box [x0, x0 + dx] x [z0, z0 + dx] under the slope, by quadrature.
+        let under = |x0: f64, z0: f64| {
+            let m = 2000;
+            (0..m).map(|k| ((below(x0 + (k as f64 + 0.5) * g.dx / m as f64) - z0) / g.dx).clamp(0.0, 1.0)).sum::<f64>() / m as f64
+        };
+        for a in 0..2 {
+            assert!(!fine.faces[a].is_empty());
+            for &(f, frac) in &fine.faces[a] {
+                let x = g.face_center(a, g.face_coords(a, f));
+                let exact = under(x[0] - 0.5 * g.dx, x[1] - 0.5 * g.dx);
+                assert!((frac - exact).abs() < 1e-6, "axis {a} face at {x:?}: {frac} vs {exact}");
+            }
+        }
     }
 
     #[test]
@@ -358,7 +332,7 @@ mod tests {
         let (lo, hi) = (Vector::<2>::new(0.3, 0.2), Vector::<2>::new(0.6, 0.45));
         let centre = (lo + hi) * 0.5;
         let half = (hi - lo) * 0.5;
-        let cut = cut_cells(&g, &lo, &hi, |x| {
+        let cut = cut_cells(&g, &lo, &hi, 1, |x| {
             let q = (x - centre).abs() - half;
             q.map(|v| v.max(0.0)).norm() + q.max().min(0.0)
         });
@@ -377,7 +351,7 @@ mod tests {
         let z = 5.37 * g.dx;
         let boxed = |lo: Vector<2>, hi: Vector<2>| {
             let (centre, half) = ((lo + hi) * 0.5, (hi - lo) * 0.5);
-            cut_cells(&g, &lo, &hi, move |x| {
+            cut_cells(&g, &lo, &hi, 1, move |x| {
                 let q = (x - centre).abs() - half;
                 q.map(|v| v.max(0.0)).norm() + q.max().min(0.0)
             })
