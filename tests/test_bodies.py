@@ -38,8 +38,8 @@ def tank(t_end: float, bodies: list[dict[str, Any]], **extra: Any) -> Scene:
 
 @pytest.mark.parametrize("density", [250.0, 500.0, 750.0])
 def test_box_floats_at_its_archimedes_draft(density: float) -> None:
-    """Archimedes: a box of height c floats with draft d = c rho_s / rho. Measured: 0.33 to
-    0.46 cells deep (the low buoyancy of moving bodies, as for the neutral body below)."""
+    """Archimedes: a box of height c floats with draft d = c rho_s / rho. Measured: 0.10 to
+    0.21 cells deep."""
     tolerance_cells = 0.5            # mean centre height over the last second
     height, width = 0.2, 0.3
     draft = height * density / RHO
@@ -53,10 +53,10 @@ def test_box_floats_at_its_archimedes_draft(density: float) -> None:
     assert abs(mean - expected) < tolerance_cells * DX
 
 
-@pytest.mark.xfail(strict=True, reason="known: the fluid force on a submerged moving body reads about 1.4% "
-                   "below its weight here, so a neutral body sinks (about 7 cm in 1 s); see the issue 3 note")
 def test_neutrally_buoyant_body_stays_put() -> None:
-    """A body with rho_s = rho stays where it is put."""
+    """A body with rho_s = rho stays where it is put (issue 3). Measured: 0.035 cells; the
+    still state is a discrete equilibrium (Rust: sim::tests::a_neutral_body_in_hydrostatic_water_stays_at_rest),
+    what moves it here is particle noise."""
     tolerance = 0.25 * DX            # largest displacement over 2 s
     scene = tank(2.0, [{"name": "b", "circle": {"radius": 0.08}, "center": [0.5, 0.2], "density": RHO}])
     ts = run(scene).timeseries

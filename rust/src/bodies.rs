@@ -236,6 +236,36 @@ impl<const D: usize> RigidBody<D> {
         })
     }
 
+    /// The body's generalised volume over `coords` as its cut sees it, in
+    /// cells: `J^T A J`, with `J` the rigid motion at each face per unit of
+    /// each coordinate and `A` the face's fraction inside (on the tank's walls
+    /// too). Its mass `rho_s dx^D J^T A J` is the one for which the discrete
+    /// pressure impulse on the same faces, `J^T A G q`, balances the weight:
+    /// a hydrostatic `G q` is the rigid translation `J e_z g dt`, so the
+    /// buoyancy is `rho_f dx^D J^T A J e_z g`, and a neutral body at rest is an
+    /// exact discrete equilibrium (torque included). The exact shape's mass and
+    /// inertia differ from it at second order in `dx`, and would leave the
+    /// buoyancy short by that much (0.3% for a circle four cells across).
+    pub fn grid_inertia(&self, grid: &Grid<D>, cut: &CutCells<D>, coords: &[usize]) -> DMatrix<f64> {
+        let n = coords.len();
+        let mut m = DMatrix::zeros(n, n);
+        let mut j = vec![0.0; n];
+        for a in 0..D {
+            for &(f, inside) in cut.faces[a].iter().chain(&cut.wall_faces[a]) {
+                let r = to3(&(grid.face_center(a, grid.face_coords(a, f)) - self.position));
+                for (k, &c) in coords.iter().enumerate() {
+                    j[k] = rigid_basis::<D>(a, &r, c);
+                }
+                for p in 0..n {
+                    for q in 0..n {
+                        m[(p, q)] += inside * j[p] * j[q];
+                    }
+                }
+            }
+        }
+        m
+    }
+
     /// Inertia about the centroid in world axes (2D: the polar moment on
     /// every axis, of which only the third is used).
     pub fn world_inertia(&self) -> Matrix3<f64> {
@@ -337,15 +367,20 @@ impl<const D: usize> RigidBody<D> {
         2.0 * q.k.atan2(q.w)
     }
 
-    /// Write the rigid velocity into the faces that are mostly body
-    /// (`alpha >= 1/2`), the ones the rigid fit reads: a blend with the
-    /// water's velocity there would bias the fit toward the water's.
-    /// Faces no particle reached (`weight` zero) carry it too.
+    /// Write the rigid velocity at the start of the step into the faces
+    /// that are mostly body (`alpha >= 1/2`), the ones the rigid fit reads: a
+    /// blend with the water's velocity there would bias the fit toward the
+    /// water's. Faces no particle reached (`weight` zero) carry it too. The
+    /// grid then adds gravity to these faces as to the water's; the
+    /// predicted velocity `V*` of an implicitly coupled body already holds
+    /// it, and written here it would take gravity twice (a spurious flow
+    /// through the open part of these faces that pushes on the body).
     pub fn write_velocity(&self, grid: &Grid<D>, cut: &CutCells<D>, weight: &FaceField<D>, vel: &mut FaceField<D>) {
         for a in 0..D {
             for &(f, alpha) in &cut.faces[a] {
                 if alpha >= MOSTLY_BODY || weight.comp[a][f] <= 0.0 {
-                    vel.comp[a][f] = self.velocity_at(&grid.face_center(a, grid.face_coords(a, f)))[a];
+                    let r = grid.face_center(a, grid.face_coords(a, f)) - self.position;
+                    vel.comp[a][f] = (self.start_velocity + from3::<D>(&self.start_spin.cross(&to3(&r))))[a];
                 }
             }
         }

@@ -10,7 +10,7 @@ use crate::geometry::{solid_shape, GeometryError, Shape};
 use crate::grid::{FaceField, Grid, Vector};
 use crate::particles::Particles;
 use crate::scene::{Absorber, Coupling, PaddleKind, Scene};
-use crate::solids::{add_kernel_volume, cell_box, close_faces, cut_cells, open_kernel_mass, pressure_force, CutCells};
+use crate::solids::{add_kernel_volume, cell_box, close_faces, cut_cells, open_kernel_mass, pressure_force, take_slivers, CutCells};
 use crate::waves::{absorber_rate, PaddleMotion, WavesError};
 use rayon::prelude::*;
 
@@ -72,6 +72,8 @@ pub struct CoupledBodies {
     owners: Vec<(usize, Vec<usize>, usize)>,
     /// `C^-1`, block diagonal.
     pub inv_c: DMatrix<f64>,
+    /// `rho_f dx^D`: turns `K^T q` into an impulse.
+    impulse_scale: f64,
 }
 
 /// Solids, paddles, absorbers and bodies, and the grid fields they shape.
@@ -266,6 +268,8 @@ impl<const D: usize> Structure<D> {
     /// flux out of cell `c` per unit of coordinate `j` (through the closed
     /// part of its faces) and `C = rho_f dx^D M^-1`; incompressibility then
     /// reads `(A + K C K^T) q = b`, still SPD (Batty, Bertails & Bridson 2007).
+    /// `M` is the body's mass on its cut faces ([`RigidBody::grid_inertia`]),
+    /// so that a neutral body in still water stays at rest.
     pub fn coupled_bodies(&self, grid: &Grid<D>, sys: &PressureSystem) -> Option<CoupledBodies> {
         let cell_volume = grid.dx.powi(D as i32);
         let mut columns = Vec::new();
@@ -301,7 +305,10 @@ impl<const D: usize> Structure<D> {
                 columns.push(col);
             }
             owners.push((i, coords.clone(), first));
-            blocks.push(b.generalised_mass(&coords) / (self.fluid_density * cell_volume));
+            let on_grid = b.grid_inertia(grid, cut, &coords) * (b.density / self.fluid_density);
+            // A body too small to fix each coordinate on its faces keeps its exact inertia.
+            let m = if on_grid.clone().cholesky().is_some() { on_grid } else { b.generalised_mass(&coords) / (self.fluid_density * cell_volume) };
+            blocks.push(m);
         }
         if columns.is_empty() {
             return None;
@@ -311,12 +318,13 @@ impl<const D: usize> Structure<D> {
         for ((_, _, first), m) in owners.iter().zip(&blocks) {
             inv_c.view_mut((*first, *first), (m.nrows(), m.ncols())).copy_from(m);
         }
-        Some(CoupledBodies { columns, owners, inv_c })
+        Some(CoupledBodies { columns, owners, inv_c, impulse_scale: self.fluid_density * cell_volume })
     }
 
     /// New velocities of the implicitly coupled bodies from the solved
     /// pressure `q` (the solver's units, `p dt / (rho_f dx)`), and the fluid
-    /// force that changed them.
+    /// force that changed them (the pressure impulse on the body's faces over
+    /// `dt`).
     pub fn take_coupled_motion(&mut self, coupled: &CoupledBodies, q: &[f64], dt: f64) {
         let kq = DVector::from_iterator(coupled.columns.len(), coupled.columns.iter().map(|c| crate::grid::deterministic_sum(q.len(), |r| c[r] * q[r])));
         for (i, coords, first) in &coupled.owners {
@@ -324,12 +332,17 @@ impl<const D: usize> Structure<D> {
             let block = coupled.inv_c.view((*first, *first), (n, n)).clone_owned();
             let dv = block.cholesky().map(|ch| ch.solve(&kq.rows(*first, n).clone_owned())).unwrap_or_else(|| DVector::zeros(n));
             let b = &mut self.bodies[*i];
-            let (v0, w0) = (b.velocity, b.spin);
+            b.fluid_force = Vector::<D>::zeros();
+            b.fluid_torque = nalgebra::Vector3::zeros();
             for (k, &j) in coords.iter().enumerate() {
                 b.add_to_coordinate(j, dv[k]);
+                let force = kq[*first + k] * coupled.impulse_scale / dt;
+                if j < D {
+                    b.fluid_force[j] = force;
+                } else {
+                    b.fluid_torque[j - D] = force;
+                }
             }
-            b.fluid_force = (b.velocity - v0) * (b.mass / dt);
-            b.fluid_torque = b.world_inertia() * (b.spin - w0) / dt;
         }
     }
 
@@ -440,6 +453,9 @@ impl<const D: usize> Structure<D> {
         for (b, cut) in self.bodies.iter().zip(self.body_cuts.iter_mut()) {
             let (lo, hi) = b.bounds();
             *cut = cut_cells(grid, &lo, &hi, BODY_REFINE, |x| b.signed_distance(x));
+            if !b.is_held() && b.coupling == Coupling::Implicit {
+                take_slivers(cut, &self.open);
+            }
             if b.is_held() || b.coupling == Coupling::Implicit || self.bodies_as_walls {
                 Self::close(grid, cut, &mut self.open, &mut self.wall_flux, &mut self.touched_faces, &mut self.solid, &mut self.occupied, &mut self.touched_cells, |x, a| b.velocity_at(x)[a]);
                 boxes.push(cell_box(grid, &lo, &hi));

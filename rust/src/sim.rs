@@ -678,6 +678,64 @@ mod tests {
         }
     }
 
+    /// Issue 3: a neutrally buoyant body at rest in hydrostatic water is a
+    /// discrete equilibrium of the coupled solve. The water is set still with
+    /// a flat surface (no particle noise), the body is cut in, gravity added
+    /// and one coupled projection solved: the body keeps its rest, to
+    /// round-off, and so does the water. Off-lattice centres and a turned box
+    /// give cuts without symmetry, so the torque and the coupling of
+    /// translation and rotation are tested too.
+    #[test]
+    fn a_neutral_body_in_hydrostatic_water_stays_at_rest() {
+        const BOUND: f64 = 1e-10; // of g dt, on the body's and the water's velocities
+        let dt = 0.005;
+        for body in [
+            r#"{"name": "b", "circle": {"radius": 0.08}, "center": [0.5, 0.2], "density": 1000.0}"#,
+            r#"{"name": "b", "circle": {"radius": 0.08}, "center": [0.5137, 0.2291], "density": 1000.0}"#,
+            r#"{"name": "b", "box": {"size": [0.3, 0.12]}, "center": [0.4473, 0.2118], "angle": 0.3, "density": 1000.0}"#,
+        ] {
+            let json = format!(
+                r#"{{"simulation": {{"dimension": 2, "dx": 0.02, "t_end": 1.0}},
+                    "domain": {{"min": [0, 0], "max": [1.0, 0.8]}},
+                    "fluid": {{"region": [{{"box": {{"min": [0, 0], "max": [1.0, 0.4]}}}}]}},
+                    "body": [{body}]}}"#
+            );
+            let mut sim = Simulation::<2>::new(&Scene::from_json(&json).unwrap(), 1).unwrap();
+            let grid = sim.grid.clone();
+            let st = sim.structure.as_mut().unwrap();
+            st.bodies[0].velocity = Vector::<2>::zeros();
+            st.bodies[0].spin = nalgebra::Vector3::zeros();
+            st.begin_step(&grid, dt, dt, &mut sim.particles);
+            let mut weight = FaceField::zeros(&grid);
+            weight.comp.iter_mut().for_each(|w| w.fill(1.0));
+            let mut vel = FaceField::zeros(&grid);
+            st.write_body_velocities(&grid, &weight, &mut vel);
+            vel.comp[1].iter_mut().for_each(|u| *u += sim.gravity[1] * dt);
+            vel.enforce_walls(&grid);
+            sim.velocity = vel;
+            for i in 0..grid.num_cells() {
+                sim.phi[i] = grid.cell_center(grid.cell_coords(i))[1] - 0.4;
+                sim.liquid[i] = sim.phi[i] < 0.0 && st.has_open_face(&grid, i);
+            }
+            st.extend_liquid_into_solids(&grid, &mut sim.liquid, &mut sim.phi);
+            sim.project(dt).unwrap();
+            let st = sim.structure.as_ref().unwrap();
+            let b = &st.bodies[0];
+            let gdt = sim.gravity.norm() * dt;
+            let mut water = 0.0f64;
+            for a in 0..2 {
+                for f in 0..grid.num_faces(a) {
+                    if st.open.comp[a][f] > 0.0 && sim.updated.comp[a][f] > 0.0 {
+                        water = water.max(sim.velocity.comp[a][f].abs() / gdt);
+                    }
+                }
+            }
+            let (v, w) = (b.velocity.norm() / gdt, b.spin.norm() * b.radius / gdt);
+            eprintln!("{body}: body speed {v:.1e} g dt, spin {w:.1e} g dt / radius, water {water:.1e} g dt");
+            assert!(v < BOUND && w < BOUND && water < BOUND, "{body}: body {v:e}, spin {w:e}, water {water:e} (of g dt)");
+        }
+    }
+
     #[test]
     fn a_step_far_past_the_cfl_limit_stops_the_run() {
         let mut sim = column("");

@@ -14,12 +14,17 @@ pub struct CutCells<const D: usize> {
     pub faces: [Vec<(usize, f64)>; D],
     /// `(cell index, fraction of the cell's volume inside)`.
     pub cells: Vec<(usize, f64)>,
+    /// Per axis, the faces on the tank's walls the object covers, with the
+    /// fraction of their control volume (its part in the tank) inside: no
+    /// flow crosses them, but they hold part of the object, so a body's
+    /// inertia on the grid ([`crate::bodies::RigidBody::grid_inertia`]) counts them.
+    pub wall_faces: [Vec<(usize, f64)>; D],
 }
 
 impl<const D: usize> CutCells<D> {
     /// Covers nothing.
     pub fn empty() -> Self {
-        CutCells { faces: std::array::from_fn(|_| Vec::new()), cells: Vec::new() }
+        CutCells { faces: std::array::from_fn(|_| Vec::new()), cells: Vec::new(), wall_faces: std::array::from_fn(|_| Vec::new()) }
     }
 }
 
@@ -100,8 +105,9 @@ pub fn cut_cells<const D: usize>(grid: &Grid<D>, lo: &Vector<D>, hi: &Vector<D>,
             (frac > 0.0).then(|| (grid.cell_index(std::array::from_fn(|b| l[b] + clo[b])), frac))
         })
         .collect();
+    let mut wall_faces: [Vec<(usize, f64)>; D] = std::array::from_fn(|_| Vec::new());
     let faces: [Vec<(usize, f64)>; D] = std::array::from_fn(|a| {
-        // Interior faces whose lower or upper cell lies in the box. Face c's
+        // Faces whose lower or upper cell lies in the box. Face c's
         // control volume runs from c - 1/2 to c + 1/2 cells along `a`: the
         // sub-cells from r c - r/2 (even r), or r c - (r + 1)/2 and one more
         // with both ends halved (odd r).
@@ -111,18 +117,16 @@ pub fn cut_cells<const D: usize>(grid: &Grid<D>, lo: &Vector<D>, hi: &Vector<D>,
         for i in 0..fd.iter().product() {
             let l = unravel(fd, i);
             let c: [usize; D] = std::array::from_fn(|b| l[b] + clo[b]);
-            if c[a] == 0 || c[a] >= grid.n[a] {
-                continue;
-            }
             let s0: [isize; D] = std::array::from_fn(|b| if b == a { r * l[b] as isize - back } else { r * l[b] as isize });
             let frac = mean(s0, std::array::from_fn(|b| if b == a { span } else { refine }), halved);
             if frac > 0.0 {
-                out.push((grid.face_index(a, c), frac));
+                let on_wall = c[a] == 0 || c[a] >= grid.n[a];
+                if on_wall { &mut wall_faces[a] } else { &mut out }.push((grid.face_index(a, c), frac));
             }
         }
         out
     });
-    CutCells { faces, cells }
+    CutCells { faces, cells, wall_faces }
 }
 
 /// Volume fraction of a cell inside, from the signed distance at its `2^D`
@@ -162,6 +166,23 @@ pub fn close_faces<const D: usize>(cut: &CutCells<D>, open: &mut FaceField<D>) {
         for &(f, inside) in &cut.faces[a] {
             let o = open.comp[a][f] - inside;
             open.comp[a][f] = if o < MIN_OPEN_FRACTION { 0.0 } else { o };
+        }
+    }
+}
+
+/// Where an object would leave a face open by less than
+/// [`MIN_OPEN_FRACTION`] (which [`close_faces`] then closes), it takes that
+/// sliver into its own fraction, so that its closures and the open part still
+/// sum to what was open: the flux of its motion through the face and the
+/// pressure on it see the face as closed as the water does. For a body coupled
+/// into the pressure solve this keeps a neutral body in still water at rest.
+pub fn take_slivers<const D: usize>(cut: &mut CutCells<D>, open: &FaceField<D>) {
+    for a in 0..D {
+        for (f, inside) in &mut cut.faces[a] {
+            let o = open.comp[a][*f];
+            if (0.0..MIN_OPEN_FRACTION).contains(&(o - *inside)) {
+                *inside = o;
+            }
         }
     }
 }

@@ -1,6 +1,6 @@
 //! Solids and bodies in a tank: still water stays still around fixed
 //! solids, a fixed body feels the Archimedes force, a box floats at its
-//! draft (within half a cell; measured 0.18 to 0.32 cells deep).
+//! draft (within half a cell; measured 0.09 to 0.23 cells deep).
 
 use picin::scene::Scene;
 use picin::sim::Simulation;
