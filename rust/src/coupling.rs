@@ -10,7 +10,7 @@ use crate::geometry::{solid_shape, GeometryError, Shape};
 use crate::grid::{FaceField, Grid, Vector};
 use crate::particles::Particles;
 use crate::scene::{Absorber, Coupling, PaddleKind, Scene};
-use crate::solids::{add_kernel_volume, cell_box, close_faces, cut_cells, cut_cells_fine, open_kernel_mass, pressure_force, CutCells};
+use crate::solids::{add_kernel_volume, cell_box, close_faces, cut_cells, open_kernel_mass, pressure_force, take_slivers, CutCells};
 use crate::waves::{absorber_rate, PaddleMotion, WavesError};
 use rayon::prelude::*;
 
@@ -38,6 +38,16 @@ pub enum CouplingError {
     Body(#[from] BodyError),
 }
 
+/// Lattice refinement of the cut of fixed solids and paddles: each face
+/// takes the mean of its two cells (the wave and caisson validation was
+/// measured with it).
+const SOLID_REFINE: usize = 1;
+
+/// Lattice refinement of the cut of bodies: each face's fraction from its own
+/// control volume, exact for a planar boundary, so the pressure on a body's
+/// faces integrates to the volume the faces close.
+const BODY_REFINE: usize = 2;
+
 struct SolidObject<const D: usize> {
     shape: Shape<D>,
     lo: Vector<D>,
@@ -62,6 +72,8 @@ pub struct CoupledBodies {
     owners: Vec<(usize, Vec<usize>, usize)>,
     /// `C^-1`, block diagonal.
     pub inv_c: DMatrix<f64>,
+    /// `rho_f dx^D`: turns `K^T q` into an impulse.
+    impulse_scale: f64,
 }
 
 /// Solids, paddles, absorbers and bodies, and the grid fields they shape.
@@ -192,7 +204,7 @@ impl<const D: usize> Structure<D> {
         if let Some(first) = solids.first() {
             // One cut of the union, so solids that overlap close each face once.
             let (lo, hi) = solids.iter().fold((first.lo, first.hi), |(lo, hi), s| (lo.inf(&s.lo), hi.sup(&s.hi)));
-            let cut = cut_cells(grid, &lo, &hi, |x| solids.iter().map(|s| s.shape.signed_distance(x)).fold(f64::INFINITY, f64::min));
+            let cut = cut_cells(grid, &lo, &hi, SOLID_REFINE, |x| solids.iter().map(|s| s.shape.signed_distance(x)).fold(f64::INFINITY, f64::min));
             close_faces(&cut, &mut fixed_open);
             for &(c, beta) in &cut.cells {
                 fixed_solid[c] = beta;
@@ -256,6 +268,8 @@ impl<const D: usize> Structure<D> {
     /// flux out of cell `c` per unit of coordinate `j` (through the closed
     /// part of its faces) and `C = rho_f dx^D M^-1`; incompressibility then
     /// reads `(A + K C K^T) q = b`, still SPD (Batty, Bertails & Bridson 2007).
+    /// `M` is the body's mass on its cut faces ([`RigidBody::grid_inertia`]),
+    /// so that a neutral body in still water stays at rest.
     pub fn coupled_bodies(&self, grid: &Grid<D>, sys: &PressureSystem) -> Option<CoupledBodies> {
         let cell_volume = grid.dx.powi(D as i32);
         let mut columns = Vec::new();
@@ -291,7 +305,10 @@ impl<const D: usize> Structure<D> {
                 columns.push(col);
             }
             owners.push((i, coords.clone(), first));
-            blocks.push(b.generalised_mass(&coords) / (self.fluid_density * cell_volume));
+            let on_grid = b.grid_inertia(grid, cut, &coords) * (b.density / self.fluid_density);
+            // A body too small to fix each coordinate on its faces keeps its exact inertia.
+            let m = if on_grid.clone().cholesky().is_some() { on_grid } else { b.generalised_mass(&coords) / (self.fluid_density * cell_volume) };
+            blocks.push(m);
         }
         if columns.is_empty() {
             return None;
@@ -301,12 +318,13 @@ impl<const D: usize> Structure<D> {
         for ((_, _, first), m) in owners.iter().zip(&blocks) {
             inv_c.view_mut((*first, *first), (m.nrows(), m.ncols())).copy_from(m);
         }
-        Some(CoupledBodies { columns, owners, inv_c })
+        Some(CoupledBodies { columns, owners, inv_c, impulse_scale: self.fluid_density * cell_volume })
     }
 
     /// New velocities of the implicitly coupled bodies from the solved
     /// pressure `q` (the solver's units, `p dt / (rho_f dx)`), and the fluid
-    /// force that changed them.
+    /// force that changed them (the pressure impulse on the body's faces over
+    /// `dt`).
     pub fn take_coupled_motion(&mut self, coupled: &CoupledBodies, q: &[f64], dt: f64) {
         let kq = DVector::from_iterator(coupled.columns.len(), coupled.columns.iter().map(|c| crate::grid::deterministic_sum(q.len(), |r| c[r] * q[r])));
         for (i, coords, first) in &coupled.owners {
@@ -314,12 +332,17 @@ impl<const D: usize> Structure<D> {
             let block = coupled.inv_c.view((*first, *first), (n, n)).clone_owned();
             let dv = block.cholesky().map(|ch| ch.solve(&kq.rows(*first, n).clone_owned())).unwrap_or_else(|| DVector::zeros(n));
             let b = &mut self.bodies[*i];
-            let (v0, w0) = (b.velocity, b.spin);
+            b.fluid_force = Vector::<D>::zeros();
+            b.fluid_torque = nalgebra::Vector3::zeros();
             for (k, &j) in coords.iter().enumerate() {
                 b.add_to_coordinate(j, dv[k]);
+                let force = kq[*first + k] * coupled.impulse_scale / dt;
+                if j < D {
+                    b.fluid_force[j] = force;
+                } else {
+                    b.fluid_torque[j - D] = force;
+                }
             }
-            b.fluid_force = (b.velocity - v0) * (b.mass / dt);
-            b.fluid_torque = b.world_inertia() * (b.spin - w0) / dt;
         }
     }
 
@@ -417,7 +440,7 @@ impl<const D: usize> Structure<D> {
             let mut hi = hi_tank;
             hi[0] = (p.x + 2.0 * reach + 2.0 * grid.dx).min(hi_tank[0]);
             let motion = &p.motion;
-            p.cut = cut_cells(grid, &lo_tank, &hi, |x| motion.signed_distance(x.as_slice(), t));
+            p.cut = cut_cells(grid, &lo_tank, &hi, SOLID_REFINE, |x| motion.signed_distance(x.as_slice(), t));
             let wall = |x: &Vector<D>, a: usize| {
                 let (ux, uz) = motion.wall_velocity(x.as_slice(), t);
                 if a == 0 {
@@ -433,7 +456,10 @@ impl<const D: usize> Structure<D> {
         }
         for (b, cut) in self.bodies.iter().zip(self.body_cuts.iter_mut()) {
             let (lo, hi) = b.bounds();
-            *cut = cut_cells_fine(grid, &lo, &hi, |x| b.signed_distance(x));
+            *cut = cut_cells(grid, &lo, &hi, BODY_REFINE, |x| b.signed_distance(x));
+            if !b.is_held() && b.coupling == Coupling::Implicit {
+                take_slivers(cut, &self.open);
+            }
             if b.is_held() || b.coupling == Coupling::Implicit || self.bodies_as_walls {
                 Self::close(grid, cut, &mut self.open, &mut self.wall_flux, &mut self.touched_faces, &mut self.solid, &mut self.occupied, &mut self.touched_cells, |x, a| b.velocity_at(x)[a]);
                 boxes.push(cell_box(grid, &lo, &hi));
