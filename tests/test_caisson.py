@@ -131,11 +131,12 @@ def test_caisson_slides_landward() -> None:
         assert x[-1] > min_landward
 
 
-@pytest.mark.xfail(strict=True, reason="not reproduced: the paper's caisson slides further with the 1 mm/s "
-                   "threshold than with 2 mm/s; here the two end within 0.1 cm of each other (3.08 and 3.18 cm): "
-                   "the caisson slides at some 40 mm/s, far above either threshold, which only decides the "
-                   "last instant of each slide")
 def test_caisson_slides_further_with_the_smaller_threshold() -> None:
+    """The paper: the caisson slides further with the 1 mm/s threshold than with 2 mm/s.
+    Measured: 3.42 and 2.68 cm at 15 s since bodies take their mass on their cut faces
+    (issue 3); before, 3.37 and 3.52 cm (a strict xfail). The caisson slides at some 40 mm/s,
+    far above either threshold, which only decides the last instant of each slide, so the
+    ordering may be chance rather than the threshold's doing: not yet understood."""
     x1 = full_caisson(0.001).timeseries["caisson.x"][-1]
     x2 = full_caisson(0.002).timeseries["caisson.x"][-1]
     assert x1 > x2
