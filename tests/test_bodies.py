@@ -61,8 +61,12 @@ def test_neutrally_buoyant_body_stays_put() -> None:
     scene = tank(2.0, [{"name": "b", "circle": {"radius": 0.08}, "center": [0.5, 0.2], "density": RHO}])
     ts = run(scene).timeseries
     moved = np.hypot(ts["b.x"] - 0.5, ts["b.z"] - 0.2).max()
-    print(f"neutral body: largest displacement {moved:.2e} m ({moved / DX:.3f} cells)")
+    weight = RHO * G * np.pi * 0.08**2
+    print(f"neutral body: largest displacement {moved:.2e} m ({moved / DX:.3f} cells); "
+          f"buoyancy at t = 0 {ts['b.fz'][0] / weight:.4f} of its weight, {ts['b.fz'][1:].mean() / weight:.4f} on average after")
     assert moved < tolerance
+    # The first row's force is the same hydrostatic buoyancy as every later row's.
+    assert abs(ts["b.fz"][0] / weight - 1) < 0.01
 
 
 def test_heavy_sphere_settles_on_the_floor() -> None:

@@ -354,6 +354,19 @@ impl<const D: usize> Structure<D> {
         self.bodies_as_walls = false;
     }
 
+    /// For the initial projection: the coupled bodies' predicted velocity
+    /// over its nominal step `dt` (gravity, external force), their pose left
+    /// as it is, so that the initial pressure and fluid force are those of
+    /// the bodies in their own weight (with a prediction of zero, a body
+    /// would feel its buoyancy without its weight).
+    pub fn predict_without_moving(&mut self, grid: &Grid<D>, dt: f64) {
+        let g = self.gravity;
+        for b in self.bodies.iter_mut().filter(|b| !b.is_held() && b.coupling == Coupling::Implicit) {
+            b.free_flight(&g, dt);
+        }
+        self.cut(grid);
+    }
+
     /// Bodies back to their velocities at the start of the step (the
     /// initial projection moves nothing).
     pub fn undo_body_motion(&mut self) {

@@ -191,6 +191,7 @@ impl<const D: usize> Simulation<D> {
         let dt = self.stable_dt();
         if let Some(st) = &mut self.structure {
             st.begin_step(&self.grid, 0.0, 0.0, &mut self.particles);
+            st.predict_without_moving(&self.grid, dt);
         }
         self.transfer_to_grid(dt, false);
         self.project(dt)?;
