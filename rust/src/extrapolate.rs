@@ -23,9 +23,10 @@ fn face_neighbours<const D: usize>(grid: &Grid<D>, a: usize, f: usize, mut visit
     }
 }
 
-/// Extend `vel` from the faces where `known[a][f]` is set, `layers` faces deep;
-/// faces beyond the band are set to zero.
-pub fn extrapolate<const D: usize>(grid: &Grid<D>, vel: &mut FaceField<D>, known: &mut [Vec<bool>; D], layers: usize) {
+/// Extend `vel` from the faces where `known[a][f]` is set, `layers` faces deep.
+/// Faces beyond the band are set to zero, except where `keep[a][f]` is set:
+/// those keep their value (spray far from the liquid, moving on its own).
+pub fn extrapolate<const D: usize>(grid: &Grid<D>, vel: &mut FaceField<D>, known: &mut [Vec<bool>; D], keep: &[Vec<bool>; D], layers: usize) {
     for a in 0..D {
         let k = &known[a];
         // First candidates: unknown faces next to a known one, found line by
@@ -57,8 +58,8 @@ pub fn extrapolate<const D: usize>(grid: &Grid<D>, vel: &mut FaceField<D>, known
             .collect();
         let mut front: Vec<usize> = lines.concat();
         // Beyond the band nothing reads the field; keep it zero, not stale.
-        vel.comp[a].par_iter_mut().zip(k.par_iter()).for_each(|(u, &k)| {
-            if !k {
+        vel.comp[a].par_iter_mut().zip(k.par_iter()).zip(keep[a].par_iter()).for_each(|((u, &k), &keep)| {
+            if !k && !keep {
                 *u = 0.0;
             }
         });
@@ -121,7 +122,8 @@ mod tests {
                 }
             }
         }
-        extrapolate(&grid, &mut vel, &mut known, 2);
+        let keep: [Vec<bool>; 2] = std::array::from_fn(|a| vec![false; grid.num_faces(a)]);
+        extrapolate(&grid, &mut vel, &mut known, &keep, 2);
         for a in 0..2 {
             for f in 0..grid.num_faces(a) {
                 let c = grid.face_coords(a, f);

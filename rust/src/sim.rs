@@ -89,11 +89,21 @@ pub struct Simulation<const D: usize> {
     last_dt: f64,
     /// Largest particle speed at the end of the last step (particles start at rest).
     max_particle_speed: f64,
+    held_speed: f64,
     phases: Phases,
     pool: rayon::ThreadPool,
     /// Solids, paddles, absorbers and bodies; `None` for a plain tank.
     structure: Option<Structure<D>>,
 }
+
+/// Factor by which the speed that sets the step may fall per step. A step
+/// that follows the instantaneous largest speed swings twice per sloshing
+/// period (fastest through the level, slowest at the turning points), and
+/// a symplectic-Euler step whose size is modulated at twice the oscillation's
+/// frequency pumps its energy at first order in dt (`cases/stiff/long_sloshing.toml`:
+/// the sloshing energy rose to 1.05 of its initial value in 40 s at cfl 0.5
+/// and to 3.0 at cfl 1; held, it decays slowly at either, with 1-2% more steps).
+const SPEED_HOLD: f64 = 0.99;
 
 fn region_contains<const D: usize>(region: &Region, x: &Vector<D>) -> bool {
     if let Some(b) = &region.box_ {
@@ -166,6 +176,7 @@ impl<const D: usize> Simulation<D> {
             steps: 0,
             last_dt: 0.0,
             max_particle_speed: 0.0,
+            held_speed: 0.0,
             phases: Phases::default(),
             pool,
             structure,
@@ -293,10 +304,12 @@ impl<const D: usize> Simulation<D> {
 
     /// The CFL step: `cfl dx / (u_max + sqrt(|g| dx))`; the gravity term
     /// bounds the step in still water and covers acceleration within a step.
+    /// `u_max` is the held speed (see [`SPEED_HOLD`]), so the step shrinks at
+    /// once when the flow speeds up and grows back by at most about 1% a step.
     fn stable_dt(&self) -> f64 {
         let dx = self.grid.dx;
         let walls = self.structure.as_ref().map_or(0.0, |st| st.max_speed(&self.grid));
-        let speed = self.max_particle_speed.max(walls) + (self.gravity.norm() * dx).sqrt();
+        let speed = self.held_speed.max(walls) + (self.gravity.norm() * dx).sqrt();
         let dt = self.scene.simulation.cfl * dx / speed.max(1e-12);
         dt.min(self.scene.output.interval)
     }
@@ -458,15 +471,47 @@ impl<const D: usize> Simulation<D> {
         Ok(())
     }
 
-    /// Faces with a sound velocity: projected, or reached by a particle.
-    fn known_faces(&self) -> [Vec<bool>; D] {
-        std::array::from_fn(|a| self.updated.comp[a].par_iter().zip(self.weight.comp[a].par_iter()).map(|(&u, &w)| u > 0.0 || w > 0.0).collect())
+    /// Faces with a sound velocity: projected, or reached by a particle and
+    /// next to a liquid cell (closed faces at solids). A face between two
+    /// air cells is not: the particles there are the fringe of the surface
+    /// (below the level set's zero but in cells under half full), and with
+    /// their own velocity plus `g dt` they would fall freely onto the
+    /// liquid, which the pressure holds; they piled into the top cells and
+    /// compressed the water (14% of its volume in 40 s of sloshing). They
+    /// take the liquid's extrapolated velocity instead. Second, the faces
+    /// that keep their particle velocity beyond the extrapolation band:
+    /// spray, falling freely.
+    fn known_faces(&self) -> ([Vec<bool>; D], [Vec<bool>; D]) {
+        let grid = &self.grid;
+        let liquid = &self.liquid;
+        let known = std::array::from_fn(|a| {
+            self.updated.comp[a]
+                .par_iter()
+                .zip(self.weight.comp[a].par_iter())
+                .enumerate()
+                .map(|(f, (&u, &w))| {
+                    if u > 0.0 {
+                        return true;
+                    }
+                    if w == 0.0 {
+                        return false;
+                    }
+                    // The face's cells: c - e_a below, c above (where they exist).
+                    let mut c = grid.face_coords(a, f);
+                    let above = c[a] < grid.n[a] && liquid[grid.cell_index(c)];
+                    c[a] = c[a].wrapping_sub(1);
+                    above || (c[a] < grid.n[a] && liquid[grid.cell_index(c)])
+                })
+                .collect()
+        });
+        let reached = std::array::from_fn(|a| self.weight.comp[a].par_iter().map(|&w| w > 0.0).collect());
+        (known, reached)
     }
 
     fn extrapolate_velocity(&mut self) {
-        let mut known = self.known_faces();
+        let (mut known, spray) = self.known_faces();
         let layers = self.scene.simulation.cfl.ceil() as usize + 2;
-        extrapolate(&self.grid, &mut self.velocity, &mut known, layers);
+        extrapolate(&self.grid, &mut self.velocity, &mut known, &spray, layers);
         self.velocity.enforce_walls(&self.grid);
     }
 
@@ -486,7 +531,9 @@ impl<const D: usize> Simulation<D> {
         self.transfer_to_grid(dt, true);
         if self.scene.fluid.viscosity > 0.0 {
             let t = Instant::now();
-            diffuse(&self.grid, &mut self.velocity, &self.liquid, self.scene.fluid.viscosity, dt).map_err(|e: ViscosityError| self.unstable(e.to_string()))?;
+            let dx = self.grid.dx;
+            let volume: Vec<f64> = self.phi.par_iter().map(|&phi| cell_liquid_fraction(phi, dx)).collect();
+            diffuse(&self.grid, &mut self.velocity, &volume, self.scene.fluid.viscosity, dt).map_err(|e: ViscosityError| self.unstable(e.to_string()))?;
             self.phases.add("viscosity", t);
         }
         let t = Instant::now();
@@ -523,6 +570,7 @@ impl<const D: usize> Simulation<D> {
     fn check_health(&mut self, dt: f64) -> Result<(), SimError> {
         let speed = self.measure_max_speed();
         self.max_particle_speed = speed;
+        self.held_speed = speed.max(self.held_speed * SPEED_HOLD);
         if !speed.is_finite() {
             return Err(self.unstable(format!("a particle velocity is not finite; {} or simulation.dx", self.remedy())));
         }

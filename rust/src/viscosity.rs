@@ -1,15 +1,17 @@
 //! Implicit viscosity in stress form, built only for scenes with a viscosity.
 //!
 //! Backward Euler for `du/dt = div(2 nu e(u))`, `e = (grad u + grad u^T) / 2`,
-//! is the minimiser of `|u - u*|^2 / 2 + dt nu sum(e : e) dV` (Batty & Bridson
-//! 2008). Normal strains `d_a = du_a/dx_a` live at liquid cell centres;
-//! shear strains `s_ab = du_a/dx_b + du_b/dx_a` on the edges (nodes in 2D)
-//! between cells, weighted by the liquid fraction of the four cells around
-//! them. Leaving out what lies outside the liquid is the traction-free
-//! surface; leaving out the edges on the walls is free slip. So rigid motions
-//! are not damped, and a standing wave decays at Lamb's 2 nu k^2. The SPD
-//! system `(I + dt nu G^T W G) u = u*` is solved by Jacobi-preconditioned CG,
-//! matrix-free.
+//! is the minimiser of `sum m |u - u*|^2 / 2 + dt nu sum(e : e) dV` (Batty &
+//! Bridson 2008), every term weighted by the liquid in its control volume
+//! (cell fractions from the level set). Normal strains `d_a = du_a/dx_a` live
+//! at cell centres, weighted by the cell's fraction; shear strains
+//! `s_ab = du_a/dx_b + du_b/dx_a` on the edges (nodes in 2D) between cells,
+//! weighted by the mean fraction of the four cells around them; a face's
+//! mass `m` is the mean fraction of its two cells. Leaving out what lies
+//! outside the liquid is the traction-free surface; leaving out the edges on
+//! the walls is free slip. So rigid motions are not damped, and a standing
+//! wave decays at Lamb's 2 nu k^2. The SPD system `(M + dt nu G^T W G) u =
+//! M u*` is solved by Jacobi-preconditioned CG, matrix-free.
 
 use crate::grid::{deterministic_sum, ravel, unravel, FaceField, Grid};
 use rayon::prelude::*;
@@ -27,13 +29,14 @@ pub struct ViscosityError {
 /// The strain operator over one liquid region.
 struct Strains<'a, const D: usize> {
     grid: &'a Grid<D>,
-    liquid: &'a [bool],
+    /// Liquid volume fraction of each cell: the weight of its normal strains.
+    volume: &'a [f64],
     /// Per axis pair (a < b): liquid fraction of each edge (0 on walls).
     edge_weight: Vec<(usize, usize, Vec<f64>)>,
 }
 
 impl<'a, const D: usize> Strains<'a, D> {
-    fn new(grid: &'a Grid<D>, liquid: &'a [bool]) -> Self {
+    fn new(grid: &'a Grid<D>, volume: &'a [f64]) -> Self {
         let mut edge_weight = Vec::new();
         for a in 0..D {
             for b in a + 1..D {
@@ -45,31 +48,43 @@ impl<'a, const D: usize> Strains<'a, D> {
                         if c[a] == 0 || c[a] == grid.n[a] || c[b] == 0 || c[b] == grid.n[b] {
                             return 0.0;
                         }
-                        let mut count = 0;
+                        let mut sum = 0.0;
                         for (da, db) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
                             let mut cell = c;
                             cell[a] -= da;
                             cell[b] -= db;
-                            count += liquid[grid.cell_index(cell)] as usize;
+                            sum += volume[grid.cell_index(cell)];
                         }
-                        count as f64 / 4.0
+                        sum / 4.0
                     })
                     .collect();
                 edge_weight.push((a, b, w));
             }
         }
-        Strains { grid, liquid, edge_weight }
+        Strains { grid, volume, edge_weight }
     }
 
-    /// Normal strain `d_a` of cell `c` (zero outside the liquid).
+    /// Whether face `c` normal to `a` closes the shear of an edge that touches liquid.
+    fn on_liquid_edge(&self, a: usize, c: [usize; D]) -> bool {
+        self.edge_weight.iter().any(|(p, q, w)| {
+            let other = if *p == a { *q } else if *q == a { *p } else { return false };
+            let edims = edge_dims(self.grid, *p, *q);
+            let mut up = c;
+            up[other] += 1;
+            w[ravel(edims, c)] > 0.0 || w[ravel(edims, up)] > 0.0
+        })
+    }
+
+    /// Weighted normal strain `w d_a` of cell `c` (zero outside the liquid).
     #[inline]
     fn normal_strain(&self, u: &FaceField<D>, a: usize, c: [usize; D]) -> f64 {
         let g = self.grid;
-        if !self.liquid[g.cell_index(c)] {
+        let w = self.volume[g.cell_index(c)];
+        if w == 0.0 {
             return 0.0;
         }
         let lo = g.face_index(a, c);
-        (u.comp[a][lo + g.face_stride(a, a)] - u.comp[a][lo]) / g.dx
+        w * (u.comp[a][lo + g.face_stride(a, a)] - u.comp[a][lo]) / g.dx
     }
 
     /// Weighted shear strain `w s_pq` on edge `e` (coordinates `c`) of pair `k`.
@@ -96,10 +111,10 @@ impl<'a, const D: usize> Strains<'a, D> {
         if c[a] > 0 {
             let mut below = c;
             below[a] -= 1;
-            sum += 2.0 * inv_dx * if diagonal { self.liquid[g.cell_index(below)] as u8 as f64 * inv_dx } else { self.normal_strain(u, a, below) };
+            sum += 2.0 * inv_dx * if diagonal { self.volume[g.cell_index(below)] * inv_dx } else { self.normal_strain(u, a, below) };
         }
         if c[a] < g.n[a] {
-            sum += 2.0 * inv_dx * if diagonal { self.liquid[g.cell_index(c)] as u8 as f64 * inv_dx } else { -self.normal_strain(u, a, c) };
+            sum += 2.0 * inv_dx * if diagonal { self.volume[g.cell_index(c)] * inv_dx } else { -self.normal_strain(u, a, c) };
         }
         // Shear of the edges on either side along each other axis b.
         for (k, (p, q, w)) in self.edge_weight.iter().enumerate() {
@@ -137,13 +152,15 @@ fn edge_dims<const D: usize>(grid: &Grid<D>, a: usize, b: usize) -> [usize; D] {
     d
 }
 
-/// Diffuse `vel` over `dt` with kinematic viscosity `nu` in the liquid
-/// cells. Unknowns are the faces next to liquid, walls excluded; other faces
-/// keep their values. The solve runs over those faces only, so the air costs
-/// nothing. Returns the CG iterations.
-pub fn diffuse<const D: usize>(grid: &Grid<D>, vel: &mut FaceField<D>, liquid: &[bool], nu: f64, dt: f64) -> Result<usize, ViscosityError> {
-    let strains = Strains::new(grid, liquid);
+/// Diffuse `vel` over `dt` with kinematic viscosity `nu` in the liquid, whose
+/// fraction of each cell is `volume`. Unknowns are the faces of cells that
+/// hold liquid and the faces that close a surface edge's shear, walls
+/// excluded; other faces keep their values. The solve runs over those faces
+/// only, so the air costs nothing. Returns the CG iterations.
+pub fn diffuse<const D: usize>(grid: &Grid<D>, vel: &mut FaceField<D>, volume: &[f64], nu: f64, dt: f64) -> Result<usize, ViscosityError> {
+    let strains = Strains::new(grid, volume);
     let scale = dt * nu;
+    let edges = &strains;
     // The unknowns, as (axis, face), in face order.
     let unknowns: Vec<(usize, usize)> = (0..D)
         .flat_map(|a| {
@@ -157,10 +174,22 @@ pub fn diffuse<const D: usize>(grid: &Grid<D>, vel: &mut FaceField<D>, liquid: &
                     }
                     let mut below = c;
                     below[a] -= 1;
-                    liquid[grid.cell_index(below)] || liquid[grid.cell_index(c)]
+                    volume[grid.cell_index(below)] > 0.0 || volume[grid.cell_index(c)] > 0.0 || edges.on_liquid_edge(a, c)
                 })
                 .map(move |f| (a, f))
                 .collect::<Vec<_>>()
+        })
+        .collect();
+    // Each face's inertia is the liquid in its control volume (the halves of
+    // its two cells), so a face at the surface or between air cells (which
+    // only closes the shear of a surface edge) yields to the traction-free
+    // condition. With unit mass there the viscous force was diluted and a
+    // standing wave decayed at about 0.75 of Lamb's rate at any dx and dt.
+    let mass: Vec<f64> = unknowns
+        .par_iter()
+        .map(|&(a, f)| {
+            let above = grid.cell_index(unravel(grid.face_dims(a), f));
+            0.5 * (volume[above] + volume[above - grid.cell_stride(a)])
         })
         .collect();
     // rhs = u* - scale A u_fixed, with the unknowns zeroed in u_fixed.
@@ -168,8 +197,8 @@ pub fn diffuse<const D: usize>(grid: &Grid<D>, vel: &mut FaceField<D>, liquid: &
     for &(a, f) in &unknowns {
         field.comp[a][f] = 0.0;
     }
-    let b: Vec<f64> = unknowns.par_iter().map(|&(a, f)| vel.comp[a][f] - scale * strains.row(&field, a, f, false)).collect();
-    let diag: Vec<f64> = unknowns.par_iter().map(|&(a, f)| 1.0 + scale * strains.row(&field, a, f, true)).collect();
+    let b: Vec<f64> = unknowns.par_iter().zip(mass.par_iter()).map(|(&(a, f), m)| m * vel.comp[a][f] - scale * strains.row(&field, a, f, false)).collect();
+    let diag: Vec<f64> = unknowns.par_iter().zip(mass.par_iter()).map(|(&(a, f), m)| m + scale * strains.row(&field, a, f, true)).collect();
     // `field` now holds the unknowns' current values (zero elsewhere) for the
     // operator to gather from.
     for a in 0..D {
@@ -180,7 +209,7 @@ pub fn diffuse<const D: usize>(grid: &Grid<D>, vel: &mut FaceField<D>, liquid: &
             field.comp[a][f] = v;
         }
         let field = &*field;
-        y.par_iter_mut().zip(unknowns.par_iter()).zip(x.par_iter()).for_each(|((y, &(a, f)), x)| *y = x + scale * strains.row(field, a, f, false));
+        y.par_iter_mut().zip(unknowns.par_iter()).zip(x.par_iter().zip(mass.par_iter())).for_each(|((y, &(a, f)), (x, m))| *y = m * x + scale * strains.row(field, a, f, false));
     };
     // Warm start from u*: the solution for nu -> 0.
     let mut x: Vec<f64> = unknowns.iter().map(|&(a, f)| vel.comp[a][f]).collect();
@@ -233,10 +262,17 @@ mod tests {
         (0..2).map(|a| dot(&x.comp[a], &y.comp[a])).sum()
     }
 
-    fn pool_of_liquid(n: usize) -> (Grid<2>, Vec<bool>) {
+    /// Liquid filling the lower half, and 0.3 of the row above (the surface).
+    fn pool_of_liquid(n: usize) -> (Grid<2>, Vec<f64>) {
         let grid = Grid::<2>::new([n, n], 1.0 / n as f64, Vector::<2>::zeros());
-        let liquid = (0..grid.num_cells()).map(|i| grid.cell_coords(i)[1] < n / 2).collect();
-        (grid, liquid)
+        let volume = (0..grid.num_cells())
+            .map(|i| match grid.cell_coords(i)[1] {
+                j if j < n / 2 => 1.0,
+                j if j == n / 2 => 0.3,
+                _ => 0.0,
+            })
+            .collect();
+        (grid, volume)
     }
 
     fn field(grid: &Grid<2>, f: impl Fn(usize, &Vector<2>) -> f64) -> FaceField<2> {
@@ -254,8 +290,8 @@ mod tests {
     /// puts no force on them (a Laplacian viscosity would, at the surface).
     #[test]
     fn rigid_motions_feel_no_viscous_force() {
-        let (grid, liquid) = pool_of_liquid(16);
-        let s = Strains::new(&grid, &liquid);
+        let (grid, volume) = pool_of_liquid(16);
+        let s = Strains::new(&grid, &volume);
         for motion in [
             |a: usize, x: &Vector<2>| if a == 0 { -(x[1] - 0.25) } else { x[0] - 0.5 },
             |a: usize, _: &Vector<2>| if a == 0 { 0.7 } else { -0.2 },
@@ -276,36 +312,40 @@ mod tests {
     /// converges.
     #[test]
     fn shear_flow_loses_energy() {
-        let (grid, liquid) = pool_of_liquid(16);
+        let (grid, volume) = pool_of_liquid(16);
         let mut u = field(&grid, |a, x| if a == 0 { (std::f64::consts::PI * x[1] * 2.0).cos() } else { 0.0 });
         let before = dot_faces(&u, &u);
-        diffuse(&grid, &mut u, &liquid, 0.01, 0.1).unwrap();
+        diffuse(&grid, &mut u, &volume, 0.01, 0.1).unwrap();
         assert!(dot_faces(&u, &u) < before);
     }
 
-    /// The solve over the faces next to liquid is backward Euler on the
-    /// whole grid: `u + dt nu A u = u*` there (A reading every face, the
-    /// fixed ones included), every other face unchanged.
+    /// The solve over its faces is backward Euler on the whole grid:
+    /// `m u + dt nu A u = m u*` there (A reading every face, the fixed ones
+    /// included; `m` the liquid in the face's control volume, zero on the faces
+    /// that only close a surface edge, which end traction-free), every other
+    /// face unchanged.
     #[test]
     fn the_solve_meets_backward_euler_on_its_faces() {
-        let (grid, liquid) = pool_of_liquid(12);
+        let (grid, volume) = pool_of_liquid(12);
         let start = field(&grid, |a, x| (5.0 * x[0] + a as f64).sin() * (3.0 * x[1]).cos() + 0.3);
         let (nu, dt) = (0.02, 0.05);
         let mut u = start.clone();
-        diffuse(&grid, &mut u, &liquid, nu, dt).unwrap();
+        diffuse(&grid, &mut u, &volume, nu, dt).unwrap();
         let mut au = FaceField::zeros(&grid);
-        Strains::new(&grid, &liquid).apply(&u, dt * nu, &mut au);
+        Strains::new(&grid, &volume).apply(&u, dt * nu, &mut au);
         let mut changed = 0;
         for a in 0..2 {
             for f in 0..grid.num_faces(a) {
                 let c = grid.face_coords(a, f);
-                let next_to_liquid = c[a] > 0 && c[a] < grid.n[a] && {
+                let on_edge = (c[a] > 0 && c[a] < grid.n[a]).then(|| {
                     let mut below = c;
                     below[a] -= 1;
-                    liquid[grid.cell_index(below)] || liquid[grid.cell_index(c)]
-                };
-                if next_to_liquid {
-                    let residual = u.comp[a][f] + au.comp[a][f] - start.comp[a][f];
+                    let mass = 0.5 * (volume[grid.cell_index(below)] + volume[grid.cell_index(c)]);
+                    // Air faces just above the surface row close its edges' shear.
+                    (mass, mass > 0.0 || (a == 0 && c[1] == grid.n[1] / 2 + 1))
+                });
+                if let Some((mass, true)) = on_edge {
+                    let residual = mass * (u.comp[a][f] - start.comp[a][f]) + au.comp[a][f];
                     assert!(residual.abs() < 1e-8, "face {a} {c:?}: residual {residual}");
                     changed += (u.comp[a][f] != start.comp[a][f]) as usize;
                 } else {
@@ -319,8 +359,8 @@ mod tests {
     /// The operator is symmetric: <A x, y> = <x, A y>.
     #[test]
     fn strain_operator_is_symmetric() {
-        let (grid, liquid) = pool_of_liquid(10);
-        let s = Strains::new(&grid, &liquid);
+        let (grid, volume) = pool_of_liquid(10);
+        let s = Strains::new(&grid, &volume);
         let x = field(&grid, |a, x| (3.0 * x[0] + a as f64).sin() * (2.0 * x[1]).cos());
         let y = field(&grid, |a, x| (x[0] * x[1] + a as f64).cos());
         let (mut ax, mut ay) = (FaceField::zeros(&grid), FaceField::zeros(&grid));
