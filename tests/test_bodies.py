@@ -54,7 +54,7 @@ def test_box_floats_at_its_archimedes_draft(density: float) -> None:
 
 
 def test_neutrally_buoyant_body_stays_put() -> None:
-    """A body with rho_s = rho stays where it is put (issue 3). Measured: 0.035 cells; the
+    """A body with rho_s = rho stays where it is put (issue 3). Measured: 0.021 cells; the
     still state is a discrete equilibrium (Rust: sim::tests::a_neutral_body_in_hydrostatic_water_stays_at_rest),
     what moves it here is particle noise."""
     tolerance = 0.25 * DX            # largest displacement over 2 s

@@ -302,13 +302,12 @@ def test_long_run_energy_never_grows(sloshing: dict[str, Any]) -> None:
     assert e.max() <= e[0] * (1 + tolerance)
 
 
-@pytest.mark.xfail(strict=True, reason="known: FLIP particles cluster (cells of 20+ particles against 4 after "
-                   "25 s) and the water compresses, about 14% of its volume in 40 s of sloshing (a dam "
-                   "break: 13% in 4 s); simulation.volume_correction keeps it (+0.5%) but is off by "
-                   "default: with it the sloshing wave grows (BENCHMARKS.md)")
 def test_long_run_volume_drift_is_bounded(sloshing: dict[str, Any]) -> None:
     """Volume drift over the long run within 2%, and the mean height never below the
-    rest state's (an incompressible layer cannot sit lower)."""
+    rest state's (an incompressible layer cannot sit lower). Measured 1.8% (seeds 1 to 3:
+    1.8, 1.9, 2.0% at 0.1 s sampling; it grows on, 4.4% at 80 s: the surface row
+    slowly compacts). Before the surface's fringe stopped falling freely onto the
+    liquid (rust/src/sim.rs `known_faces`) it was 14%."""
     tolerance = 0.02                 # the level-set volume's noise on a flat surface at 4 ppc is below 1%
     v, h = sloshing["volume"], sloshing["height"]
     drift = np.abs(v / v[0] - 1).max()

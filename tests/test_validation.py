@@ -118,9 +118,13 @@ def sloshing(dx: float) -> dict[str, float]:
 
 def test_sloshing_period_and_amplitude() -> None:
     """Linear standing wave (+ third-order correction); FLIP keeps the amplitude."""
-    # Relative, by dx. Measured: +2.2% and +1.0% (first-order convergence: the
-    # advection/projection splitting lags the surface by O(dt); see BENCHMARKS.md).
-    period_tolerance = {0.025: 0.03, 0.0125: 0.015}
+    # Relative, by dx. Measured: +0.30% and +0.41% (seeds 1 to 3: +0.07 to +0.63% at
+    # dx = 0.025, +0.38 to +0.43% at 0.0125; halving dt moves neither). It was +2.2%
+    # and +1.0%, converging at first order, while the surface's fringe fell freely
+    # onto the liquid (rust/src/sim.rs `known_faces`). What is left sits below the
+    # coarse run's seed scatter at both resolutions, so refining cannot be seen to
+    # close it here and is not asserted; the bounds were 3% and 1.5%.
+    period_tolerance = {0.025: 0.01, 0.0125: 0.01}
     min_amplitude = 0.85                                # of the initial, over 5 periods
     max_volume_drift = 0.02
     results = {dx: sloshing(dx) for dx in period_tolerance}
@@ -130,8 +134,6 @@ def test_sloshing_period_and_amplitude() -> None:
         assert abs(r["period_error"]) < period_tolerance[dx]
         assert r["min_amplitude"] > min_amplitude
         assert r["volume_drift"] < max_volume_drift
-    # Refining must bring the period closer to theory.
-    assert abs(results[0.0125]["period_error"]) < abs(results[0.025]["period_error"])
 
 
 def test_viscous_sloshing_decays_at_lambs_rate() -> None:

@@ -1,5 +1,5 @@
-"""Liquid volume over long runs: FLIP particles drift into clusters and voids
-unless the volume correction (rust/src/density.rs, Kugelstadt et al. 2019)
+"""Liquid volume over long runs: FLIP particles drift slowly into clusters and
+voids; the volume correction (rust/src/density.rs, Kugelstadt et al. 2019)
 spreads them back to rest density.
 
 ``fluid.volume`` is the particle-marked liquid volume of the grid, so it reads the
@@ -20,47 +20,27 @@ from picin_rs import load_scene, run  # noqa: E402
 
 CASES = Path(__file__).resolve().parents[1] / "cases"
 
-# 40 s of sloshing in a closed tank (L = 1 m, h = 0.3 m, surface tilted +-0.05 m),
-# about 2,900 steps: the case of branch `stiff` (cases/stiff/long_sloshing.toml).
-LONG_SLOSHING = """\
-[simulation]
-dimension = 2
-dx = 0.02
-t_end = 40.0
-seed = 0
-
-[domain]
-min = [0.0, 0.0]
-max = [1.0, 0.6]
-
-[[fluid.region]]
-polygon = [[0.0, 0.0], [1.0, 0.0], [1.0, 0.25], [0.0, 0.35]]
-
-[output]
-interval = 0.1
-"""
-SLOSHING_VOLUME = 0.3 * 1.0
+SLOSHING_VOLUME = 0.3 * 1.0     # cases/stiff/long_sloshing.toml: L = 1 m, mean depth 0.3 m
 
 
 def drift(volume: np.ndarray, exact: float) -> np.ndarray:
     return volume / exact - 1
 
 
-def test_long_sloshing_keeps_its_volume(tmp_path: Path) -> None:
-    """40 s of sloshing: within 1% with the correction (measured +0.5%); without it
-    the particles compress and the volume falls (measured -14.5%)."""
+def test_long_sloshing_keeps_its_volume() -> None:
+    """40 s of sloshing (about 2,900 steps): within 1% with the correction (measured
+    +0.4%), and closer than without it (measured -2.0%; -14.5% before the surface's
+    fringe stopped falling freely, rust/src/sim.rs `known_faces`)."""
     max_drift = 0.01
-    min_drift_uncorrected = 0.05
-    path = tmp_path / "long_sloshing.toml"
-    path.write_text(LONG_SLOSHING)
-    on = drift(run(load_scene(path, ["simulation.volume_correction=true"])).timeseries["fluid.volume"],
+    case = CASES / "stiff" / "long_sloshing.toml"
+    on = drift(run(load_scene(case, ["simulation.volume_correction=true"])).timeseries["fluid.volume"],
                SLOSHING_VOLUME)
-    off = drift(run(load_scene(path, ["simulation.volume_correction=false"])).timeseries["fluid.volume"],
+    off = drift(run(load_scene(case, ["simulation.volume_correction=false"])).timeseries["fluid.volume"],
                 SLOSHING_VOLUME)
     print(f"\nlong sloshing 40 s: volume drift {100 * np.abs(on).max():.2f}% corrected, "
-          f"{100 * off[-1]:+.2f}% at the end uncorrected")
+          f"{100 * np.abs(off).max():.2f}% uncorrected ({100 * off[-1]:+.2f}% at the end)")
     assert np.abs(on).max() < max_drift
-    assert off[-1] < -min_drift_uncorrected
+    assert np.abs(on).max() < np.abs(off).max()
 
 
 def test_dam_break_keeps_its_volume_for_4_seconds() -> None:

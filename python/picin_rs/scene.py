@@ -66,7 +66,7 @@ _PADDLE_KEYS: dict[str, Any] = {"name": None, "kind": None, "x": None, "hinge_z"
                                 "wave": {"height": None, "period": None}, "stroke": None,
                                 "ramp": None}
 _ABSORBER_KEYS: dict[str, Any] = {"x_min": None, "x_max": None, "strength": None}
-#: Largest ``simulation.cfl`` accepted: above it the water visibly compresses.
+#: Largest ``simulation.cfl`` accepted: above it the solver is not validated.
 MAX_CFL = 1.0
 
 _FRICTION_KEYS: dict[str, Any] = dict.fromkeys(["against", "static", "dynamic", "threshold_velocity"])
@@ -300,10 +300,11 @@ def _simulation(raw: Any) -> dict[str, Any]:
     s["t_end"] = _number(k + "t_end", _required("simulation", t, "t_end"), gt=0)
     s["cfl"] = _number(k + "cfl", t.get("cfl", 0.5), gt=0)
     if s["cfl"] > MAX_CFL:
-        # Measured (tests/test_stiff.py): a dam break's lowest mean particle height over
-        # 4 s, against the rest state's, is 0.87 at cfl 0.5, 0.83 at 1, 0.69 at 2, 0.34 at 5.
-        _fail(k + "cfl", f"must lie in (0, {MAX_CFL:g}], got {_fmt(t['cfl'])}: a step that carries "
-                         f"particles over more than one cell compresses the water; "
+        # Measured (cases/stiff/cfl_1.toml): a dam break's lowest mean particle height over
+        # 4 s, against the rest state's, is 1.09 at cfl 0.5, 1.04 at 1 and 2, 0.73 at 5.
+        _fail(k + "cfl", f"must lie in (0, {MAX_CFL:g}], got {_fmt(t['cfl'])}: steps that carry "
+                         f"particles over more than one cell are not validated (a dam break at "
+                         f"cfl 5 loses 28% of its volume in 4 s); "
                          f"set simulation.cfl <= {MAX_CFL:g} (default 0.5)")
     s["transfer"] = _choice(k + "transfer", t.get("transfer", "flip"), ("flip", "pic", "apic"))
     s["flip_ratio"] = _number(k + "flip_ratio", t.get("flip_ratio", 0.97), ge=0, le=1)

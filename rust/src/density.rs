@@ -20,44 +20,18 @@
 //! clamp of the density to rest density); inside the liquid both signs count,
 //! which fills voids and leaves the mean density of noisy seeding at 1.
 //!
-//! Off by default (`simulation.volume_correction`): it keeps the volume (40 s
-//! of sloshing: -14.5% without, +0.5% with) and passes the dam-break, sloshing
-//! and hydrostatic checks, but (`benchmarks/sloshing_energy.py`):
-//! - In `cases/stiff/long_sloshing.toml` the wave grows: the amplitude of the
-//!   wall-to-wall surface difference goes from 0.88 to 1.08 of its initial
-//!   value over 40 s (uncorrected it decays to 0.77), and the sloshing energy
-//!   above rest to 2.6-2.9 times its initial value. The growth scales with the
-//!   step: +5% at cfl 0.25, +23% at 0.5, +92% at 1.0. It is not the shift's own
-//!   work: the shifts' direct change of the first mode is about 4% of its
-//!   energy over the run; the rest enters through the dynamics that follow.
-//!   The growth belongs to the step: uncorrected APIC grows the wave too at
-//!   cfl 1.0 (+44% while losing 35% of the volume), and with the correction
-//!   the wave stops growing at cfl 0.125 (amplitude 0.88 to 0.85); the
-//!   compression's damping hides a first-order-in-dt anti-damping.
-//!   Measured and not the cause (each still grows the wave as much or more):
-//!   surface cells at `e = 0`, only cells whose 3^D block is liquid, a
-//!   relaxation factor of 0.5 or 0.2, a dead band of 0.1 to 0.5, a smoothed
-//!   fraction, correcting every 5th step, the shift after grid-to-particle or
-//!   before particle-to-grid (pressure sees the corrected particles), APIC
-//!   instead of FLIP, and holding the total at the initial volume (a global
-//!   offset on interior cells). Dropping the negative excess inflates the
-//!   water (+17% volume); the excess as a divergence target of the step's
-//!   pressure solve (a velocity source) grows the wave 2.5 to 4 times.
-//! - Even without the growth, the energy bound there is finer than the
-//!   correction's volume error: 1% of the initial sloshing energy is 0.0094%
-//!   of the layer's potential energy, a volume change of 0.0094%; the
-//!   correction settles at +0.3 to +0.5%, which alone lifts the rest state by
-//!   0.3 to 0.5 of the sloshing energy.
-//! - The viscous sloshing decay at L/40 reads -11.8% against Lamb's rate
-//!   (bound 10%; -6.9% without): over seeds 0 to 3 the uncorrected run reads
-//!   -6.9, -9.8, -4.7 and 0.0%, the corrected one -11.8, -12.9, -9.9, -10.3%,
-//!   the same at cfl 0.25. The correction does not damp the wave: inviscid,
-//!   the corrected standing wave keeps 0.91-0.96 of its amplitude over 12 s
-//!   and the uncorrected one falls to 0.65 (rate 0.03 1/s, 14-18% of the
-//!   viscous rate tested) with -1.5% volume. So the corrected figure is the viscous
-//!   operator's own (about 11% slow at L/40); the uncorrected agreement leans
-//!   on the compression's damping. At L/80 both decay too fast (+20% and
-//!   +26%).
+//! Off by default (`simulation.volume_correction`). Since the surface's
+//! fringe stopped falling freely and the step stopped pumping the wave
+//! (`rust/src/sim.rs`, BENCHMARKS.md "Long runs"), the uncorrected drift is
+//! small (40 s of sloshing: -1.8%; +0.4% with the correction) and the
+//! correction no longer grows the wave. What keeps it off: it settles the
+//! water about 0.4% larger than the seeding (the surface cells correct only
+//! compression, so the particles' noise spreads outward), which lifts the
+//! layer by 0.4 of the sloshing energy, and the long run's energy bound (1%
+//! of that energy, a volume change of 0.0094%) fails with it. Measured before
+//! those fixes and kept for the record: with the correction the wave grew
+//! (+23% amplitude at cfl 0.5), through none of eleven variants of the
+//! correction (BENCHMARKS.md), which was the step's pumping.
 
 use crate::grid::{FaceField, Grid, Vector};
 use crate::particles::Particles;

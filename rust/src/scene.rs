@@ -623,11 +623,11 @@ impl Scene {
         positive("simulation.dx", s.dx)?;
         positive("simulation.t_end", s.t_end)?;
         positive("simulation.cfl", s.cfl)?;
-        // Above 1 a step carries particles over more than a cell and the water compresses
-        // (a dam break's lowest mean height 0.83 of the rest state's at 1, 0.69 at 2, 0.34
-        // at 5: tests/test_stiff.py).
+        // Above 1 a step carries particles over more than a cell: not validated (a dam
+        // break's lowest mean height is 1.04 of the rest state's at 1 and 2, 0.73 at 5:
+        // cases/stiff/cfl_1.toml).
         if s.cfl > 1.0 {
-            return Err(invalid("simulation.cfl", format!("must lie in (0, 1], got {}: a step that carries particles over more than one cell compresses the water; set simulation.cfl <= 1 (default 0.5)", s.cfl)));
+            return Err(invalid("simulation.cfl", format!("must lie in (0, 1], got {}: steps that carry particles over more than one cell are not validated (a dam break at cfl 5 loses 28% of its volume in 4 s); set simulation.cfl <= 1 (default 0.5)", s.cfl)));
         }
         if !(0.0..=1.0).contains(&s.flip_ratio) {
             return Err(invalid("simulation.flip_ratio", format!("must lie in [0, 1], got {}", s.flip_ratio)));
