@@ -149,11 +149,11 @@ def test_caisson_slides_further_with_the_smaller_threshold() -> None:
     caisson slowly, and with the larger threshold the crest may pass before the
     caisson reaches the dynamic regime at all.
 
-    Measured: 5.96 mm against 5.22 mm (4.6 against 0.1 mm before the surface's
+    Measured: 6.44 mm against 5.85 mm (4.6 against 0.1 mm before the surface's
     fringe stopped falling freely). Later slides start from different states, and
     with the crests at mu_s N within about 1% whether a crest moves the caisson at
     all is a knife edge (in one build, at 14.5 s, one run slid 9.4 mm, the other
-    0.04 mm; now they end at 5.88 and 5.98 cm): the
+    0.04 mm; now they end at 5.57 and 6.00 cm): the
     order of the totals at 15 s is not a property of the method, so it is printed,
     not asserted."""
     slides = {v: first_slide(full_caisson(v).timeseries) for v in (0.001, 0.002)}

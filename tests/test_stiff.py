@@ -304,10 +304,11 @@ def test_long_run_energy_never_grows(sloshing: dict[str, Any]) -> None:
 
 def test_long_run_volume_drift_is_bounded(sloshing: dict[str, Any]) -> None:
     """Volume drift over the long run within 2%, and the mean height never below the
-    rest state's (an incompressible layer cannot sit lower). Measured 1.8% (seeds 1 to 3:
-    1.8, 1.9, 2.0% at 0.1 s sampling; it grows on, 4.4% at 80 s: the surface row
-    slowly compacts). Before the surface's fringe stopped falling freely onto the
-    liquid (rust/src/sim.rs `known_faces`) it was 14%."""
+    rest state's (an incompressible layer cannot sit lower). Measured 1.1% (seeds 1 to 3:
+    1.0, 1.2, 1.1% at 0.1 s sampling; it grows on slowly, 2.4% at 80 s). It was 14%
+    while the surface's fringe fell freely onto the liquid, and 1.8% while the
+    fringe's cell was not divergence free (rust/src/sim.rs `known_faces`,
+    `close_fringe_divergence`)."""
     tolerance = 0.02                 # the level-set volume's noise on a flat surface at 4 ppc is below 1%
     v, h = sloshing["volume"], sloshing["height"]
     drift = np.abs(v / v[0] - 1).max()

@@ -118,8 +118,9 @@ def sloshing(dx: float) -> dict[str, float]:
 
 def test_sloshing_period_and_amplitude() -> None:
     """Linear standing wave (+ third-order correction); FLIP keeps the amplitude."""
-    # Relative, by dx. Measured: +0.30% and +0.41% (seeds 1 to 3: +0.07 to +0.63% at
-    # dx = 0.025, +0.38 to +0.43% at 0.0125; halving dt moves neither). It was +2.2%
+    # Relative, by dx. Measured: +0.15% and +0.37% (before the fringe's cell was made
+    # divergence free, seeds 0 to 3: +0.07 to +0.63% at dx = 0.025, +0.38 to +0.43% at
+    # 0.0125; halving dt moved neither). It was +2.2%
     # and +1.0%, converging at first order, while the surface's fringe fell freely
     # onto the liquid (rust/src/sim.rs `known_faces`). What is left sits below the
     # coarse run's seed scatter at both resolutions, so refining cannot be seen to

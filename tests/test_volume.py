@@ -29,7 +29,7 @@ def drift(volume: np.ndarray, exact: float) -> np.ndarray:
 
 def test_long_sloshing_keeps_its_volume() -> None:
     """40 s of sloshing (about 2,900 steps): within 1% with the correction (measured
-    +0.4%), and closer than without it (measured -2.0%; -14.5% before the surface's
+    +0.4%), and closer than without it (measured 1.1%; 14.5% before the surface's
     fringe stopped falling freely, rust/src/sim.rs `known_faces`)."""
     max_drift = 0.01
     case = CASES / "stiff" / "long_sloshing.toml"

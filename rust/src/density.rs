@@ -23,7 +23,7 @@
 //! Off by default (`simulation.volume_correction`). Since the surface's
 //! fringe stopped falling freely and the step stopped pumping the wave
 //! (`rust/src/sim.rs`, BENCHMARKS.md "Long runs"), the uncorrected drift is
-//! small (40 s of sloshing: -1.8%; +0.4% with the correction) and the
+//! small (40 s of sloshing: -1.1%; +0.4% with the correction) and the
 //! correction no longer grows the wave. What keeps it off: it settles the
 //! water about 0.4% larger than the seeding (the surface cells correct only
 //! compression, so the particles' noise spreads outward), which lifts the
