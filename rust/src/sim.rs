@@ -89,6 +89,8 @@ pub struct Simulation<const D: usize> {
     last_dt: f64,
     /// Largest particle speed at the end of the last step (particles start at rest).
     max_particle_speed: f64,
+    /// The speed that sets the step: the largest particle speed, falling by at
+    /// most a factor [`SPEED_HOLD`] a step.
     held_speed: f64,
     phases: Phases,
     pool: rayon::ThreadPool,
@@ -102,7 +104,9 @@ pub struct Simulation<const D: usize> {
 /// a symplectic-Euler step whose size is modulated at twice the oscillation's
 /// frequency pumps its energy at first order in dt (`cases/stiff/long_sloshing.toml`:
 /// the sloshing energy rose to 1.05 of its initial value in 40 s at cfl 0.5
-/// and to 3.0 at cfl 1; held, it decays slowly at either, with 1-2% more steps).
+/// and to 3.0 at cfl 1; held, it decays slowly at either, with 1-2% more steps
+/// there and 10% more on the caisson). Counted in steps, the hold is too short at
+/// dx = 0.01 m, where the same sloshing gains 7% (BENCHMARKS.md "Long runs").
 const SPEED_HOLD: f64 = 0.99;
 
 fn region_contains<const D: usize>(region: &Region, x: &Vector<D>) -> bool {
@@ -522,8 +526,9 @@ impl<const D: usize> Simulation<D> {
     /// `dw/dz`), which squeezed and stretched the fringe each half period
     /// and, with the level set's clamp, compacted the top row. Its top face
     /// takes the value that leaves it divergence free. Cells that a solid
-    /// cuts keep the extrapolation; the tank's walls pass nothing. 40 s of sloshing: volume drift 1.8% ->
-    /// 1.1%, the sloshing energy kept 0.35 -> 0.65 of its initial value.
+    /// cuts keep the extrapolation; the tank's walls pass nothing. 40 s of
+    /// sloshing: volume drift 1.8% -> 1.0%, the sloshing energy kept 0.35 ->
+    /// 0.67 of its initial value.
     fn close_fringe_divergence(&mut self) {
         let grid = &self.grid;
         let up = D - 1;
