@@ -101,6 +101,44 @@ pub fn extrapolate<const D: usize>(grid: &Grid<D>, vel: &mut FaceField<D>, known
     }
 }
 
+/// The air cell just above a liquid cell (along the last axis, up in every
+/// case) holds the surface's fringe: particles below the level set's zero in a
+/// cell under half full. The mean of its neighbours leaves it the liquid's
+/// sideways divergence (`du/dx`, without the matching `dw/dz`), which squeezed
+/// and stretched the fringe each half period and drifted the top particle
+/// layer down under the surface. Its top face takes the value that leaves it
+/// divergence free. Cells that a solid cuts (`open` below 1) keep the
+/// extrapolation; the tank's walls pass nothing. 40 s of sloshing
+/// (`cases/stiff/long_sloshing.toml`): volume drift 1.8% -> 1.0%, the
+/// sloshing energy kept 0.35 -> 0.67 of its initial value.
+pub fn close_fringe_divergence<const D: usize>(grid: &Grid<D>, liquid: &[bool], open: &FaceField<D>, vel: &mut FaceField<D>) {
+    let up = D - 1;
+    let field = &*vel;
+    let tops: Vec<(usize, f64)> = (0..grid.num_cells())
+        .into_par_iter()
+        .filter_map(|cell| {
+            let c = grid.cell_coords(cell);
+            if liquid[cell] || c[up] == 0 || c[up] + 1 == grid.n[up] || !liquid[cell - grid.cell_stride(up)] {
+                return None;
+            }
+            let bottom = grid.face_index(up, c);
+            let top = bottom + grid.face_stride(up, up);
+            let mut sideways = 0.0;
+            for a in 0..up {
+                let lo = grid.face_index(a, c);
+                let hi = lo + grid.face_stride(a, a);
+                // The tank's walls pass nothing; a cut face would need its fraction.
+                let flux = |f: usize, wall: bool| if wall { Some(0.0) } else { (open.comp[a][f] == 1.0).then(|| field.comp[a][f]) };
+                sideways += flux(hi, c[a] + 1 == grid.n[a])? - flux(lo, c[a] == 0)?;
+            }
+            (open.comp[up][bottom] == 1.0 && open.comp[up][top] == 1.0).then(|| (top, field.comp[up][bottom] - sideways))
+        })
+        .collect();
+    for (f, w) in tops {
+        vel.comp[up][f] = w;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -129,6 +167,45 @@ mod tests {
                 let c = grid.face_coords(a, f);
                 let expect = if c[1] < 5 { 1.5 } else { 0.0 };
                 assert_eq!(vel.comp[a][f], expect, "axis {a} face {c:?}");
+            }
+        }
+    }
+
+    /// Above a liquid layer whose surface velocity diverges sideways, the first
+    /// air row ends divergence free, the rows above keep their values, and a
+    /// cell that a solid cuts keeps its extrapolation.
+    #[test]
+    fn the_fringe_cell_ends_divergence_free() {
+        let grid = Grid::<2>::new([8, 8], 0.1, Vector::<2>::zeros());
+        let liquid: Vec<bool> = (0..grid.num_cells()).map(|i| grid.cell_coords(i)[1] < 3).collect();
+        let mut open = FaceField::open_tank(&grid);
+        let cut = grid.face_index(0, [5, 3]);
+        open.comp[0][cut] = 0.5;
+        let mut vel = FaceField::zeros(&grid);
+        for a in 0..2 {
+            for (f, v) in vel.comp[a].iter_mut().enumerate() {
+                let x = grid.face_center(a, grid.face_coords(a, f));
+                *v = if a == 0 { (3.0 * x[0]).sin() } else { 0.2 + x[0] };
+            }
+        }
+        vel.enforce_walls(&grid);
+        let before = vel.clone();
+        close_fringe_divergence(&grid, &liquid, &open, &mut vel);
+        let divergence = |c: [usize; 2]| {
+            let u = grid.face_index(0, c);
+            let w = grid.face_index(1, c);
+            vel.comp[0][u + grid.face_stride(0, 0)] - vel.comp[0][u] + vel.comp[1][w + grid.face_stride(1, 1)] - vel.comp[1][w]
+        };
+        for i in 0..8 {
+            let top = grid.face_index(1, [i, 4]);
+            if i == 4 || i == 5 {
+                assert_eq!(vel.comp[1][top], before.comp[1][top], "cut cell {i}");
+            } else {
+                assert!(divergence([i, 3]).abs() < 1e-14, "cell {i}: {}", divergence([i, 3]));
+            }
+            for j in 5..8 {
+                let f = grid.face_index(1, [i, j]);
+                assert_eq!(vel.comp[1][f], before.comp[1][f]);
             }
         }
     }

@@ -3,7 +3,7 @@
 
 use crate::coupling::{CouplingError, Structure};
 use crate::density::{density_excess, displacement, shift_particles};
-use crate::extrapolate::extrapolate;
+use crate::extrapolate::{close_fringe_divergence, extrapolate};
 use crate::grid::{deterministic_sum, FaceField, Grid, Vector};
 use crate::levelset::{fill_enclosed_voids, cell_liquid_fraction, level_set};
 use crate::particles::{Particles, SortScratch};
@@ -516,47 +516,9 @@ impl<const D: usize> Simulation<D> {
         let (mut known, spray) = self.known_faces();
         let layers = self.scene.simulation.cfl.ceil() as usize + 2;
         extrapolate(&self.grid, &mut self.velocity, &mut known, &spray, layers);
-        self.close_fringe_divergence();
-        self.velocity.enforce_walls(&self.grid);
-    }
-
-    /// The air cell just above a liquid cell (along the last axis, up in every
-    /// case) holds the surface's fringe; the mean of its neighbours leaves it
-    /// the liquid's sideways divergence (`du/dx`, without the matching
-    /// `dw/dz`), which squeezed and stretched the fringe each half period
-    /// and, with the level set's clamp, compacted the top row. Its top face
-    /// takes the value that leaves it divergence free. Cells that a solid
-    /// cuts keep the extrapolation; the tank's walls pass nothing. 40 s of
-    /// sloshing: volume drift 1.8% -> 1.0%, the sloshing energy kept 0.35 ->
-    /// 0.67 of its initial value.
-    fn close_fringe_divergence(&mut self) {
-        let grid = &self.grid;
-        let up = D - 1;
         let open = self.structure.as_ref().map_or(&self.open, |st| &st.open);
-        let (liquid, vel) = (&self.liquid, &self.velocity);
-        let tops: Vec<(usize, f64)> = (0..grid.num_cells())
-            .into_par_iter()
-            .filter_map(|cell| {
-                let c = grid.cell_coords(cell);
-                if liquid[cell] || c[up] == 0 || c[up] + 1 == grid.n[up] || !liquid[cell - grid.cell_stride(up)] {
-                    return None;
-                }
-                let bottom = grid.face_index(up, c);
-                let top = bottom + grid.face_stride(up, up);
-                let mut sideways = 0.0;
-                for a in 0..up {
-                    let lo = grid.face_index(a, c);
-                    let hi = lo + grid.face_stride(a, a);
-                    // The tank's walls pass nothing; a cut face would need its fraction.
-                    let flux = |f: usize, wall: bool| if wall { Some(0.0) } else { (open.comp[a][f] == 1.0).then(|| vel.comp[a][f]) };
-                    sideways += flux(hi, c[a] + 1 == grid.n[a])? - flux(lo, c[a] == 0)?;
-                }
-                (open.comp[up][bottom] == 1.0 && open.comp[up][top] == 1.0).then(|| (top, vel.comp[up][bottom] - sideways))
-            })
-            .collect();
-        for (f, w) in tops {
-            self.velocity.comp[up][f] = w;
-        }
+        close_fringe_divergence(&self.grid, &self.liquid, open, &mut self.velocity);
+        self.velocity.enforce_walls(&self.grid);
     }
 
     /// One step of size `dt`, on this simulation's threads.

@@ -192,7 +192,7 @@ pub fn diffuse<const D: usize>(grid: &Grid<D>, vel: &mut FaceField<D>, volume: &
             0.5 * (volume[above] + volume[above - grid.cell_stride(a)])
         })
         .collect();
-    // rhs = u* - scale A u_fixed, with the unknowns zeroed in u_fixed.
+    // rhs = M u* - scale A u_fixed, with the unknowns zeroed in u_fixed.
     let mut field = vel.clone();
     for &(a, f) in &unknowns {
         field.comp[a][f] = 0.0;
