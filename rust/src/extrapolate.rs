@@ -24,9 +24,10 @@ fn face_neighbours<const D: usize>(grid: &Grid<D>, a: usize, f: usize, mut visit
 }
 
 /// Extend `vel` from the faces where `known[a][f]` is set, `layers` faces deep.
-/// Faces beyond the band are set to zero, except where `keep[a][f]` is set:
-/// those keep their value (spray far from the liquid, moving on its own).
-pub fn extrapolate<const D: usize>(grid: &Grid<D>, vel: &mut FaceField<D>, known: &mut [Vec<bool>; D], keep: &[Vec<bool>; D], layers: usize) {
+/// Faces beyond the band are set to zero, except where `keep` is positive
+/// (particle weight): those keep their value (spray far from the liquid,
+/// moving on its own).
+pub fn extrapolate<const D: usize>(grid: &Grid<D>, vel: &mut FaceField<D>, known: &mut [Vec<bool>; D], keep: &FaceField<D>, layers: usize) {
     for a in 0..D {
         let k = &known[a];
         // First candidates: unknown faces next to a known one, found line by
@@ -58,8 +59,8 @@ pub fn extrapolate<const D: usize>(grid: &Grid<D>, vel: &mut FaceField<D>, known
             .collect();
         let mut front: Vec<usize> = lines.concat();
         // Beyond the band nothing reads the field; keep it zero, not stale.
-        vel.comp[a].par_iter_mut().zip(k.par_iter()).zip(keep[a].par_iter()).for_each(|((u, &k), &keep)| {
-            if !k && !keep {
+        vel.comp[a].par_iter_mut().zip(k.par_iter()).zip(keep.comp[a].par_iter()).for_each(|((u, &k), &keep)| {
+            if !k && keep <= 0.0 {
                 *u = 0.0;
             }
         });
@@ -160,8 +161,7 @@ mod tests {
                 }
             }
         }
-        let keep: [Vec<bool>; 2] = std::array::from_fn(|a| vec![false; grid.num_faces(a)]);
-        extrapolate(&grid, &mut vel, &mut known, &keep, 2);
+        extrapolate(&grid, &mut vel, &mut known, &FaceField::zeros(&grid), 2);
         for a in 0..2 {
             for f in 0..grid.num_faces(a) {
                 let c = grid.face_coords(a, f);

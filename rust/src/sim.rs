@@ -482,13 +482,13 @@ impl<const D: usize> Simulation<D> {
     /// their own velocity plus `g dt` they would fall freely onto the
     /// liquid, which the pressure holds; they piled into the top cells and
     /// compressed the water (14% of its volume in 40 s of sloshing). They
-    /// take the liquid's extrapolated velocity instead. Second, the faces
-    /// that keep their particle velocity beyond the extrapolation band:
-    /// spray, falling freely.
-    fn known_faces(&self) -> ([Vec<bool>; D], [Vec<bool>; D]) {
+    /// take the liquid's extrapolated velocity instead; beyond the
+    /// extrapolation band, faces with particle weight keep their velocity
+    /// (spray, falling freely).
+    fn known_faces(&self) -> [Vec<bool>; D] {
         let grid = &self.grid;
         let liquid = &self.liquid;
-        let known = std::array::from_fn(|a| {
+        std::array::from_fn(|a| {
             self.updated.comp[a]
                 .par_iter()
                 .zip(self.weight.comp[a].par_iter())
@@ -507,15 +507,13 @@ impl<const D: usize> Simulation<D> {
                     above || (c[a] < grid.n[a] && liquid[grid.cell_index(c)])
                 })
                 .collect()
-        });
-        let reached = std::array::from_fn(|a| self.weight.comp[a].par_iter().map(|&w| w > 0.0).collect());
-        (known, reached)
+        })
     }
 
     fn extrapolate_velocity(&mut self) {
-        let (mut known, spray) = self.known_faces();
+        let mut known = self.known_faces();
         let layers = self.scene.simulation.cfl.ceil() as usize + 2;
-        extrapolate(&self.grid, &mut self.velocity, &mut known, &spray, layers);
+        extrapolate(&self.grid, &mut self.velocity, &mut known, &self.weight, layers);
         let open = self.structure.as_ref().map_or(&self.open, |st| &st.open);
         close_fringe_divergence(&self.grid, &self.liquid, open, &mut self.velocity);
         self.velocity.enforce_walls(&self.grid);
