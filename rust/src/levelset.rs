@@ -43,6 +43,82 @@ pub fn ghost_fraction(phi_liquid: f64, phi_air: f64) -> f64 {
     (phi_liquid / (phi_liquid - phi_air)).max(THETA_MIN)
 }
 
+/// Make `phi` a signed distance within `layers` cells of its zero crossing,
+/// keeping the values of the cells that straddle it (a cell with a
+/// neighbour of the other sign), which alone place the surface for the
+/// pressure solve. Each further layer takes the first-order eikonal update
+/// from the layer before (the fast-marching formula with the smallest
+/// known neighbour on each axis), so that a level set carried from step to
+/// step keeps unit slope next to its zero and no plateau reaches it.
+pub fn redistance_near_surface<const D: usize>(grid: &Grid<D>, phi: &mut [f64], layers: usize) {
+    let dx = grid.dx;
+    let n = phi.len();
+    let neighbours = |i: usize, out: &mut [Option<usize>; 6]| {
+        let c = grid.cell_coords(i);
+        for a in 0..D {
+            let s = grid.cell_stride(a);
+            out[2 * a] = (c[a] > 0).then(|| i - s);
+            out[2 * a + 1] = (c[a] + 1 < grid.n[a]).then(|| i + s);
+        }
+    };
+    let mut known: Vec<bool> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let mut nb = [None; 6];
+            neighbours(i, &mut nb);
+            nb[..2 * D].iter().flatten().any(|&j| (phi[j] < 0.0) != (phi[i] < 0.0))
+        })
+        .collect();
+    for _ in 0..layers {
+        let update: Vec<Option<f64>> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                if known[i] {
+                    return None;
+                }
+                let mut nb = [None; 6];
+                neighbours(i, &mut nb);
+                let mut per_axis = [f64::INFINITY; 3];
+                for a in 0..D {
+                    for j in [nb[2 * a], nb[2 * a + 1]].into_iter().flatten() {
+                        if known[j] {
+                            per_axis[a] = per_axis[a].min(phi[j].abs());
+                        }
+                    }
+                }
+                let mut d: Vec<f64> = per_axis[..D].iter().copied().filter(|v| v.is_finite()).collect();
+                if d.is_empty() {
+                    return None;
+                }
+                d.sort_by(f64::total_cmp);
+                // Solve sum_k (u - d_k)^2 = dx^2 over the smallest axes that keep u above them.
+                let mut u = d[0] + dx;
+                for m in 2..=d.len() {
+                    if u <= d[m - 1] {
+                        break;
+                    }
+                    let (s1, s2): (f64, f64) = (d[..m].iter().sum(), d[..m].iter().map(|v| v * v).sum());
+                    let mf = m as f64;
+                    let disc = s1 * s1 - mf * (s2 - dx * dx);
+                    u = (s1 + disc.max(0.0).sqrt()) / mf;
+                }
+                Some(if phi[i] < 0.0 { -u } else { u })
+            })
+            .collect();
+        let mut any = false;
+        for (i, u) in update.into_iter().enumerate() {
+            if let Some(u) = u {
+                phi[i] = u;
+                known[i] = true;
+                any = true;
+            }
+        }
+        if !any {
+            break;
+        }
+    }
+}
+
 /// Join to the liquid the small voids it encloses: connected sets of at most
 /// `max_cells` non-liquid cells (connected through open faces, none in the
 /// top row) whose every open face leads into the liquid. Particle noise

@@ -37,6 +37,13 @@ impl<const D: usize> Particles<D> {
     /// Seed `per_axis^D` particles in every cell whose sub-cell sample points
     /// fall inside `inside`, jittered by a hash of (seed, cell, sub-cell).
     pub fn seed(grid: &Grid<D>, per_axis: usize, seed: u64, with_affine: bool, inside: impl Fn(&Vector<D>) -> bool + Sync) -> Self {
+        let jitter = std::env::var("PICIN_EXP_JITTER").ok().and_then(|v| v.parse().ok()).unwrap_or(JITTER);
+        Self::seed_jittered(grid, per_axis, seed, with_affine, jitter, inside)
+    }
+
+    /// As [`Particles::seed`], with the jitter given as a fraction of the
+    /// sub-cell spacing (0: the sub-cell centres themselves).
+    pub fn seed_jittered(grid: &Grid<D>, per_axis: usize, seed: u64, with_affine: bool, jitter: f64, inside: impl Fn(&Vector<D>) -> bool + Sync) -> Self {
         let s = grid.dx / per_axis as f64;
         let per_cell = per_axis.pow(D as u32);
         let inside = &inside;
@@ -54,7 +61,7 @@ impl<const D: usize> Particles<D> {
                         k /= per_axis;
                         let u = uniform(seed, (cell * per_cell + sub) as u64, b as u64);
                         centre[b] += (i + 0.5) * s;
-                        x[b] += (i + 0.5 + JITTER * (u - 0.5)) * s;
+                        x[b] += (i + 0.5 + jitter * (u - 0.5)) * s;
                     }
                     // The region is sampled at the sub-cell centre, so the
                     // seeded volume does not depend on the jitter.

@@ -78,6 +78,9 @@ pub struct Simulation<const D: usize> {
     shift: FaceField<D>,
     shift_marks: FaceField<D>,
     fraction: Vec<f64>,
+    /// The surface's level set carried from the last step, and advected over this one.
+    surface: Vec<f64>,
+    surface_advected: Vec<f64>,
     phi: Vec<f64>,
     liquid: Vec<bool>,
     pressure: Vec<f64>,
@@ -108,6 +111,11 @@ pub struct Simulation<const D: usize> {
 /// there and 10% more on the caisson). Counted in steps, the hold is too short at
 /// dx = 0.01 m, where the same sloshing gains 7% (BENCHMARKS.md "Long runs").
 const SPEED_HOLD: f64 = 0.99;
+
+fn surface_band() -> f64 {
+    static BAND: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+    *BAND.get_or_init(|| std::env::var("PICIN_EXP_BAND").ok().and_then(|v| v.parse().ok()).unwrap_or(0.0))
+}
 
 fn region_contains<const D: usize>(region: &Region, x: &Vector<D>) -> bool {
     if let Some(b) = &region.box_ {
@@ -170,6 +178,8 @@ impl<const D: usize> Simulation<D> {
             shift: if s.volume_correction { FaceField::zeros(&grid) } else { FaceField { comp: std::array::from_fn(|_| Vec::new()) } },
             shift_marks: if s.volume_correction { FaceField::zeros(&grid) } else { FaceField { comp: std::array::from_fn(|_| Vec::new()) } },
             fraction: vec![0.0; ncells],
+            surface: vec![0.0; ncells],
+            surface_advected: vec![0.0; ncells],
             phi: vec![0.0; ncells],
             liquid: vec![false; ncells],
             pressure: vec![0.0; ncells],
@@ -208,6 +218,7 @@ impl<const D: usize> Simulation<D> {
             st.begin_step(&self.grid, 0.0, 0.0, &mut self.particles);
             st.predict_without_moving(&self.grid, dt);
         }
+        self.seeded_surface();
         self.transfer_to_grid(dt, false);
         self.project(dt)?;
         if let Some(st) = &mut self.structure {
@@ -218,6 +229,39 @@ impl<const D: usize> Simulation<D> {
         self.particles_to_still_grid();
         self.velocity_at_particles = vec![Vector::<D>::zeros(); self.particles.len()];
         Ok(())
+    }
+
+    /// The level set of the seeding lattice (the sub-cell centres that the
+    /// regions contain, without jitter): the surface as the scene draws it.
+    fn seeded_surface(&mut self) {
+        let s = &self.scene.simulation;
+        let per_axis = (self.particles_per_cell as f64).powf(1.0 / D as f64).round() as usize;
+        let regions = &self.scene.fluid.region;
+        let structure = self.structure.as_ref();
+        let occupied = |x: &Vector<D>| structure.is_some_and(|st| st.occupied_at(x));
+        let mut lattice = Particles::seed_jittered(&self.grid, per_axis, s.seed, false, 0.0, |x| regions.iter().any(|r| region_contains(r, x)) && !occupied(x));
+        let mut start = Vec::new();
+        lattice.sort_by_cell(&self.grid, &mut start, &mut SortScratch::default());
+        let mut fraction = vec![0.0; self.grid.num_cells()];
+        volume_fraction(&self.grid, &lattice, &start, self.particles_per_cell, self.structure.is_none(), &mut fraction);
+        if let Some(st) = &self.structure {
+            st.normalise_fraction(&self.grid, &mut fraction);
+        }
+        level_set(&fraction, self.grid.dx, &mut self.surface_advected);
+    }
+
+    /// Carry the last step's surface over `dt` through the velocity the
+    /// particles move with (semi-Lagrangian, midpoint backtrace).
+    fn advect_surface(&mut self, dt: f64) {
+        let grid = &self.grid;
+        let vel = &self.velocity;
+        let prev = &self.surface;
+        self.surface_advected.par_iter_mut().enumerate().for_each(|(i, out)| {
+            let x = grid.cell_center(grid.cell_coords(i));
+            let mid = x - 0.5 * dt * vel.interpolate(grid, &x);
+            let back = x - dt * vel.interpolate(grid, &mid);
+            *out = crate::grid::interpolate_component(grid, D, prev, &back);
+        });
     }
 
     fn particles_to_still_grid(&mut self) {
@@ -394,6 +438,12 @@ impl<const D: usize> Simulation<D> {
             st.normalise_fraction(&self.grid, &mut self.fraction);
         }
         level_set(&self.fraction, self.grid.dx, &mut self.phi);
+        let band = surface_band() * self.grid.dx;
+        if band > 0.0 {
+            self.phi.par_iter_mut().zip(self.surface_advected.par_iter()).for_each(|(p, &carried)| *p += (carried - *p).clamp(-band, band));
+            crate::levelset::redistance_near_surface(&self.grid, &mut self.phi, 3);
+        }
+        self.surface.clone_from(&self.phi);
         match &self.structure {
             None => self.liquid.par_iter_mut().zip(self.phi.par_iter()).for_each(|(l, &p)| *l = p < 0.0),
             Some(st) => {
@@ -526,6 +576,9 @@ impl<const D: usize> Simulation<D> {
 
     fn step_here(&mut self, dt: f64) -> Result<(), SimError> {
         let t0 = Instant::now();
+        if surface_band() > 0.0 {
+            self.advect_surface(dt);
+        }
         advect(&self.grid, &mut self.particles, &self.velocity, &self.velocity_at_particles, dt);
         let t0 = self.phases.add("advect", t0);
         if let Some(st) = &mut self.structure {
