@@ -53,6 +53,7 @@ _SIM_DEFAULTS: dict[str, Any] = {
     "pressure_solver": "auto",
     "pressure_tolerance": 1e-8,
     "volume_correction": False,
+    "surface_band": 0.2,
 }
 _SECTIONS = ("simulation", "domain", "fluid", "solid", "paddle", "absorber", "body",
              "gauge", "probe", "output")
@@ -326,6 +327,11 @@ def _simulation(raw: Any) -> dict[str, Any]:
     if not isinstance(vc, bool):
         _fail(k + "volume_correction", f"expected true or false, {_got(vc)}")
     s["volume_correction"] = vc
+    band = _number(k + "surface_band", t.get("surface_band", _SIM_DEFAULTS["surface_band"]), ge=0)
+    if band >= 0.5:
+        _fail(k + "surface_band", f"must lie in [0, 0.5) (a volume fraction; 0 = the particles' "
+                                  f"surface alone), got {_fmt(band)}")
+    s["surface_band"] = band
     return s
 
 

@@ -6,8 +6,19 @@
 //! a signed distance that is exact for flat, uniformly filled surfaces and
 //! smooth elsewhere; its zero crossing feeds the ghost-fluid fraction
 //! (Gibou et al. 2002) of the pressure solve.
+//!
+//! That fraction is noisy: the seeding's jitter moves it by up to 0.15 in a
+//! cell at the surface (0.5 dx of level set where the surface lies near a
+//! face, where the inversion is steep), so a flat surface read from it is
+//! bumpy and the bumps drive a flow of their own (still water: kinetic over
+//! potential energy 1e-7 to 1e-5). The surface the solver uses is therefore
+//! a level set carried from step to step (advected, and redistanced next to
+//! its zero) that the particles correct only where their fraction differs
+//! from the carried one's by more than a band (`simulation.surface_band`):
+//! noise within the band leaves a surface at rest exactly at rest, and the
+//! particles still decide where the liquid is.
 
-use crate::grid::{FaceField, Grid};
+use crate::grid::{deterministic_sum, interpolate_component, FaceField, Grid};
 use rayon::prelude::*;
 
 /// Signed distance (negative in the liquid), in units of `dx`, from a volume
@@ -22,9 +33,83 @@ pub fn phi_from_fraction(f: f64) -> f64 {
     }
 }
 
+/// The tent-kernel volume fraction of a cell whose centre lies at signed
+/// distance `phi` (in units of `dx`, negative in the liquid) from a flat
+/// surface: the inverse of [`phi_from_fraction`].
+#[inline]
+pub fn fraction_from_phi(phi: f64) -> f64 {
+    let d = (-phi).clamp(-1.0, 1.0);
+    0.5 + d - d.signum() * d * d / 2.0
+}
+
 /// Fill `phi` (in metres) from the volume fraction.
 pub fn level_set(fraction: &[f64], dx: f64, phi: &mut [f64]) {
     phi.par_iter_mut().zip(fraction.par_iter()).for_each(|(p, &f)| *p = dx * phi_from_fraction(f));
+}
+
+/// Fill `phi` (in metres) from the particles' `fraction`, held to the
+/// `carried` level set wherever the two fractions agree within `band`:
+/// the fraction used is the particles' moved toward the carried one's by
+/// at most `band`, so the particles move the surface only by what their
+/// fraction differs beyond the band. Beyond a cell from the surface, where
+/// the fraction saturates, the carried distance stands on the side the
+/// particles agree on. Then the surface moves as one by the mean depth of
+/// the fraction the particles hold beyond it, where that exceeds a quarter
+/// of the band, so that the liquid's volume follows the particles'. Cells that straddle
+/// the result's zero keep their values; the layers beyond are redistanced
+/// ([`redistance_near_surface`]).
+pub fn correct_carried_level_set<const D: usize>(grid: &Grid<D>, fraction: &[f64], carried: &[f64], band: f64, phi: &mut [f64]) {
+    let dx = grid.dx;
+    phi.par_iter_mut().zip(fraction.par_iter()).zip(carried.par_iter()).for_each(|((p, &f), &carried)| {
+        let f_carried = fraction_from_phi(carried / dx);
+        let f = f + (f_carried - f).clamp(-band, band);
+        *p = if carried.abs() > dx && (f >= 1.0 || f <= 0.0) { carried } else { dx * phi_from_fraction(f) };
+    });
+    // The band holds the surface against noise, and would hold it against a
+    // slow drift of the particles' volume too. The tent fraction is linear in
+    // the particles' positions, and a column's fractions add up to its height
+    // (plus a half), so the fraction the particles hold beyond the level set's,
+    // over the cells within a cell of the surface, is the volume the level set
+    // misses, in cells, and the faces its zero crosses count its area. The
+    // surface moves as one (a flat surface moved as one stays at rest) by
+    // that mean depth, less a quarter of the band: the mean of the seeding's
+    // noise, which would otherwise move still water at every step.
+    let near = |p: f64| p.abs() < dx;
+    let excess = deterministic_sum(phi.len(), |i| if near(phi[i]) { fraction[i] - fraction_from_phi(phi[i] / dx) } else { 0.0 });
+    let crossings = deterministic_sum(phi.len(), |i| {
+        let c = grid.cell_coords(i);
+        (0..D).filter(|&a| c[a] + 1 < grid.n[a] && (phi[i] < 0.0) != (phi[i + grid.cell_stride(a)] < 0.0)).count() as f64
+    });
+    if crossings > 0.0 {
+        let depth = excess / crossings;
+        let tolerance = 0.25 * band;
+        let shift = dx * (depth.abs() - tolerance).max(0.0).copysign(depth);
+        if shift != 0.0 {
+            phi.par_iter_mut().for_each(|p| {
+                if p.abs() < 1.5 * dx {
+                    *p -= shift;
+                }
+            });
+        }
+    }
+    redistance_near_surface(grid, phi, REDISTANCE_LAYERS);
+}
+
+/// Layers redistanced beyond the surface: the carried level set's
+/// backtrace reads at most one cell away at `cfl <= 1`, and the layers
+/// past that keep the slope of the one it reads.
+const REDISTANCE_LAYERS: usize = 3;
+
+/// Carry `previous` over `dt` through the face velocity `vel` (the field
+/// the particles move through this step): semi-Lagrangian, with the
+/// midpoint backtrace of the particles' own advection.
+pub fn advect_level_set<const D: usize>(grid: &Grid<D>, vel: &FaceField<D>, previous: &[f64], dt: f64, out: &mut [f64]) {
+    out.par_iter_mut().enumerate().for_each(|(i, out)| {
+        let x = grid.cell_center(grid.cell_coords(i));
+        let mid = x - 0.5 * dt * vel.interpolate(grid, &x);
+        let back = x - dt * vel.interpolate(grid, &mid);
+        *out = interpolate_component(grid, D, previous, &back);
+    });
 }
 
 /// Fraction of a cell's volume that is liquid, from the level set at its
@@ -49,7 +134,9 @@ pub fn ghost_fraction(phi_liquid: f64, phi_air: f64) -> f64 {
 /// pressure solve. Each further layer takes the first-order eikonal update
 /// from the layer before (the fast-marching formula with the smallest
 /// known neighbour on each axis), so that a level set carried from step to
-/// step keeps unit slope next to its zero and no plateau reaches it.
+/// step keeps unit slope next to its zero: the particles' level set is
+/// clamped at one cell, and a carried plateau that reached the surface
+/// cells would move the surface (a sloshing period +1.1% at L/40).
 pub fn redistance_near_surface<const D: usize>(grid: &Grid<D>, phi: &mut [f64], layers: usize) {
     let dx = grid.dx;
     let n = phi.len();
@@ -86,14 +173,15 @@ pub fn redistance_near_surface<const D: usize>(grid: &Grid<D>, phi: &mut [f64], 
                         }
                     }
                 }
-                let mut d: Vec<f64> = per_axis[..D].iter().copied().filter(|v| v.is_finite()).collect();
-                if d.is_empty() {
+                let d = &mut per_axis[..D];
+                d.sort_by(f64::total_cmp);
+                let count = d.iter().filter(|v| v.is_finite()).count();
+                if count == 0 {
                     return None;
                 }
-                d.sort_by(f64::total_cmp);
                 // Solve sum_k (u - d_k)^2 = dx^2 over the smallest axes that keep u above them.
                 let mut u = d[0] + dx;
-                for m in 2..=d.len() {
+                for m in 2..=count {
                     if u <= d[m - 1] {
                         break;
                     }
@@ -209,6 +297,139 @@ mod tests {
         }
         assert_eq!(phi_from_fraction(0.0), 1.0);
         assert_eq!(phi_from_fraction(1.3), -1.0);
+    }
+
+    #[test]
+    fn the_fraction_of_a_distance_inverts_the_distance_of_a_fraction() {
+        for k in 0..=40 {
+            let f = k as f64 / 40.0;
+            assert!((fraction_from_phi(phi_from_fraction(f)) - f).abs() < 1e-12, "f = {f}");
+        }
+        assert_eq!(fraction_from_phi(-2.0), 1.0);
+        assert_eq!(fraction_from_phi(3.0), 0.0);
+    }
+
+    /// Flat surface `z = level` over a `D`-dimensional grid: its exact
+    /// distance and its tent-kernel fraction.
+    fn flat<const D: usize>(grid: &Grid<D>, level: f64) -> (Vec<f64>, Vec<f64>) {
+        let phi: Vec<f64> = (0..grid.num_cells()).map(|i| grid.cell_center(grid.cell_coords(i))[D - 1] - level).collect();
+        let fraction = phi.iter().map(|&p| fraction_from_phi(p / grid.dx)).collect();
+        (phi, fraction)
+    }
+
+    fn carried_surface_holds_within_the_band<const D: usize>(n: [usize; D]) {
+        let grid = Grid::<D>::new(n, 0.1, crate::grid::Vector::<D>::zeros());
+        let dx = grid.dx;
+        let near = |exact: &[f64], i: usize| exact[i].abs() < 3.0 * dx;
+        // The surface 0.07 below a face, mid-cell, and at a face (the steep end of the inversion).
+        for level in [0.43, 0.45, 0.5 - 1e-9] {
+            let (exact, fraction) = flat(&grid, level);
+            // Particle noise of up to 0.15 in fraction, a fixed pattern.
+            let noisy: Vec<f64> = fraction.iter().enumerate().map(|(i, &f)| f + 0.15 * ((i * 7919 % 13) as f64 / 6.0 - 1.0)).collect();
+            let mut phi = vec![0.0; exact.len()];
+            correct_carried_level_set(&grid, &noisy, &exact, 0.2, &mut phi);
+            // The surface stays flat: every cell near it moves by one amount (the noise's mean).
+            let first = (0..phi.len()).find(|&i| near(&exact, i)).unwrap();
+            let shift = phi[first] - exact[first];
+            assert!(shift.abs() < 0.1 * dx, "{level}: moved {shift}");
+            for i in (0..phi.len()).filter(|&i| near(&exact, i)) {
+                assert!((phi[i] - exact[i] - shift).abs() < 1e-12, "{level}, cell {:?}: {} against {} + {shift}", grid.cell_coords(i), phi[i], exact[i]);
+            }
+            // Without the band the particles' noise is the surface.
+            let mut bare = vec![0.0; exact.len()];
+            level_set(&noisy, dx, &mut bare);
+            let worst = (0..phi.len()).filter(|&i| exact[i].abs() < dx).map(|i| (bare[i] - exact[i]).abs()).fold(0.0, f64::max);
+            assert!(worst > 0.1 * dx, "{level}: the noise moves the bare level set {worst}");
+        }
+        // A cell whose particles differ beyond the band moves by the excess (and with the rest).
+        let (exact, mut fraction) = flat(&grid, 0.45);
+        let cell = grid.cell_index(std::array::from_fn(|a| if a == D - 1 { 4 } else { 2 }));
+        let other = grid.cell_index(std::array::from_fn(|a| if a == D - 1 { 4 } else { 0 }));
+        fraction[cell] += 0.3;
+        let mut phi = vec![0.0; exact.len()];
+        correct_carried_level_set(&grid, &fraction, &exact, 0.2, &mut phi);
+        let expected = dx * phi_from_fraction(fraction_from_phi(exact[cell] / dx) + 0.1);
+        assert!((phi[cell] - expected - (phi[other] - exact[other])).abs() < 1e-12, "{} against {expected}", phi[cell]);
+        // Particles that gain 0.1 of a cell's volume in each of the two cells of
+        // every column that the surface crosses, within the band: the surface
+        // rises as one by that depth (0.2 cells) less the tolerance (0.05).
+        let (exact, fraction) = flat(&grid, 0.43);
+        let gained: Vec<f64> = fraction.iter().map(|&f| if f > 0.0 && f < 1.0 { f + 0.1 } else { f }).collect();
+        let mut phi = vec![0.0; exact.len()];
+        correct_carried_level_set(&grid, &gained, &exact, 0.2, &mut phi);
+        for i in (0..phi.len()).filter(|&i| near(&exact, i)) {
+            assert!((phi[i] - (exact[i] - 0.15 * dx)).abs() < 1e-12, "cell {:?}: {} against {}", grid.cell_coords(i), phi[i], exact[i] - 0.15 * dx);
+        }
+    }
+
+    #[test]
+    fn a_carried_surface_holds_where_the_particles_agree_within_the_band() {
+        carried_surface_holds_within_the_band::<2>([6, 9]);
+        carried_surface_holds_within_the_band::<3>([4, 3, 9]);
+    }
+
+    fn redistancing_restores_the_distance<const D: usize>(n: [usize; D]) {
+        let grid = Grid::<D>::new(n, 0.1, crate::grid::Vector::<D>::zeros());
+        let (exact, _) = flat(&grid, 0.43);
+        // A plateau at one cell, as the particles' level set is clamped.
+        let mut phi: Vec<f64> = exact.iter().map(|&p| p.clamp(-0.1, 0.1)).collect();
+        redistance_near_surface(&grid, &mut phi, 3);
+        // Rows 3 and 4 straddle the surface; rows 0 to 2 and 5 to 7 are the three layers.
+        for i in 0..phi.len() {
+            if grid.cell_coords(i)[D - 1] <= 7 {
+                assert!((phi[i] - exact[i]).abs() < 1e-12, "cell {:?}: {} against {}", grid.cell_coords(i), phi[i], exact[i]);
+            } else {
+                assert_eq!(phi[i].abs(), 0.1, "beyond the layers nothing changes");
+            }
+        }
+        // A tilted surface: the straddling cells keep their values, the rest move
+        // toward the distance (first order: within 0.2 cells of it).
+        let tilt = |x: &crate::grid::Vector<D>| (x[D - 1] - 0.45 - 0.3 * (x[0] - 0.3)) / (1.0f64 + 0.09).sqrt();
+        let exact: Vec<f64> = (0..grid.num_cells()).map(|i| tilt(&grid.cell_center(grid.cell_coords(i)))).collect();
+        let mut phi: Vec<f64> = exact.iter().map(|&p| p.clamp(-0.1, 0.1)).collect();
+        let before = phi.clone();
+        redistance_near_surface(&grid, &mut phi, 3);
+        for i in 0..phi.len() {
+            let c = grid.cell_coords(i);
+            let straddles = (0..D).any(|a| {
+                let s = grid.cell_stride(a);
+                (c[a] > 0 && (before[i - s] < 0.0) != (before[i] < 0.0)) || (c[a] + 1 < grid.n[a] && (before[i + s] < 0.0) != (before[i] < 0.0))
+            });
+            if straddles {
+                assert_eq!(phi[i], before[i]);
+            } else if exact[i].abs() < 2.5 * grid.dx {
+                assert!((phi[i] - exact[i]).abs() < 0.2 * grid.dx, "cell {c:?}: {} against {}", phi[i], exact[i]);
+            }
+        }
+    }
+
+    #[test]
+    fn redistancing_restores_the_distance_beyond_the_surface_cells() {
+        redistancing_restores_the_distance::<2>([8, 10]);
+        redistancing_restores_the_distance::<3>([8, 3, 10]);
+    }
+
+    fn advection_moves_a_flat_surface_exactly<const D: usize>(n: [usize; D]) {
+        let grid = Grid::<D>::new(n, 0.1, crate::grid::Vector::<D>::zeros());
+        let (phi, _) = flat(&grid, 0.43);
+        let mut vel = FaceField::zeros(&grid);
+        vel.comp[D - 1].fill(0.3);
+        vel.comp[0].fill(-0.2);
+        let mut out = vec![0.0; phi.len()];
+        advect_level_set(&grid, &vel, &phi, 0.1, &mut out);
+        for i in 0..phi.len() {
+            let c = grid.cell_coords(i);
+            // Away from the top and bottom rows, where the backtrace leaves the grid.
+            if c[D - 1] > 0 && c[D - 1] + 1 < grid.n[D - 1] {
+                assert!((out[i] - (phi[i] - 0.03)).abs() < 1e-12, "cell {c:?}: {}", out[i]);
+            }
+        }
+    }
+
+    #[test]
+    fn advection_carries_a_flat_surface_with_the_flow() {
+        advection_moves_a_flat_surface_exactly::<2>([6, 9]);
+        advection_moves_a_flat_surface_exactly::<3>([4, 3, 9]);
     }
 
     #[test]

@@ -37,8 +37,7 @@ impl<const D: usize> Particles<D> {
     /// Seed `per_axis^D` particles in every cell whose sub-cell sample points
     /// fall inside `inside`, jittered by a hash of (seed, cell, sub-cell).
     pub fn seed(grid: &Grid<D>, per_axis: usize, seed: u64, with_affine: bool, inside: impl Fn(&Vector<D>) -> bool + Sync) -> Self {
-        let jitter = std::env::var("PICIN_EXP_JITTER").ok().and_then(|v| v.parse().ok()).unwrap_or(JITTER);
-        Self::seed_jittered(grid, per_axis, seed, with_affine, jitter, inside)
+        Self::seed_jittered(grid, per_axis, seed, with_affine, JITTER, inside)
     }
 
     /// As [`Particles::seed`], with the jitter given as a fraction of the

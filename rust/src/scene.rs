@@ -86,6 +86,11 @@ pub struct SimulationSection {
     /// (`density.rs`, Kugelstadt et al. 2019).
     #[serde(default = "default_volume_correction")]
     pub volume_correction: bool,
+    /// Volume-fraction band within which the particles leave the carried
+    /// surface level set where it is (`levelset.rs`); 0 reads the surface
+    /// from the particles alone each step.
+    #[serde(default = "default_surface_band")]
+    pub surface_band: f64,
 }
 
 fn default_cfl() -> f64 {
@@ -107,6 +112,15 @@ fn default_volume_correction() -> bool {
     // Off until the viscous decay check is settled: with the correction the
     // Lamb decay rate at L/40 reads -11.8% (bound 10%; see density.rs).
     false
+}
+
+/// The seeding's jitter moves a surface cell's particle fraction by up to
+/// about 0.15 (four seeds of `cases/hydrostatic.toml`; 0.15 still let one
+/// seed stir the water to 1e-10 of its potential energy, 0.2 none).
+pub const DEFAULT_SURFACE_BAND: f64 = 0.2;
+
+fn default_surface_band() -> f64 {
+    DEFAULT_SURFACE_BAND
 }
 
 /// `[domain]`: the tank, closed free-slip walls on every side.
@@ -628,6 +642,9 @@ impl Scene {
         // cases/stiff/cfl_1.toml).
         if s.cfl > 1.0 {
             return Err(invalid("simulation.cfl", format!("must lie in (0, 1], got {}: steps that carry particles over more than one cell are not validated (a dam break at cfl 5 loses 28% of its volume in 4 s); set simulation.cfl <= 1 (default 0.5)", s.cfl)));
+        }
+        if !(0.0..0.5).contains(&s.surface_band) {
+            return Err(invalid("simulation.surface_band", format!("must lie in [0, 0.5) (a volume fraction; 0 = the particles' surface alone), got {}", s.surface_band)));
         }
         if !(0.0..=1.0).contains(&s.flip_ratio) {
             return Err(invalid("simulation.flip_ratio", format!("must lie in [0, 1], got {}", s.flip_ratio)));

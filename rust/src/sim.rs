@@ -5,7 +5,7 @@ use crate::coupling::{CouplingError, Structure};
 use crate::density::{density_excess, displacement, shift_particles};
 use crate::extrapolate::{close_fringe_divergence, extrapolate};
 use crate::grid::{deterministic_sum, FaceField, Grid, Vector};
-use crate::levelset::{fill_enclosed_voids, cell_liquid_fraction, level_set};
+use crate::levelset::{advect_level_set, cell_liquid_fraction, correct_carried_level_set, fill_enclosed_voids, level_set};
 use crate::particles::{Particles, SortScratch};
 use crate::pressure::{apply_gradient, assemble, divergence_rhs, PressureError, PressureSolver, PressureSystem};
 use crate::probes::{pressure_at, surface_height};
@@ -78,7 +78,8 @@ pub struct Simulation<const D: usize> {
     shift: FaceField<D>,
     shift_marks: FaceField<D>,
     fraction: Vec<f64>,
-    /// The surface's level set carried from the last step, and advected over this one.
+    /// The surface's level set carried from the last step, and advected over
+    /// this one (`levelset.rs`); empty when `simulation.surface_band` is 0.
     surface: Vec<f64>,
     surface_advected: Vec<f64>,
     phi: Vec<f64>,
@@ -111,11 +112,6 @@ pub struct Simulation<const D: usize> {
 /// there and 10% more on the caisson). Counted in steps, the hold is too short at
 /// dx = 0.01 m, where the same sloshing gains 7% (BENCHMARKS.md "Long runs").
 const SPEED_HOLD: f64 = 0.99;
-
-fn surface_band() -> f64 {
-    static BAND: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
-    *BAND.get_or_init(|| std::env::var("PICIN_EXP_BAND").ok().and_then(|v| v.parse().ok()).unwrap_or(0.0))
-}
 
 fn region_contains<const D: usize>(region: &Region, x: &Vector<D>) -> bool {
     if let Some(b) = &region.box_ {
@@ -178,8 +174,8 @@ impl<const D: usize> Simulation<D> {
             shift: if s.volume_correction { FaceField::zeros(&grid) } else { FaceField { comp: std::array::from_fn(|_| Vec::new()) } },
             shift_marks: if s.volume_correction { FaceField::zeros(&grid) } else { FaceField { comp: std::array::from_fn(|_| Vec::new()) } },
             fraction: vec![0.0; ncells],
-            surface: vec![0.0; ncells],
-            surface_advected: vec![0.0; ncells],
+            surface: if s.surface_band > 0.0 { vec![0.0; ncells] } else { Vec::new() },
+            surface_advected: if s.surface_band > 0.0 { vec![0.0; ncells] } else { Vec::new() },
             phi: vec![0.0; ncells],
             liquid: vec![false; ncells],
             pressure: vec![0.0; ncells],
@@ -218,7 +214,9 @@ impl<const D: usize> Simulation<D> {
             st.begin_step(&self.grid, 0.0, 0.0, &mut self.particles);
             st.predict_without_moving(&self.grid, dt);
         }
-        self.seeded_surface();
+        if self.scene.simulation.surface_band > 0.0 {
+            self.seeded_surface();
+        }
         self.transfer_to_grid(dt, false);
         self.project(dt)?;
         if let Some(st) = &mut self.structure {
@@ -248,20 +246,6 @@ impl<const D: usize> Simulation<D> {
             st.normalise_fraction(&self.grid, &mut fraction);
         }
         level_set(&fraction, self.grid.dx, &mut self.surface_advected);
-    }
-
-    /// Carry the last step's surface over `dt` through the velocity the
-    /// particles move with (semi-Lagrangian, midpoint backtrace).
-    fn advect_surface(&mut self, dt: f64) {
-        let grid = &self.grid;
-        let vel = &self.velocity;
-        let prev = &self.surface;
-        self.surface_advected.par_iter_mut().enumerate().for_each(|(i, out)| {
-            let x = grid.cell_center(grid.cell_coords(i));
-            let mid = x - 0.5 * dt * vel.interpolate(grid, &x);
-            let back = x - dt * vel.interpolate(grid, &mid);
-            *out = crate::grid::interpolate_component(grid, D, prev, &back);
-        });
     }
 
     fn particles_to_still_grid(&mut self) {
@@ -437,13 +421,13 @@ impl<const D: usize> Simulation<D> {
         if let Some(st) = &self.structure {
             st.normalise_fraction(&self.grid, &mut self.fraction);
         }
-        level_set(&self.fraction, self.grid.dx, &mut self.phi);
-        let band = surface_band() * self.grid.dx;
+        let band = self.scene.simulation.surface_band;
         if band > 0.0 {
-            self.phi.par_iter_mut().zip(self.surface_advected.par_iter()).for_each(|(p, &carried)| *p += (carried - *p).clamp(-band, band));
-            crate::levelset::redistance_near_surface(&self.grid, &mut self.phi, 3);
+            correct_carried_level_set(&self.grid, &self.fraction, &self.surface_advected, band, &mut self.phi);
+            self.surface.clone_from(&self.phi);
+        } else {
+            level_set(&self.fraction, self.grid.dx, &mut self.phi);
         }
-        self.surface.clone_from(&self.phi);
         match &self.structure {
             None => self.liquid.par_iter_mut().zip(self.phi.par_iter()).for_each(|(l, &p)| *l = p < 0.0),
             Some(st) => {
@@ -575,9 +559,10 @@ impl<const D: usize> Simulation<D> {
     }
 
     fn step_here(&mut self, dt: f64) -> Result<(), SimError> {
-        let t0 = Instant::now();
-        if surface_band() > 0.0 {
-            self.advect_surface(dt);
+        let mut t0 = Instant::now();
+        if self.scene.simulation.surface_band > 0.0 {
+            advect_level_set(&self.grid, &self.velocity, &self.surface, dt, &mut self.surface_advected);
+            t0 = self.phases.add("levelset", t0);
         }
         advect(&self.grid, &mut self.particles, &self.velocity, &self.velocity_at_particles, dt);
         let t0 = self.phases.add("advect", t0);
