@@ -54,11 +54,12 @@ pub fn level_set(fraction: &[f64], dx: f64, phi: &mut [f64]) {
 /// fraction differs beyond the band. Beyond a cell from the surface, where
 /// the fraction saturates, the carried distance stands on the side the
 /// particles agree on. Then the surface moves as one by the mean depth of
-/// the fraction the particles hold beyond it, where that exceeds a quarter
-/// of the band, so that the liquid's volume follows the particles'. Cells that straddle
+/// the fraction the particles hold beyond it, less `seeded_depth`, so that
+/// the liquid's volume follows the particles'; that depth is returned
+/// (given the seeded surface and `None`, it measures the seeding's noise). Cells that straddle
 /// the result's zero keep their values; the layers beyond are redistanced
 /// ([`redistance_near_surface`]).
-pub fn correct_carried_level_set<const D: usize>(grid: &Grid<D>, fraction: &[f64], carried: &[f64], band: f64, phi: &mut [f64]) {
+pub fn correct_carried_level_set<const D: usize>(grid: &Grid<D>, fraction: &[f64], carried: &[f64], band: f64, seeded_depth: Option<f64>, phi: &mut [f64]) -> f64 {
     let dx = grid.dx;
     phi.par_iter_mut().zip(fraction.par_iter()).zip(carried.par_iter()).for_each(|((p, &f), &carried)| {
         let f_carried = fraction_from_phi(carried / dx);
@@ -68,37 +69,44 @@ pub fn correct_carried_level_set<const D: usize>(grid: &Grid<D>, fraction: &[f64
     // The band holds the surface against noise, and would hold it against a
     // slow drift of the particles' volume too. The tent fraction is linear in
     // the particles' positions, and a column's fractions add up to its height
-    // (plus a half), so the fraction the particles hold beyond the level set's,
-    // over the cells within a cell of the surface, is the volume the level set
-    // misses, in cells, and the faces its zero crosses count its area. The
+    // (plus a half) over the two cells its surface lies between, so the
+    // fraction the particles hold beyond the level set's, over the cells that
+    // straddle its zero, is the volume the level set misses, in cells, and
+    // the faces its zero crosses count its area. The
     // surface moves as one (a flat surface moved as one stays at rest) by
-    // that mean depth, less a quarter of the band: the mean of the seeding's
-    // noise, which would otherwise move still water at every step.
-    let near = |p: f64| p.abs() < dx;
-    let excess = deterministic_sum(phi.len(), |i| if near(phi[i]) { fraction[i] - fraction_from_phi(phi[i] / dx) } else { 0.0 });
+    // that mean depth less the seeding's (`seeded_depth`, the noise of the
+    // jitter, which would otherwise move still water; none: this is the
+    // seeding, and nothing moves).
+    let straddles = |i: usize| {
+        let c = grid.cell_coords(i);
+        (0..D).any(|a| {
+            let s = grid.cell_stride(a);
+            (c[a] > 0 && (phi[i - s] < 0.0) != (phi[i] < 0.0)) || (c[a] + 1 < grid.n[a] && (phi[i + s] < 0.0) != (phi[i] < 0.0))
+        })
+    };
+    let excess = deterministic_sum(phi.len(), |i| if straddles(i) { fraction[i] - fraction_from_phi(phi[i] / dx) } else { 0.0 });
     let crossings = deterministic_sum(phi.len(), |i| {
         let c = grid.cell_coords(i);
         (0..D).filter(|&a| c[a] + 1 < grid.n[a] && (phi[i] < 0.0) != (phi[i + grid.cell_stride(a)] < 0.0)).count() as f64
     });
-    if crossings > 0.0 {
-        let depth = excess / crossings;
-        let tolerance = 0.25 * band;
-        let shift = dx * (depth.abs() - tolerance).max(0.0).copysign(depth);
-        if shift != 0.0 {
-            phi.par_iter_mut().for_each(|p| {
-                if p.abs() < 1.5 * dx {
-                    *p -= shift;
-                }
-            });
-        }
+    let depth = if crossings > 0.0 { excess / crossings } else { 0.0 };
+    let shift = dx * (depth - seeded_depth.unwrap_or(depth));
+    // Round-off alone moves nothing: a cell centred on the surface would change sides.
+    if shift.abs() > 1e-9 * dx {
+        phi.par_iter_mut().for_each(|p| {
+            if p.abs() < 1.5 * dx {
+                *p -= shift;
+            }
+        });
     }
     redistance_near_surface(grid, phi, REDISTANCE_LAYERS);
+    depth
 }
 
 /// Layers redistanced beyond the surface: the carried level set's
 /// backtrace reads at most one cell away at `cfl <= 1`, and the layers
 /// past that keep the slope of the one it reads.
-const REDISTANCE_LAYERS: usize = 3;
+pub const REDISTANCE_LAYERS: usize = 3;
 
 /// Carry `previous` over `dt` through the face velocity `vel` (the field
 /// the particles move through this step): semi-Lagrangian, with the
@@ -327,7 +335,13 @@ mod tests {
             // Particle noise of up to 0.15 in fraction, a fixed pattern.
             let noisy: Vec<f64> = fraction.iter().enumerate().map(|(i, &f)| f + 0.15 * ((i * 7919 % 13) as f64 / 6.0 - 1.0)).collect();
             let mut phi = vec![0.0; exact.len()];
-            correct_carried_level_set(&grid, &noisy, &exact, 0.2, &mut phi);
+            let seeded = correct_carried_level_set(&grid, &noisy, &exact, 0.2, Some(0.0), &mut phi);
+            // Measured against the seeding's own depth, the noise moves nothing.
+            let mut held = vec![0.0; exact.len()];
+            correct_carried_level_set(&grid, &noisy, &exact, 0.2, Some(seeded), &mut held);
+            for i in (0..phi.len()).filter(|&i| near(&exact, i)) {
+                assert!((held[i] - exact[i]).abs() < 1e-12, "{level}, cell {:?}: {} against {}", grid.cell_coords(i), held[i], exact[i]);
+            }
             // The surface stays flat: every cell near it moves by one amount (the noise's mean).
             let first = (0..phi.len()).find(|&i| near(&exact, i)).unwrap();
             let shift = phi[first] - exact[first];
@@ -347,18 +361,18 @@ mod tests {
         let other = grid.cell_index(std::array::from_fn(|a| if a == D - 1 { 4 } else { 0 }));
         fraction[cell] += 0.3;
         let mut phi = vec![0.0; exact.len()];
-        correct_carried_level_set(&grid, &fraction, &exact, 0.2, &mut phi);
+        correct_carried_level_set(&grid, &fraction, &exact, 0.2, Some(0.0), &mut phi);
         let expected = dx * phi_from_fraction(fraction_from_phi(exact[cell] / dx) + 0.1);
         assert!((phi[cell] - expected - (phi[other] - exact[other])).abs() < 1e-12, "{} against {expected}", phi[cell]);
         // Particles that gain 0.1 of a cell's volume in each of the two cells of
         // every column that the surface crosses, within the band: the surface
-        // rises as one by that depth (0.2 cells) less the tolerance (0.05).
+        // rises as one by that depth, 0.2 cells.
         let (exact, fraction) = flat(&grid, 0.43);
         let gained: Vec<f64> = fraction.iter().map(|&f| if f > 0.0 && f < 1.0 { f + 0.1 } else { f }).collect();
         let mut phi = vec![0.0; exact.len()];
-        correct_carried_level_set(&grid, &gained, &exact, 0.2, &mut phi);
+        correct_carried_level_set(&grid, &gained, &exact, 0.2, Some(0.0), &mut phi);
         for i in (0..phi.len()).filter(|&i| near(&exact, i)) {
-            assert!((phi[i] - (exact[i] - 0.15 * dx)).abs() < 1e-12, "cell {:?}: {} against {}", grid.cell_coords(i), phi[i], exact[i] - 0.15 * dx);
+            assert!((phi[i] - (exact[i] - 0.2 * dx)).abs() < 1e-12, "cell {:?}: {} against {}", grid.cell_coords(i), phi[i], exact[i] - 0.2 * dx);
         }
     }
 

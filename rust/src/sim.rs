@@ -5,7 +5,7 @@ use crate::coupling::{CouplingError, Structure};
 use crate::density::{density_excess, displacement, shift_particles};
 use crate::extrapolate::{close_fringe_divergence, extrapolate};
 use crate::grid::{deterministic_sum, FaceField, Grid, Vector};
-use crate::levelset::{advect_level_set, cell_liquid_fraction, correct_carried_level_set, fill_enclosed_voids, level_set};
+use crate::levelset::{advect_level_set, cell_liquid_fraction, correct_carried_level_set, fill_enclosed_voids, level_set, redistance_near_surface, REDISTANCE_LAYERS};
 use crate::particles::{Particles, SortScratch};
 use crate::pressure::{apply_gradient, assemble, divergence_rhs, PressureError, PressureSolver, PressureSystem};
 use crate::probes::{pressure_at, surface_height};
@@ -82,6 +82,9 @@ pub struct Simulation<const D: usize> {
     /// this one (`levelset.rs`); empty when `simulation.surface_band` is 0.
     surface: Vec<f64>,
     surface_advected: Vec<f64>,
+    /// The mean depth by which the seeded particles' fraction exceeds the
+    /// seeded surface's (their jitter's noise), measured at the first step.
+    seeded_depth: Option<f64>,
     phi: Vec<f64>,
     liquid: Vec<bool>,
     pressure: Vec<f64>,
@@ -176,6 +179,7 @@ impl<const D: usize> Simulation<D> {
             fraction: vec![0.0; ncells],
             surface: if s.surface_band > 0.0 { vec![0.0; ncells] } else { Vec::new() },
             surface_advected: if s.surface_band > 0.0 { vec![0.0; ncells] } else { Vec::new() },
+            seeded_depth: None,
             phi: vec![0.0; ncells],
             liquid: vec![false; ncells],
             pressure: vec![0.0; ncells],
@@ -246,6 +250,8 @@ impl<const D: usize> Simulation<D> {
             st.normalise_fraction(&self.grid, &mut fraction);
         }
         level_set(&fraction, self.grid.dx, &mut self.surface_advected);
+        // As every carried surface is: its first correction then measures the seeding alone.
+        redistance_near_surface(&self.grid, &mut self.surface_advected, REDISTANCE_LAYERS);
     }
 
     fn particles_to_still_grid(&mut self) {
@@ -423,7 +429,8 @@ impl<const D: usize> Simulation<D> {
         }
         let band = self.scene.simulation.surface_band;
         if band > 0.0 {
-            correct_carried_level_set(&self.grid, &self.fraction, &self.surface_advected, band, &mut self.phi);
+            let depth = correct_carried_level_set(&self.grid, &self.fraction, &self.surface_advected, band, self.seeded_depth, &mut self.phi);
+            self.seeded_depth.get_or_insert(depth);
             self.surface.clone_from(&self.phi);
         } else {
             level_set(&self.fraction, self.grid.dx, &mut self.phi);

@@ -1,0 +1,128 @@
+"""The solver's noise floor (issue 11): still water stays still, waves keep their energy.
+
+The surface the pressure solve sees is a level set carried from step to step that
+the particles correct beyond a band of volume fraction (``simulation.surface_band``,
+``rust/src/levelset.rs``). Without the band the surface is read from the jittered
+particles each step, and its bumps (up to 0.5 dx) stir the water by themselves: each
+test of a quiet state also runs with ``surface_band = 0`` and checks that the noise
+it bounds is then there, so the bound measures the fix and not a case too gentle to
+show it. ``pytest -s`` prints every figure.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("picin_rs._core")
+
+from picin_rs import Scene, load_scene, run  # noqa: E402
+from picin_rs.analysis import oscillation_amplitudes, zero_crossing_period  # noqa: E402
+
+CASES = Path(__file__).resolve().parents[1] / "cases"
+G = 9.81
+RHO = 1000.0
+
+
+def still_tank(dimension: int, dx: float, depth: float, t_end: float, *overrides: str) -> Scene:
+    """A closed tank, 1 m long (0.3 m wide in 3D), still water ``depth`` deep, a deep probe."""
+    lo, hi = [0.0] * dimension, [1.0, 0.8] if dimension == 2 else [1.0, 0.3, 0.8]
+    top = [1.0, depth] if dimension == 2 else [1.0, 0.3, depth]
+    probe = [0.37, 0.1] if dimension == 2 else [0.37, 0.15, 0.1]
+    data = {
+        "simulation": {"dimension": dimension, "dx": dx, "t_end": t_end},
+        "domain": {"min": lo, "max": hi},
+        "fluid": {"region": [{"box": {"min": lo, "max": top}}]},
+        "probe": [{"name": "deep", "position": probe}],
+        "output": {"interval": 0.05},
+    }
+    return Scene.from_dict(data, list(overrides))
+
+
+def quiet_figures(scene: Scene, depth: float) -> dict[str, float]:
+    """Largest kinetic over potential energy, largest rms speed over sqrt(g h), and
+    the largest relative probe error against rho g (h - z), over the whole run."""
+    ts = run(scene).timeseries
+    width = 1.0 if scene.data["simulation"]["dimension"] == 2 else 0.3
+    volume = depth * width
+    potential = RHO * G * volume * depth / 2
+    kinetic = ts["fluid.kinetic_energy"]
+    rms = np.sqrt(2 * kinetic / (RHO * volume))
+    exact = RHO * G * (depth - 0.1)
+    return {"energy": float(kinetic.max() / potential), "rms": float(rms.max() / math.sqrt(G * depth)),
+            "probe": float(np.abs(ts["deep.p"][1:] / exact - 1).max())}
+
+
+@pytest.mark.parametrize("seed", [0, 2])
+def test_still_water_is_still_for_10_seconds(seed: int) -> None:
+    """Issue 11, item 1: 20 cells deep, 10 s, FLIP default: kinetic over potential
+    energy at most 1e-10, rms speed at most 1e-5 sqrt(g h), probe within 0.1%.
+    Measured: 4e-30, 2e-15, 2e-13 (seeds 0 and 2). Without the band: 8e-6 and 2e-7."""
+    max_energy, max_rms, max_probe = 1e-10, 1e-5, 1e-3
+    depth, dx = 0.5, 0.025
+    quiet = quiet_figures(still_tank(2, dx, depth, 10.0, f"simulation.seed={seed}"), depth)
+    noisy = quiet_figures(still_tank(2, dx, depth, 10.0, f"simulation.seed={seed}", "simulation.surface_band=0"), depth)
+    print(f"\nstill water 2D, seed {seed}, 10 s: KE/PE {quiet['energy']:.1e} (band 0: {noisy['energy']:.1e}), "
+          f"rms {quiet['rms']:.1e} sqrt(gh) (band 0: {noisy['rms']:.1e}), probe {quiet['probe']:.1e} (band 0: {noisy['probe']:.1e})")
+    assert quiet["energy"] <= max_energy
+    assert quiet["rms"] <= max_rms
+    assert quiet["probe"] <= max_probe
+    assert noisy["energy"] > 100 * max_energy, "the particles' own surface must show the noise the band removes"
+
+
+def test_still_water_is_still_in_3d() -> None:
+    """The same in 3D, 10 cells deep, 3 s (measured 2e-30; without the band 1.5e-5)."""
+    max_energy = 1e-10
+    depth, dx = 0.5, 0.05
+    quiet = quiet_figures(still_tank(3, dx, depth, 3.0), depth)
+    noisy = quiet_figures(still_tank(3, dx, depth, 3.0, "simulation.surface_band=0"), depth)
+    print(f"\nstill water 3D, 3 s: KE/PE {quiet['energy']:.1e} (band 0: {noisy['energy']:.1e}), "
+          f"probe {quiet['probe']:.1e} (band 0: {noisy['probe']:.1e})")
+    assert quiet["energy"] <= max_energy
+    assert quiet["probe"] <= 1e-3
+    assert noisy["energy"] > 100 * max_energy
+
+
+def third_order_period(L: float, h: float, a: float) -> float:
+    """First sloshing mode's period, Tadjbakhsh & Keller (1960) to third order in k a."""
+    k = math.pi / L
+    s = math.tanh(k * h)
+    w0 = math.sqrt(G * k * s)
+    w = w0 * (1 + (k * a) ** 2 / 64 * (9 / s**4 - 12 / s**2 - 3 - 2 * s**2))
+    return 2 * math.pi / w
+
+
+def test_sloshing_keeps_its_period_and_amplitude_at_l_over_64() -> None:
+    """Issue 11, item 4: first mode, L/64, amplitude 2% of L, no viscosity: period
+    within 0.5% of third-order theory, at least 97% of the amplitude after 5 periods,
+    volume within 1%. Measured: +0.09%, 0.976 (1.03, 0.96, 1.05, 0.98 by period:
+    the wall gauge also sees the second harmonic), 0.17%. Without the band the
+    period is +0.90% off."""
+    max_period_error, min_amplitude, max_volume_drift = 0.005, 0.97, 0.01
+    L, h, a, dx = 1.0, 0.5, 0.02, 1.0 / 64
+    k = math.pi / L
+    period = third_order_period(L, h, a)
+
+    def slosh(*overrides: str) -> tuple[float, np.ndarray, float]:
+        scene = load_scene(CASES / "standing_wave.toml", [f"simulation.dx={dx}", f"gauge.left.x={dx / 2}",
+                                                          f"simulation.t_end={5.1 * period:.4f}", *overrides])
+        xs = np.linspace(L, 0.0, 161)
+        scene.data["fluid"]["region"][0]["polygon"] = [[0.0, 0.0], [L, 0.0]] + [
+            [float(x), float(h + a * math.cos(k * x))] for x in xs]
+        ts = run(scene).timeseries
+        eta = ts["left.surface"] - h
+        amplitudes = oscillation_amplitudes(ts["t"], eta) / (a * math.cos(k * dx / 2))
+        volume = ts["fluid.volume"]
+        return (zero_crossing_period(ts["t"], eta) / period - 1, amplitudes,
+                float(np.abs(volume / volume[0] - 1).max()))
+
+    error, amplitudes, drift = slosh()
+    bare_error, _, _ = slosh("simulation.surface_band=0")
+    print(f"\nsloshing L/64, a = 0.02 L: period {100 * error:+.2f}% (band 0: {100 * bare_error:+.2f}%), "
+          f"amplitude by period {np.round(amplitudes, 3)}, volume drift {100 * drift:.2f}%")
+    assert abs(error) < max_period_error
+    assert amplitudes[-1] >= min_amplitude
+    assert drift < max_volume_drift
