@@ -431,7 +431,6 @@ impl<const D: usize> Simulation<D> {
         if band > 0.0 {
             let depth = correct_carried_level_set(&self.grid, &self.fraction, &self.surface_advected, band, self.seeded_depth, &mut self.phi);
             self.seeded_depth.get_or_insert(depth);
-            self.surface.clone_from(&self.phi);
         } else {
             level_set(&self.fraction, self.grid.dx, &mut self.phi);
         }
@@ -446,6 +445,12 @@ impl<const D: usize> Simulation<D> {
         let open = self.structure.as_ref().map_or(&self.open, |st| &st.open);
         // Voids of up to 4 cells across: particle noise, not trapped air.
         fill_enclosed_voids(&self.grid, open, 1 << (2 * D), &mut self.liquid, &mut self.phi);
+        if self.scene.simulation.surface_band > 0.0 {
+            // Carried with the liquid's level set extended into the solids, so that
+            // the backtrace next to a wall reads the water's surface, not an air
+            // value from inside the wall.
+            self.surface.clone_from(&self.phi);
+        }
     }
 
     /// Steps 6 and 7 with structures. Bodies that move are solved first as
