@@ -1,7 +1,7 @@
 """Wave analysis helpers: dispersion, Biesel's wavemaker theory, wave heights, reflection.
 
 References and tolerances:
-- L and S: shared/validation/README.md (Wavemaker), to the printed digits.
+- L and S: python/picin_rs/data/validation/README.md (Wavemaker), to the printed digits.
 - wave_number: the dispersion residual, 1e-12 relative.
 - wave_height: synthetic trains of known height H; 3% with noise of 0.5% of H
   (crest-trough picking is biased up by the noise's extremes), 1e-3 without.

@@ -1,4 +1,4 @@
-"""Rigid bodies against the references of ../shared/validation/README.md
+"""Rigid bodies against the references of python/picin_rs/data/validation/README.md
 ("Floating and submerged rigid bodies"): Archimedes drafts, a neutrally
 buoyant body, the friction oracle, a heavy sphere settling on the floor.
 

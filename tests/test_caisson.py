@@ -2,7 +2,7 @@
 twice the paper's cell size so that it runs in CI, and the wavemaker that
 drives it (cases/wavemaker.toml).
 
-References, each in one place (../shared/validation/README.md):
+References, each in one place (python/picin_rs/data/validation/README.md):
 - still water: the caisson stays at rest, the water's horizontal forces on its
   two faces balance;
 - the paddle's wave: linear wavemaker theory (Biesel) sets the stroke for the

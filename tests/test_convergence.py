@@ -199,8 +199,9 @@ def picin(*args: str | Path, timeout: float = 300) -> subprocess.CompletedProces
 
 
 def test_validate_quick_one_case_writes_the_report(tmp_path: Path) -> None:
+    """Right after `pip install .`: matplotlib is a core dependency, so the report's
+    plot is drawn, never skipped (issue 12)."""
     pytest.importorskip("picin_rs._core")
-    pytest.importorskip("matplotlib")
     out = tmp_path / "v"
     p = picin("validate", "--quick", "--case", "friction", "--out", out, "-j", "2")
     assert p.returncode == 0, p.stderr

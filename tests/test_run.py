@@ -118,8 +118,5 @@ def test_zero_crossing_period_and_amplitudes() -> None:
 def test_front_scaling_and_reference() -> None:
     T, Z = front_position_dimensionless([0.0, 1.0], [0.3, 0.6], a=0.3, g=-9.81)
     assert T == pytest.approx([0.0, np.sqrt(2 * 9.81 / 0.3)]) and Z == pytest.approx([1.0, 2.0])
-    try:
-        ref = load_reference("martin_moyce_1952_n2_2")
-    except FileNotFoundError:
-        pytest.skip("shared/validation not beside the checkout")
+    ref = load_reference("martin_moyce_1952_n2_2")  # packaged: never skipped
     assert list(ref) == ["T", "Z"] and ref["T"][0] == 0.41 and len(ref["Z"]) == 15

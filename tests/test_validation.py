@@ -1,4 +1,4 @@
-"""Physics validation of the fluid core against ../shared/validation/.
+"""Physics validation of the fluid core against python/picin_rs/data/validation/.
 
 Each test names its reference and its tolerance in one place (the constants
 at its top) and prints what it measured, so `pytest -s` reads as a report.

@@ -3,7 +3,7 @@
 Examples
 --------
 >>> import picin_rs
->>> scene = picin_rs.load_scene("cases/dam_break.toml", ["simulation.dx=0.02"])  # doctest: +SKIP
+>>> scene = picin_rs.load_scene("cases/dam_break_2d.toml", ["simulation.dx=0.02"])  # doctest: +SKIP
 >>> result = picin_rs.run(scene, "runs/dam_break")  # doctest: +SKIP
 >>> result.timeseries["fluid.x_max"]  # doctest: +SKIP
 """

@@ -115,25 +115,21 @@ def front_position_dimensionless(
 
 
 def validation_dir() -> Path:
-    """The folder of reference results, ``shared/validation``.
+    """The folder of reference results: the copy packaged with picin_rs.
 
-    ``$PICIN_VALIDATION_DIR`` if set; else the first ``shared/validation`` found
-    walking up from this package and from the working directory (which finds a
-    ``shared/`` beside the checkout, as CI has it).
+    ``picin_rs/data/validation/`` (installed with the package, so it is found from
+    any working directory; its ``README.md`` says where each file came from), or
+    ``$PICIN_VALIDATION_DIR`` when that is set, to hold the solver against other
+    reference files.
     """
     env = os.environ.get("PICIN_VALIDATION_DIR")
     if env:
         return Path(env)
-    for start in (Path(__file__).resolve().parent, Path.cwd().resolve()):
-        for d in (start, *start.parents):
-            cand = d / "shared" / "validation"
-            if cand.is_dir():
-                return cand
-    raise FileNotFoundError("no shared/validation folder found; set PICIN_VALIDATION_DIR")
+    return Path(__file__).resolve().parent / "data" / "validation"
 
 
 def load_reference(name: str) -> dict[str, NDArray[np.float64]]:
-    """Read a reference CSV from ``shared/validation`` (lines starting with ``#`` are comments).
+    """Read a reference CSV from :func:`validation_dir` (lines starting with ``#`` are comments).
 
     Parameters
     ----------
@@ -466,7 +462,7 @@ def standing_wave_force_amplitude(
     """Linear dynamic horizontal wave force amplitude on a vertical wall, N per metre.
 
     rho g H tanh(kh) / k for an incident regular wave of height H fully reflected
-    into a standing wave of height 2H (``shared/validation/README.md``); the
+    into a standing wave of height 2H (``picin_rs/data/validation/README.md``); the
     hydrostatic rho g h^2 / 2 comes on top.
 
     Parameters
@@ -496,7 +492,7 @@ def sainflou_forces(
 ) -> tuple[float, float]:
     """Sainflou's standing-wave forces on a vertical wall, N per metre.
 
-    The second-order estimate for steep waves (``shared/validation/README.md``):
+    The second-order estimate for steep waves (``picin_rs/data/validation/README.md``):
     the mean level rises by ``d0 = pi H^2 / L coth(kh)``, the dynamic pressure at
     the bed is ``p1 = rho g H / cosh(kh)``, and the pressure is linear between the
     bed and the crest (``h + H + d0``) or trough (``h - H + d0``). Returned as the

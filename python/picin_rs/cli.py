@@ -63,8 +63,8 @@ def _parser() -> argparse.ArgumentParser:
                     "  summary.json     steps, wall time, status, time per phase\n"
                     "  frames/          with output.frames = true: particle and grid\n"
                     "                   snapshots for ParaView (open frames/particles.pvd)",
-        epilog="Examples:\n  picin run cases/dam_break.toml --out runs/dam\n"
-               "  picin run flume.toml --out runs/fine --set simulation.dx=0.01 "
+        epilog="Examples:\n  picin run cases/dam_break_2d.toml --out runs/dam\n"
+               "  picin run cases/wavemaker.toml --out runs/fine --set simulation.dx=0.01 "
                "--set gauge.g1.x=2.5",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

@@ -1,7 +1,7 @@
 """What a run writes into its output folder, and reading it back.
 
 ``DIR/scene.toml`` (the resolved scene), ``DIR/timeseries.csv`` (one header line,
-one row per output time) and ``DIR/summary.json``; see ``shared/SCENE_FORMAT.md``.
+one row per output time) and ``DIR/summary.json``; see the README's "What a run writes".
 """
 
 from __future__ import annotations

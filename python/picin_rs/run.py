@@ -109,7 +109,7 @@ def run(scene: Scene | str | Path, out: str | Path | None = None, *, threads: in
 
     Examples
     --------
-    >>> r = run(load_scene("cases/dam_break.toml"), "runs/dam_break")  # doctest: +SKIP
+    >>> r = run(load_scene("cases/dam_break_2d.toml"), "runs/dam_break_2d")  # doctest: +SKIP
     >>> r.summary["steps"]  # doctest: +SKIP
     """
     if not isinstance(scene, Scene):

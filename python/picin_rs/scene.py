@@ -1,4 +1,4 @@
-"""Scene files: load, override, validate and resolve (``shared/SCENE_FORMAT.md``).
+"""Scene files: load, override, validate and resolve (the README's "Scene keys"; ``docs/SCENE_FORMAT.md``).
 
 Every check runs here, before the core sees the scene, so that a bad scene fails
 with one line naming the dotted key path and the bad value, e.g.
@@ -8,7 +8,7 @@ overrides filled in) is what the core receives as JSON and what a run writes as
 
 Examples
 --------
->>> scene = load_scene("cases/dam_break.toml", ["simulation.dx=0.02"])  # doctest: +SKIP
+>>> scene = load_scene("cases/dam_break_2d.toml", ["simulation.dx=0.02"])  # doctest: +SKIP
 >>> scene.data["simulation"]["dx"]  # doctest: +SKIP
 0.02
 """
@@ -891,7 +891,7 @@ def load_scene(path: str | Path, overrides: Overrides = None) -> Scene:
     Parameters
     ----------
     path : str or Path
-        The scene, a TOML file (``shared/SCENE_FORMAT.md``).
+        The scene, a TOML file (the README's "Scene keys"; ``docs/SCENE_FORMAT.md``).
     overrides : list of str, dict or None
         ``["simulation.dx=0.02", "gauge.g1.x=2.5"]`` (values parsed as TOML; a bare
         word is a string), or ``{"simulation.dx": 0.02}`` (values taken as they are).

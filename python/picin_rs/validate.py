@@ -3,7 +3,7 @@
 Each case is a scene (from ``cases/`` or built here, sized small), the cell sizes to
 run it at (a quick set and a full one), and one or more quantities measured from
 the same runs, each with its reference and a one-line definition of its error
-(``shared/validation/README.md`` has the references). Where an experiment exists
+(``picin_rs/data/validation/README.md`` has the references). Where an experiment exists
 (Martin & Moyce's dam break), or a theory the solver need not converge to
 (the linear standing-wave force on the caisson), the difference to it is reported beside the
 error, not instead of it.

@@ -1,5 +1,5 @@
 //! Everything in the tank besides water: fixed solids, paddles, absorbers and
-//! rigid bodies, and what they do to each step (`shared/DESIGN.md`, steps 2,
+//! rigid bodies, and what they do to each step (`docs/DESIGN.md`, steps 2,
 //! 3, 6, 7). Built only when the scene has one of them, so a plain tank
 //! never touches this code.
 
@@ -908,7 +908,7 @@ impl<const D: usize> Structure<D> {
         }
     }
 
-    /// Body and paddle columns, in `shared/SCENE_FORMAT.md` order.
+    /// Body and paddle columns, in `docs/SCENE_FORMAT.md` order.
     pub fn diagnostics(&self, out: &mut Vec<(String, f64)>) {
         let axes: &[&str] = if D == 2 { &["x", "z"] } else { &["x", "y", "z"] };
         for b in &self.bodies {

@@ -1,5 +1,5 @@
 //! The scene as the core receives it: the resolved scene file
-//! (`shared/SCENE_FORMAT.md`), serialised as JSON by the Python loader or built
+//! (README.md "Scene keys"; `docs/SCENE_FORMAT.md`), serialised as JSON by the Python loader or built
 //! directly in Rust. The Python side gives users the friendly messages; the
 //! core checks again so that no bad scene can reach the solver from any side.
 

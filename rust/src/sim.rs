@@ -1,4 +1,4 @@
-//! The time step (`shared/DESIGN.md`, steps 1 to 9), assembled from the scene:
+//! The time step (`docs/DESIGN.md`, steps 1 to 9), assembled from the scene:
 //! work the scene does not need (viscosity, probes) is never done.
 
 use crate::coupling::{CouplingError, Structure};
