@@ -82,12 +82,14 @@ def test_heavy_sphere_settles_on_the_floor() -> None:
     assert final_vz < 1e-3
 
 
+@pytest.mark.parametrize("water", [True, False], ids=["pool", "dry"])
 @pytest.mark.parametrize("push", [0.5, 2.0])
-def test_friction_oracle(push: float) -> None:
+def test_friction_oracle(push: float, water: bool) -> None:
     """Coulomb friction with the static/dynamic switch (Rogers et al. 2010):
     a block of mass M pressed onto a bed with normal force N = M g and pushed
     with F holds while F <= mu_s N; sliding, it accelerates at
-    a = (F - mu_d N) / M."""
+    a = (F - mu_d N) / M. The same with a pool at the far end and with no water
+    at all (issue 12: a scene without water runs its bodies alone)."""
     mu_s, mu_d = 0.5, 0.3
     tolerance = 0.02                  # relative, on the acceleration
     size, density = [0.1, 0.05], 2000.0
@@ -100,9 +102,11 @@ def test_friction_oracle(push: float) -> None:
         [{"name": "block", "box": {"size": size}, "center": [0.3, bed_top + size[1] / 2], "density": density, "dofs": ["x"],
           "force": [force, 0.0], "friction": {"against": "bed", "static": mu_s, "dynamic": mu_d, "threshold_velocity": 1e-3}}],
         solid=[{"name": "bed", "box": {"min": [0.0, 0.0], "max": [1.0, bed_top]}}],
-        fluid={"region": [{"box": {"min": [0.8, bed_top], "max": [1.0, 0.2]}}]},
+        fluid={"region": [{"box": {"min": [0.8, bed_top], "max": [1.0, 0.2]}}] if water else []},
     )
-    ts = run(scene).timeseries
+    result = run(scene)
+    ts = result.timeseries
+    assert (result.summary["particles"] > 0) == water
     t, x = ts["t"], ts["block.x"] - 0.3
     if push <= 1.0:
         print(f"F = {push} mu_s N: largest displacement {np.abs(x).max():.2e} m")

@@ -35,8 +35,6 @@ BAD = [
     ("missing-domain", edit("[domain]\nmin = [0.0, 0.0]\nmax = [1.0, 1.0]\n", ""), "domain.min: missing required key"),
     ("missing-domain-min", edit("min = [0.0, 0.0]\nmax = [1.0", "max = [1.0"), "domain.min: missing required key"),
     ("missing-domain-max", edit("max = [1.0, 1.0]\n", ""), "domain.max: missing required key"),
-    ("missing-region", edit("[[fluid.region]]\n" + BOX + "\n", ""), "fluid.region: at least one"),
-    ("empty-region-array", edit("[[fluid.region]]\n" + BOX + "\n", "[fluid]\nregion = []\n"), "fluid.region: at least one"),
     ("region-single-table", edit("[[fluid.region]]", "[fluid.region]"), "fluid.region: expected an array of tables"),
     ("missing-box-min", edit("min = [0.0, 0.0], max = [0.5", "max = [0.5"), "fluid.region[0].box.min: missing"),
     ("missing-gauge-x", edit("x = 0.5\n", ""), "gauge.g1.x: missing required key"),
@@ -433,7 +431,7 @@ BAD_NEW = [
     ("paddle-hinge-piston", flume('kind = "flap"', 'kind = "piston"\nhinge_z = 0.1'), 'paddle.paddle.hinge_z: only a kind = "flap"'),
     ("paddle-no-wave", flume(WAVE + "\n", ""), "paddle.paddle: needs exactly one of wave or stroke, got neither"),
     ("paddle-wave-and-stroke", flume(WAVE, WAVE + '\nstroke = "s.csv"'), "paddle.paddle: needs exactly one of wave or stroke, got both"),
-    ("paddle-height-zero", flume("height = 0.1", "height = 0.0"), "paddle.paddle.wave.height: must be > 0"),
+    ("paddle-height-negative", flume("height = 0.1", "height = -0.01"), "paddle.paddle.wave.height: must be >= 0"),
     ("paddle-period-negative", flume("period = 1.3", "period = -1"), "paddle.paddle.wave.period: must be > 0"),
     ("paddle-wave-unknown", flume("period = 1.3", "period = 1.3, depth = 0.5"), "paddle.paddle.wave.depth: unknown key"),
     ("paddle-wave-missing", flume("height = 0.1, ", ""), "paddle.paddle.wave.height: missing required key"),
@@ -552,6 +550,24 @@ def test_flume_2d_defaults(write_scene) -> None:
                    "dofs": ["x", "z", "rot"], "force": [0.0, 0.0], "coupling": "implicit"}
 
 
+@pytest.mark.parametrize("fluid", ["", "[fluid]\nregion = []\n", "[fluid]\ndensity = 1025.0\n"],
+                         ids=["no-fluid-section", "empty-region-array", "no-region"])
+def test_a_scene_without_water_loads(write_scene, fluid: str) -> None:
+    """Issue 12: no [[fluid.region]] is a dry scene (bodies and solids only), not an error."""
+    text = edit("[[fluid.region]]\n" + BOX + "\n", fluid)
+    s = load_scene(write_scene(text))
+    assert s.data["fluid"]["region"] == []
+    assert load_scene(write_scene(s.to_toml(), "resolved.toml")).data == s.data
+
+
+def test_a_paddle_of_height_zero_loads(write_scene) -> None:
+    """Issue 12: height 0 is a paddle at rest, so a sweep over heights may start from still water."""
+    d = load_scene(write_scene(flume("height = 0.1", "height = 0.0"))).data
+    assert d["paddle"][0]["wave"] == {"height": 0.0, "period": 1.3}
+    d = load_scene(write_scene(FLUME_2D), ["paddle.paddle.wave.height=0"]).data
+    assert d["paddle"][0]["wave"]["height"] == 0
+
+
 def test_flume_3d_resolves_paths_and_normalises_orientation(write_3d, tmp_path) -> None:
     d = load_scene(write_3d(FLUME_3D)).data
     assert d["solid"][0]["mesh"] == str((tmp_path / "reef.stl").resolve())
@@ -631,7 +647,7 @@ def test_override_replaces_the_alternative(write_scene) -> None:
     ("body.caisson.friction=1", "--set body.caisson.friction: body.caisson.friction is a table"),
     ("absorber.a1.x_min=3", "--set absorber.a1.x_min: absorber entries have no name; address them by index"),
     ("absorber[2].x_min=3", "--set absorber[2].x_min: absorber has 1 entries, no [2]"),
-    ("paddle.paddle.wave.height=-1", "paddle.paddle.wave.height: must be > 0"),
+    ("paddle.paddle.wave.height=-1", "paddle.paddle.wave.height: must be >= 0"),
     ("body.caisson.density=-5", "body.caisson.density: must be > 0"),
 ])
 def test_bad_override_of_new_sections_names_it(write_scene, override: str, start: str) -> None:

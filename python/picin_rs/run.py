@@ -167,7 +167,9 @@ def run(scene: Scene | str | Path, out: str | Path | None = None, *, threads: in
                     writer = TimeseriesWriter(out_dir / TIMESERIES_FILE, columns)
             elif names != columns[len(BASE_COLUMNS):]:
                 raise PicinError(f"the core's diagnostics changed from {columns[4:]} to {names}")
-            bad = [name for name, v in diag if not math.isfinite(v)]
+            # A scene without water has no front: its fluid.x_max is NaN by design.
+            bad = [name for name, v in diag if not math.isfinite(v)
+                   and not (name == "fluid.x_max" and sim.num_particles == 0)]
             if bad:  # the core's own checks missed it: stop before a NaN reaches a file
                 raise UnstableError(f"unstable at t = {sim.time:.6f} s (step {sim.steps}): "
                                     f"{', '.join(bad)} not finite; reduce simulation.cfl "

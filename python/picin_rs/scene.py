@@ -367,8 +367,8 @@ def _fluid(raw: Any, d: int, dom: _Domain) -> dict[str, Any]:
         _fail("fluid.region", "expected an array of tables, [[fluid.region]], got a single table")
     if not isinstance(regions, list):
         _fail("fluid.region", f"expected an array of tables, {_got(regions)}")
-    if not regions:
-        _fail("fluid.region", "at least one [[fluid.region]] is required (the initial water)")
+    # No region is a dry scene: bodies, solids and paddles only (no particle, no
+    # pressure solve). A region that seeds no particle is refused by the core.
     return {
         "density": _number("fluid.density", t.get("density", 1000.0), gt=0),
         "viscosity": _number("fluid.viscosity", t.get("viscosity", 0.0), ge=0),
@@ -474,7 +474,7 @@ def _paddles(raw: Any, d: int, dom: _Domain, regions: list[dict[str, Any]], base
         if _one_of(k, t, ("wave", "stroke")) == "wave":
             w = _table(k + ".wave", t["wave"])
             _known(k + ".wave", w, list(_PADDLE_KEYS["wave"]))
-            p["wave"] = {"height": _number(k + ".wave.height", _required(k + ".wave", w, "height"), gt=0),
+            p["wave"] = {"height": _number(k + ".wave.height", _required(k + ".wave", w, "height"), ge=0),
                          "period": _number(k + ".wave.period", _required(k + ".wave", w, "period"), gt=0)}
         else:
             p["stroke"] = _file(k + ".stroke", t["stroke"], base)

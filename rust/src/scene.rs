@@ -163,6 +163,12 @@ fn default_density() -> f64 {
     1000.0
 }
 
+impl Default for FluidSection {
+    fn default() -> Self {
+        FluidSection { density: default_density(), viscosity: 0.0, region: Vec::new() }
+    }
+}
+
 /// Geometry of a `[[solid]]`: a box, a 2D polygon or a 3D STL mesh, in world coordinates.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -396,7 +402,8 @@ pub struct Scene {
     pub simulation: SimulationSection,
     /// `[domain]`.
     pub domain: DomainSection,
-    /// `[fluid]`.
+    /// `[fluid]`; may be left out (water's density, inviscid, no region: a dry scene).
+    #[serde(default)]
     pub fluid: FluidSection,
     /// `[[solid]]`.
     #[serde(default)]
@@ -754,7 +761,8 @@ impl Scene {
             }
             match (&p.wave, &p.stroke) {
                 (Some(w), None) => {
-                    positive(&format!("{key}.wave.height"), w.height)?;
+                    // 0 is still water (the paddle at rest), so a sweep over heights may start there.
+                    non_negative(&format!("{key}.wave.height"), w.height)?;
                     positive(&format!("{key}.wave.period"), w.period)?;
                 }
                 (None, Some(path)) => check_path(&format!("{key}.stroke"), path)?,
@@ -989,7 +997,7 @@ mod tests {
             ("\"circle\": {\"radius\": 0.1}", "\"sphere\": {\"radius\": 0.1}", "body.log.sphere: spheres are 3D only"),
             ("\"name\": \"log\"", "\"name\": \"g1\"", "gauge[0].name: \"g1\" is already"),
             ("\"name\": \"log\"", "\"name\": \"foundation\"", "body[1].name: \"foundation\" is already"),
-            ("\"height\": 0.15", "\"height\": 0.0", "paddle.paddle.wave.height"),
+            ("\"height\": 0.15", "\"height\": -0.01", "paddle.paddle.wave.height: must be finite and >= 0"),
             ("\"ramp\": 2.6", "\"ramp\": -1.0", "paddle.paddle.ramp"),
             ("\"ramp\": 2.6", "\"ramp\": 2.6, \"stroke\": \"/a.csv\"", "paddle.paddle: needs exactly one of `wave` or `stroke`"),
             ("\"x\": 0.1,", "\"x\": 0.3,", "paddle.paddle.x: 0.3 is right of the start of fluid.region[0]"),

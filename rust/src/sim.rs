@@ -148,8 +148,12 @@ impl<const D: usize> Simulation<D> {
         let occupied = |x: &Vector<D>| structure.as_ref().is_some_and(|st| st.occupied_at(x));
         let has_moving_bodies = structure.as_ref().is_some_and(|st| st.has_moving_bodies());
         let particles = pool.install(|| Particles::seed(&grid, per_axis, s.seed, s.transfer == Transfer::Apic, |x| regions.iter().any(|r| region_contains(r, x)) && !occupied(x)));
-        if particles.is_empty() {
-            return Err(SceneError::Invalid { key: "fluid.region".into(), problem: "the regions contain no particle at this dx".into() }.into());
+        // No region at all is a dry scene (bodies, solids and paddles only: no
+        // particle, no pressure unknown, every cell air). Regions that are given
+        // but seed nothing are most likely a mistake (a region thinner than the
+        // particle spacing, or all inside a solid).
+        if particles.is_empty() && !regions.is_empty() {
+            return Err(SceneError::Invalid { key: "fluid.region".into(), problem: "the regions contain no particle at this dx (leave out every [[fluid.region]] for a scene without water)".into() }.into());
         }
         let g = scene.gravity();
         let ncells = grid.num_cells();
@@ -628,7 +632,8 @@ impl<const D: usize> Simulation<D> {
         let particle_mass = self.scene.fluid.density * cell_volume / self.particles_per_cell as f64;
         let vel = &self.particles.vel;
         let kinetic = 0.5 * particle_mass * deterministic_sum(vel.len(), |p| vel[p].norm_squared());
-        let x_max = self.particles.pos.par_iter().map(|x| x[0]).reduce(|| f64::NEG_INFINITY, f64::max);
+        // A dry scene has no front: NaN.
+        let x_max = if self.particles.is_empty() { f64::NAN } else { self.particles.pos.par_iter().map(|x| x[0]).reduce(|| f64::NEG_INFINITY, f64::max) };
         let mut out = vec![("fluid.volume".to_string(), volume), ("fluid.kinetic_energy".to_string(), kinetic), ("fluid.x_max".to_string(), x_max)];
         if let Some(st) = &self.structure {
             st.diagnostics(&mut out);
@@ -787,6 +792,69 @@ mod tests {
             eprintln!("{body}: body speed {v:.1e} g dt, spin {w:.1e} g dt / radius, water {water:.1e} g dt");
             assert!(v < BOUND && w < BOUND && water < BOUND, "{body}: body {v:e}, spin {w:e}, water {water:e} (of g dt)");
         }
+    }
+
+    /// Issue 12: a scene without water (no `[[fluid.region]]`) runs its
+    /// bodies alone: no particle, no pressure unknown, every cell air. A box
+    /// dropped in an empty tank falls at g (its velocity exactly -g t, its
+    /// height within the explicit pose update's g t dt / 2 of the parabola)
+    /// and comes to rest on the floor, with either coupling.
+    #[test]
+    fn a_box_dropped_in_an_empty_tank_falls_at_g_and_lands_on_the_floor() {
+        for coupling in ["implicit", "explicit"] {
+            let json = format!(
+                r#"{{"simulation": {{"dimension": 2, "dx": 0.05, "t_end": 0.6}},
+                    "domain": {{"min": [0, 0], "max": [1.0, 1.0]}},
+                    "body": [{{"name": "b", "box": {{"size": [0.2, 0.1]}}, "center": [0.5, 0.6], "density": 500.0, "coupling": "{coupling}"}}]}}"#
+            );
+            let mut sim = Simulation::<2>::new(&Scene::from_json(&json).expect("scene"), 1).expect("a dry scene runs");
+            assert_eq!(sim.particles.len(), 0);
+            let g = 9.81_f64;
+            let (z0, half) = (0.6_f64, 0.05_f64);
+            let landing = (2.0 * (z0 - half) / g).sqrt();
+            let mut t_prev = 0.0;
+            while sim.time < landing - 0.02 {
+                sim.advance_to((sim.time + 0.01).min(landing - 0.02)).expect("step");
+                let (t, b) = (sim.time, &sim.structure.as_ref().unwrap().bodies[0]);
+                let dt = t - t_prev;
+                t_prev = t;
+                assert!((b.velocity[1] + g * t).abs() < 1e-9 * g * t, "{coupling}: vz {} at t = {t}, expected {}", b.velocity[1], -g * t);
+                assert!(b.velocity[0].abs() < 1e-12, "{coupling}: vx {}", b.velocity[0]);
+                let parabola = z0 - 0.5 * g * t * t;
+                assert!((b.position[1] - parabola).abs() <= g * t * dt + 1e-12, "{coupling}: z {} at t = {t}, parabola {parabola}", b.position[1]);
+                // The explicit scheme solves the body as fluid of its own density,
+                // so only the implicit coupling leaves no pressure unknown at all.
+                if coupling == "implicit" {
+                    assert_eq!(sim.system.len(), 0);
+                }
+            }
+            sim.advance_to(0.6).expect("landing");
+            let d = sim.diagnostics();
+            let b = &sim.structure.as_ref().unwrap().bodies[0];
+            eprintln!("{coupling}: at rest z = {:.4} (floor + half height {half}), vz = {:.2e}", b.position[1], b.velocity[1]);
+            assert!((b.position[1] - half).abs() < 0.25 * sim.grid.dx, "{coupling}: z {} after landing", b.position[1]);
+            assert!(b.velocity[1].abs() < 1e-9, "{coupling}: vz {} after landing", b.velocity[1]);
+            let get = |k: &str| d.iter().find(|(n, _)| n == k).map(|p| p.1).unwrap();
+            assert_eq!(get("fluid.kinetic_energy"), 0.0);
+            assert!(get("fluid.x_max").is_nan());
+            if coupling == "implicit" {
+                // (The explicit body counts as liquid in the level set.)
+                assert_eq!(get("fluid.volume"), 0.0);
+                assert!(sim.pressure.iter().all(|&p| p == 0.0));
+            }
+        }
+    }
+
+    /// A region that is given but seeds no particle is refused, naming
+    /// `fluid.region` (here: all of it inside a solid).
+    #[test]
+    fn a_region_with_no_particle_is_refused() {
+        let json = r#"{"simulation": {"dimension": 2, "dx": 0.05, "t_end": 0.1},
+            "domain": {"min": [0, 0], "max": [1.0, 1.0]},
+            "fluid": {"region": [{"box": {"min": [0, 0], "max": [1.0, 0.2]}}]},
+            "solid": [{"name": "bed", "box": {"min": [0, 0], "max": [1.0, 0.3]}}]}"#;
+        let e = Simulation::<2>::new(&Scene::from_json(json).expect("scene"), 1).err().expect("refused").to_string();
+        assert!(e.starts_with("fluid.region: the regions contain no particle"), "{e}");
     }
 
     #[test]

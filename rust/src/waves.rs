@@ -307,8 +307,10 @@ impl PaddleMotion {
     pub fn new(p: &Paddle, depth: f64, z_floor: f64, g: f64) -> Result<Self, WavesError> {
         let key = |k: &str| format!("paddle.{}.{k}", p.name);
         let invalid = |k: &str, problem: String| WavesError::Invalid { key: key(k), problem };
-        if !(depth.is_finite() && depth > 0.0) {
-            return Err(invalid("x", format!("still-water depth at the paddle must be positive, got {depth}")));
+        // Depth 0 (a dry scene) holds only a paddle that makes no wave: a piston
+        // with a stroke file, or a wave of height 0.
+        if !(depth.is_finite() && depth >= 0.0) {
+            return Err(invalid("x", format!("still-water depth at the paddle must be finite and >= 0, got {depth}")));
         }
         if !(g.is_finite() && g > 0.0) {
             return Err(invalid("x", format!("gravity magnitude must be positive, got {g}")));
@@ -325,6 +327,9 @@ impl PaddleMotion {
         let hinge_z = match p.kind {
             PaddleKind::Piston => z_floor,
             PaddleKind::Flap => {
+                if depth == 0.0 {
+                    return Err(invalid("x", "a flap needs water at the paddle (the still-water depth there is 0)".to_string()));
+                }
                 let h = p.hinge_z.unwrap_or(z_floor);
                 if !(h.is_finite() && h < z_floor + depth) {
                     return Err(invalid(
@@ -339,29 +344,37 @@ impl PaddleMotion {
             (Some(_), Some(_)) => return Err(WavesError::BothMotions { paddle: p.name.clone() }),
             (None, None) => return Err(WavesError::NoMotion { paddle: p.name.clone() }),
             (Some(w), None) => {
-                if !(w.height.is_finite() && w.height > 0.0) {
-                    return Err(invalid("wave.height", format!("must be positive, got {}", w.height)));
+                // Height 0 is still water: the paddle stays at rest.
+                if !(w.height.is_finite() && w.height >= 0.0) {
+                    return Err(invalid("wave.height", format!("must be finite and >= 0, got {}", w.height)));
                 }
                 if !(w.period.is_finite() && w.period > 0.0) {
                     return Err(invalid("wave.period", format!("must be positive, got {}", w.period)));
                 }
                 let omega = 2.0 * PI / w.period;
-                let k = wave_number(omega, depth, g);
-                let (s, amplitude) = match p.kind {
-                    PaddleKind::Piston => {
-                        let s = w.height / piston_height_to_stroke(k * depth);
-                        (s, 0.5 * s)
-                    }
-                    PaddleKind::Flap => {
-                        let l = hinge_z - z_floor;
-                        let s = w.height / flap_height_to_stroke_hinged(k * depth, k * l);
-                        (s, (0.5 * s / (depth - l)).atan())
-                    }
+                if depth == 0.0 && w.height > 0.0 {
+                    return Err(invalid("wave", format!("a paddle that makes waves (H = {} m) needs water in front of it; the still-water depth at the paddle is 0", w.height)));
+                }
+                let k = (depth > 0.0).then(|| wave_number(omega, depth, g));
+                let (s, amplitude) = match k {
+                    Some(k) if w.height > 0.0 => match p.kind {
+                        PaddleKind::Piston => {
+                            let s = w.height / piston_height_to_stroke(k * depth);
+                            (s, 0.5 * s)
+                        }
+                        PaddleKind::Flap => {
+                            let l = hinge_z - z_floor;
+                            let s = w.height / flap_height_to_stroke_hinged(k * depth, k * l);
+                            (s, (0.5 * s / (depth - l)).atan())
+                        }
+                    },
+                    // Height 0, in water or dry: still water, no stroke.
+                    _ => (0.0, 0.0),
                 };
                 if !(s.is_finite() && amplitude.is_finite()) {
                     return Err(invalid("wave", format!("no finite stroke makes H = {} m, T = {} s here", w.height, w.period)));
                 }
-                (Base::Regular { amplitude, omega }, Some(s), Some(k))
+                (Base::Regular { amplitude, omega }, Some(s), k)
             }
             (None, Some(path)) => (Base::Table(read_stroke(&p.name, path, p.kind)?), None, None),
         };
@@ -806,7 +819,28 @@ mod tests {
         assert!(e.to_string().starts_with("paddle.p.wave.period"), "{e}");
         let e = PaddleMotion::new(&paddle(PaddleKind::Piston, Some((0.1, 1.0)), None, f64::NAN), 0.4, 0.0, G).unwrap_err();
         assert!(e.to_string().starts_with("paddle.p.ramp"), "{e}");
-        assert!(PaddleMotion::new(&paddle(PaddleKind::Piston, Some((0.1, 1.0)), None, 0.0), 0.0, 0.0, G).is_err());
+        let e = PaddleMotion::new(&paddle(PaddleKind::Piston, Some((0.1, 1.0)), None, 0.0), 0.0, 0.0, G).unwrap_err();
+        assert!(e.to_string().starts_with("paddle.p.wave: a paddle that makes waves"), "{e}");
+        let e = PaddleMotion::new(&paddle(PaddleKind::Piston, Some((-0.1, 1.0)), None, 0.0), 0.4, 0.0, G).unwrap_err();
+        assert!(e.to_string().starts_with("paddle.p.wave.height: must be finite and >= 0"), "{e}");
+        let e = PaddleMotion::new(&paddle(PaddleKind::Flap, Some((0.0, 1.0)), None, 0.0), 0.0, 0.0, G).unwrap_err();
+        assert!(e.to_string().starts_with("paddle.p.x: a flap needs water"), "{e}");
+    }
+
+    /// Issue 12: height 0 is still water, the paddle at rest (a sweep over
+    /// heights may start there), in water and in a dry tank (piston).
+    #[test]
+    fn a_wave_of_height_zero_leaves_the_paddle_at_rest() {
+        for (kind, depth, ramp) in [(PaddleKind::Piston, 0.4, 0.0), (PaddleKind::Flap, 0.4, 2.0), (PaddleKind::Piston, 0.0, 1.0)] {
+            let pm = PaddleMotion::new(&paddle(kind, Some((0.0, 1.3)), None, ramp), depth, 0.0, G).unwrap();
+            assert_eq!(pm.stroke(), Some(0.0));
+            assert_eq!(pm.amplitude(), 0.0);
+            assert_eq!(pm.max_speed(1.0), 0.0);
+            for t in [0.0, 0.3, 1.7, 10.0] {
+                assert_eq!((pm.displacement(t), pm.rate(t)), (0.0, 0.0), "{kind:?} at t = {t}");
+                assert_eq!(pm.signed_distance(&[0.5, 0.2], t), 0.5 - 0.1);
+            }
+        }
     }
 
     #[test]
