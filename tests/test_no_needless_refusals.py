@@ -92,3 +92,21 @@ def test_a_paddle_of_height_zero_stays_at_rest_in_still_water() -> None:
     print(f"\nheight 0: g1 range {r_still * 1e3:.1f} mm over 1 to 2 s, against {r_waves * 1e3:.1f} mm with H = 0.05 m")
     assert r_still < 0.3 * r_waves
     assert np.abs(still["g1.surface"] - 0.3).max() < 0.25 * 0.05
+
+
+def test_a_dry_run_writes_and_reads_back_its_frames_and_pictures(tmp_path: Path) -> None:
+    """Frames of no particle (meshio writes them but cannot read them back) are read as
+    empty, so `picin plot` draws a dry run too: the body on the bed, no water."""
+    pytest.importorskip("matplotlib")
+    from picin_rs.frames import frame_times, read_frame
+    from picin_rs.plot import plot_run
+    scene = dry_tank(0.3, [{"name": "box", "box": {"size": [0.2, 0.1]}, "center": [0.5, 0.5], "density": 500.0}],
+                     solid=[{"name": "bed", "box": {"min": [0, 0], "max": [1, 0.1]}}],
+                     output={"interval": 0.05, "frames": True})
+    run(scene, tmp_path / "run")
+    assert len(frame_times(tmp_path / "run")) == 7
+    f = read_frame(tmp_path / "run")
+    assert f.positions.shape == (0, 3) and f.pressure.shape == (0,) and f.velocity.shape == (0, 3)
+    assert len(f.bodies) == 1
+    names = {p.name for p in plot_run(tmp_path / "run")}
+    assert {"fluid.png", "bodies.png", "snapshot.png", "animation.gif"} <= names, names

@@ -31,6 +31,7 @@ Examples
 from __future__ import annotations
 
 import math
+import re
 import xml.etree.ElementTree as ET
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -392,17 +393,31 @@ def read_frame(run_dir: str | Path, t: float | None = None, index: int | None = 
     t_frame, name = entries[index]
     try:
         p = m.read(d / name)
+        positions, pressure, velocity = p.points, p.point_data["pressure"], p.point_data["velocity"]
     except Exception as e:  # noqa: BLE001 - meshio raises ReadError, OSError, ValueError...
-        raise PicinError(f"{d / name}: cannot read ({e})") from None
+        # meshio writes a frame of no particle (a scene without water) but cannot read it back.
+        if not _no_points(d / name):
+            raise PicinError(f"{d / name}: cannot read ({e})") from None
+        positions, pressure, velocity = np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3))
     bodies: list[tuple[np.ndarray, np.ndarray]] = []
     bodies_pvd = d / "bodies.pvd"
     if bodies_pvd.is_file():
         body_name = name.replace("particles_", "bodies_")
         if body_name in {f for _, f in _read_pvd(bodies_pvd)}:
             bodies = _parts(m.read(d / body_name))
-    return Frame(t=t_frame, index=index, positions=np.asarray(p.points, dtype=float),
-                 pressure=np.asarray(p.point_data["pressure"], dtype=float),
-                 velocity=np.asarray(p.point_data["velocity"], dtype=float), bodies=bodies)
+    return Frame(t=t_frame, index=index, positions=np.asarray(positions, dtype=float),
+                 pressure=np.asarray(pressure, dtype=float),
+                 velocity=np.asarray(velocity, dtype=float), bodies=bodies)
+
+
+def _no_points(path: Path) -> bool:
+    """True for a .vtu file whose one piece holds no point."""
+    try:
+        with open(path, encoding="utf-8", errors="replace") as f:
+            head = f.read(4096)
+    except OSError:
+        return False
+    return re.search(r'<Piece\s+NumberOfPoints="0"', head) is not None
 
 
 def read_solids(run_dir: str | Path) -> list[tuple[np.ndarray, np.ndarray]]:
