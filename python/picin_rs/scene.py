@@ -1,4 +1,4 @@
-"""Scene files: load, override, validate and resolve (``shared/SCENE_FORMAT.md``).
+"""Scene files: load, override, validate and resolve (the README's "Scene keys"; ``docs/SCENE_FORMAT.md``).
 
 Every check runs here, before the core sees the scene, so that a bad scene fails
 with one line naming the dotted key path and the bad value, e.g.
@@ -8,7 +8,7 @@ overrides filled in) is what the core receives as JSON and what a run writes as
 
 Examples
 --------
->>> scene = load_scene("cases/dam_break.toml", ["simulation.dx=0.02"])  # doctest: +SKIP
+>>> scene = load_scene("cases/dam_break_2d.toml", ["simulation.dx=0.02"])  # doctest: +SKIP
 >>> scene.data["simulation"]["dx"]  # doctest: +SKIP
 0.02
 """
@@ -373,8 +373,8 @@ def _fluid(raw: Any, d: int, dom: _Domain) -> dict[str, Any]:
         _fail("fluid.region", "expected an array of tables, [[fluid.region]], got a single table")
     if not isinstance(regions, list):
         _fail("fluid.region", f"expected an array of tables, {_got(regions)}")
-    if not regions:
-        _fail("fluid.region", "at least one [[fluid.region]] is required (the initial water)")
+    # No region is a dry scene: bodies, solids and paddles only (no particle, no
+    # pressure solve). A region that seeds no particle is refused by the core.
     return {
         "density": _number("fluid.density", t.get("density", 1000.0), gt=0),
         "viscosity": _number("fluid.viscosity", t.get("viscosity", 0.0), ge=0),
@@ -480,7 +480,7 @@ def _paddles(raw: Any, d: int, dom: _Domain, regions: list[dict[str, Any]], base
         if _one_of(k, t, ("wave", "stroke")) == "wave":
             w = _table(k + ".wave", t["wave"])
             _known(k + ".wave", w, list(_PADDLE_KEYS["wave"]))
-            p["wave"] = {"height": _number(k + ".wave.height", _required(k + ".wave", w, "height"), gt=0),
+            p["wave"] = {"height": _number(k + ".wave.height", _required(k + ".wave", w, "height"), ge=0),
                          "period": _number(k + ".wave.period", _required(k + ".wave", w, "period"), gt=0)}
         else:
             p["stroke"] = _file(k + ".stroke", t["stroke"], base)
@@ -897,7 +897,7 @@ def load_scene(path: str | Path, overrides: Overrides = None) -> Scene:
     Parameters
     ----------
     path : str or Path
-        The scene, a TOML file (``shared/SCENE_FORMAT.md``).
+        The scene, a TOML file (the README's "Scene keys"; ``docs/SCENE_FORMAT.md``).
     overrides : list of str, dict or None
         ``["simulation.dx=0.02", "gauge.g1.x=2.5"]`` (values parsed as TOML; a bare
         word is a string), or ``{"simulation.dx": 0.02}`` (values taken as they are).
