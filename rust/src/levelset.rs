@@ -56,10 +56,11 @@ pub fn level_set(fraction: &[f64], dx: f64, phi: &mut [f64]) {
 /// particles agree on. Then the surface moves as one by the mean depth of
 /// the fraction the particles hold beyond it, less `seeded_depth`, so that
 /// the liquid's volume follows the particles'; that depth is returned
-/// (given the seeded surface and `None`, it measures the seeding's noise). Cells that straddle
+/// (given the seeded surface and `None`, it measures the seeding's noise),
+/// over the `counted` cells. Cells that straddle
 /// the result's zero keep their values; the layers beyond are redistanced
 /// ([`redistance_near_surface`]).
-pub fn correct_carried_level_set<const D: usize>(grid: &Grid<D>, fraction: &[f64], carried: &[f64], band: f64, seeded_depth: Option<f64>, phi: &mut [f64]) -> f64 {
+pub fn correct_carried_level_set<const D: usize>(grid: &Grid<D>, fraction: &[f64], carried: &[f64], band: f64, seeded_depth: Option<f64>, counted: impl Fn(usize) -> bool + Sync, phi: &mut [f64]) -> f64 {
     let dx = grid.dx;
     phi.par_iter_mut().zip(fraction.par_iter()).zip(carried.par_iter()).for_each(|((p, &f), &carried)| {
         let f_carried = fraction_from_phi(carried / dx);
@@ -77,17 +78,24 @@ pub fn correct_carried_level_set<const D: usize>(grid: &Grid<D>, fraction: &[f64
     // that mean depth less the seeding's (`seeded_depth`, the noise of the
     // jitter, which would otherwise move still water; none: this is the
     // seeding, and nothing moves).
+    // Only `counted` cells take part: a cell mostly inside a solid holds an
+    // extension of the liquid's level set, not a measured fraction.
+    let crosses = |i: usize, j: usize| counted(j) && (phi[i] < 0.0) != (phi[j] < 0.0);
     let straddles = |i: usize| {
         let c = grid.cell_coords(i);
-        (0..D).any(|a| {
-            let s = grid.cell_stride(a);
-            (c[a] > 0 && (phi[i - s] < 0.0) != (phi[i] < 0.0)) || (c[a] + 1 < grid.n[a] && (phi[i + s] < 0.0) != (phi[i] < 0.0))
-        })
+        counted(i)
+            && (0..D).any(|a| {
+                let s = grid.cell_stride(a);
+                (c[a] > 0 && crosses(i, i - s)) || (c[a] + 1 < grid.n[a] && crosses(i, i + s))
+            })
     };
     let excess = deterministic_sum(phi.len(), |i| if straddles(i) { fraction[i] - fraction_from_phi(phi[i] / dx) } else { 0.0 });
     let crossings = deterministic_sum(phi.len(), |i| {
         let c = grid.cell_coords(i);
-        (0..D).filter(|&a| c[a] + 1 < grid.n[a] && (phi[i] < 0.0) != (phi[i + grid.cell_stride(a)] < 0.0)).count() as f64
+        if !counted(i) {
+            return 0.0;
+        }
+        (0..D).filter(|&a| c[a] + 1 < grid.n[a] && crosses(i, i + grid.cell_stride(a))).count() as f64
     });
     let depth = if crossings > 0.0 { excess / crossings } else { 0.0 };
     let shift = dx * (depth - seeded_depth.unwrap_or(depth));
@@ -335,10 +343,10 @@ mod tests {
             // Particle noise of up to 0.15 in fraction, a fixed pattern.
             let noisy: Vec<f64> = fraction.iter().enumerate().map(|(i, &f)| f + 0.15 * ((i * 7919 % 13) as f64 / 6.0 - 1.0)).collect();
             let mut phi = vec![0.0; exact.len()];
-            let seeded = correct_carried_level_set(&grid, &noisy, &exact, 0.2, Some(0.0), &mut phi);
+            let seeded = correct_carried_level_set(&grid, &noisy, &exact, 0.2, Some(0.0), |_| true, &mut phi);
             // Measured against the seeding's own depth, the noise moves nothing.
             let mut held = vec![0.0; exact.len()];
-            correct_carried_level_set(&grid, &noisy, &exact, 0.2, Some(seeded), &mut held);
+            correct_carried_level_set(&grid, &noisy, &exact, 0.2, Some(seeded), |_| true, &mut held);
             for i in (0..phi.len()).filter(|&i| near(&exact, i)) {
                 assert!((held[i] - exact[i]).abs() < 1e-12, "{level}, cell {:?}: {} against {}", grid.cell_coords(i), held[i], exact[i]);
             }
@@ -361,7 +369,7 @@ mod tests {
         let other = grid.cell_index(std::array::from_fn(|a| if a == D - 1 { 4 } else { 0 }));
         fraction[cell] += 0.3;
         let mut phi = vec![0.0; exact.len()];
-        correct_carried_level_set(&grid, &fraction, &exact, 0.2, Some(0.0), &mut phi);
+        correct_carried_level_set(&grid, &fraction, &exact, 0.2, Some(0.0), |_| true, &mut phi);
         let expected = dx * phi_from_fraction(fraction_from_phi(exact[cell] / dx) + 0.1);
         assert!((phi[cell] - expected - (phi[other] - exact[other])).abs() < 1e-12, "{} against {expected}", phi[cell]);
         // Particles that gain 0.1 of a cell's volume in each of the two cells of
@@ -370,7 +378,7 @@ mod tests {
         let (exact, fraction) = flat(&grid, 0.43);
         let gained: Vec<f64> = fraction.iter().map(|&f| if f > 0.0 && f < 1.0 { f + 0.1 } else { f }).collect();
         let mut phi = vec![0.0; exact.len()];
-        correct_carried_level_set(&grid, &gained, &exact, 0.2, Some(0.0), &mut phi);
+        correct_carried_level_set(&grid, &gained, &exact, 0.2, Some(0.0), |_| true, &mut phi);
         for i in (0..phi.len()).filter(|&i| near(&exact, i)) {
             assert!((phi[i] - (exact[i] - 0.2 * dx)).abs() < 1e-12, "cell {:?}: {} against {}", grid.cell_coords(i), phi[i], exact[i] - 0.2 * dx);
         }

@@ -433,7 +433,9 @@ impl<const D: usize> Simulation<D> {
         }
         let band = self.scene.simulation.surface_band;
         if band > 0.0 {
-            let depth = correct_carried_level_set(&self.grid, &self.fraction, &self.surface_advected, band, self.seeded_depth, &mut self.phi);
+            let structure = self.structure.as_ref();
+            let counted = |i: usize| structure.is_none_or(|st| st.open_volume(i) > 0.5);
+            let depth = correct_carried_level_set(&self.grid, &self.fraction, &self.surface_advected, band, self.seeded_depth, counted, &mut self.phi);
             self.seeded_depth.get_or_insert(depth);
         } else {
             level_set(&self.fraction, self.grid.dx, &mut self.phi);
