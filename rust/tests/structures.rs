@@ -49,7 +49,8 @@ fn floating_box_settles_at_its_draft() {
 }
 
 /// Still water around fixed solids stays still: no water drains into a
-/// solid, none leaks out of the tank past one that touches a wall.
+/// solid, none leaks out of the tank past one that touches a wall, and the
+/// corners and flat faces of the cut stir nothing.
 #[test]
 fn still_water_stays_still_around_fixed_solids() {
     for solid in [
@@ -65,8 +66,10 @@ fn still_water_stays_still_around_fixed_solids() {
         let drift = (column(&d, "fluid.volume") - v0).abs() / v0;
         let speed = sim.particles().vel.iter().map(|v| v.norm()).fold(0.0, f64::max);
         println!("{solid}: volume drift {drift:.2e}, largest speed {speed:.3e} m/s");
-        assert!(drift < 5e-3, "{solid}: volume drift {drift}");
-        assert!(speed < 0.05 * (9.81f64 * 0.4).sqrt(), "{solid}: speed {speed}");
+        // Measured 1e-15 and 6e-15 m/s with the carried surface (rust/src/levelset.rs);
+        // with the particles' own surface 0.15% and 0.3% of sqrt(g h), bounded at 0.5% and 5%.
+        assert!(drift < 1e-9, "{solid}: volume drift {drift}");
+        assert!(speed < 1e-9 * (9.81f64 * 0.4).sqrt(), "{solid}: speed {speed}");
     }
 }
 
