@@ -21,6 +21,7 @@ import pytest
 from picin_rs import PicinError, RunResult, Scene
 from picin_rs.convergence import (
     CSV_COLUMNS,
+    ERROR_FLOOR,
     convergence_study,
     fitted_order,
     plot_error_vs_runtime,
@@ -170,8 +171,10 @@ def test_convergence_study_refuses_too_few_dx_before_running(fake_core) -> None:
 
 def test_hydrostatic_probe_error_falls_with_dx() -> None:
     """p = rho g (h - z) at a probe 0.4 m deep in still water 0.5 m deep, at dx = 0.1,
-    0.05, 0.025 m over 0.5 s: the error must fall at each refinement (measured 2.8e-3,
-    1.7e-3, 3.4e-4: observed order about 1.5)."""
+    0.05, 0.025 m over 0.5 s, with the particles' own surface (``surface_band = 0``):
+    the error must fall at each refinement (measured 2.8e-3, 1.7e-3, 3.4e-4: observed
+    order about 1.5). With the carried surface (the default) still water is exact at
+    every dx (below ``ERROR_FLOOR``; ``picin validate`` reports it "exact")."""
     pytest.importorskip("picin_rs._core")
     min_order = 0.5
     depth, z = 0.5, 0.1
@@ -183,7 +186,12 @@ def test_hydrostatic_probe_error_falls_with_dx() -> None:
         "output": {"interval": 0.02},
     })
     exact = 1000.0 * 9.81 * (depth - z)
-    study = convergence_study(scene, [0.1, 0.05, 0.025], probe_mean("deep", "p", t_start=0.25),
+    carried = convergence_study(scene, [0.1, 0.05, 0.025], probe_mean("deep", "p", t_start=0.25),
+                                reference=exact, relative=True, case="hydrostatic", threads=2)
+    print(f"\nhydrostatic probe, carried surface: errors {carried.errors}")
+    assert all(e < ERROR_FLOOR for e in carried.errors)
+    study = convergence_study(scene.with_overrides(["simulation.surface_band=0"]), [0.1, 0.05, 0.025],
+                              probe_mean("deep", "p", t_start=0.25),
                               reference=exact, relative=True, case="hydrostatic", threads=2)
     print(f"\nhydrostatic probe: errors {study.errors}, order {study.order:.2f}, "
           f"wall {[round(r.wall_s, 2) for r in study.rows]} s")

@@ -53,7 +53,7 @@ _SIM_DEFAULTS: dict[str, Any] = {
     "pressure_solver": "auto",
     "pressure_tolerance": 1e-8,
     "volume_correction": False,
-    "surface_band": 0.2,
+    "surface_band": 0.17,
 }
 _SECTIONS = ("simulation", "domain", "fluid", "solid", "paddle", "absorber", "body",
              "gauge", "probe", "output")

@@ -396,6 +396,21 @@ impl<const D: usize> Structure<D> {
         &self.fixed_solid
     }
 
+    /// True when a body or paddle that moves occupies this cell or a face
+    /// neighbour of it: there the surface is where the particles and the
+    /// moving wall put it this step, not where it was carried from the last.
+    pub fn moving_near(&self, grid: &Grid<D>, cell: usize) -> bool {
+        let moved = |i: usize| self.occupied[i] > self.fixed_solid[i];
+        if moved(cell) {
+            return true;
+        }
+        let c = grid.cell_coords(cell);
+        (0..D).any(|a| {
+            let s = grid.cell_stride(a);
+            (c[a] > 0 && moved(cell - s)) || (c[a] + 1 < grid.n[a] && moved(cell + s))
+        })
+    }
+
     /// Cell fraction not taken by solids or bodies.
     pub fn open_volume(&self, cell: usize) -> f64 {
         (1.0 - self.occupied[cell]).max(0.0)

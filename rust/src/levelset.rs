@@ -56,13 +56,18 @@ pub fn level_set(fraction: &[f64], dx: f64, phi: &mut [f64]) {
 /// particles agree on. Then the surface moves as one by the mean depth of
 /// the fraction the particles hold beyond it, less `seeded_depth`, so that
 /// the liquid's volume follows the particles'; that depth is returned
-/// (given the seeded surface and `None`, it measures the seeding's noise),
-/// over the `counted` cells. Cells that straddle
+/// (given the seeded surface and `None`, it measures the seeding's noise).
+/// Only `held` cells are held and counted; the others take the particles'
+/// level set as it is. Cells that straddle
 /// the result's zero keep their values; the layers beyond are redistanced
 /// ([`redistance_near_surface`]).
-pub fn correct_carried_level_set<const D: usize>(grid: &Grid<D>, fraction: &[f64], carried: &[f64], band: f64, seeded_depth: Option<f64>, counted: impl Fn(usize) -> bool + Sync, phi: &mut [f64]) -> f64 {
+pub fn correct_carried_level_set<const D: usize>(grid: &Grid<D>, fraction: &[f64], carried: &[f64], band: f64, seeded_depth: Option<f64>, held: impl Fn(usize) -> bool + Sync, phi: &mut [f64]) -> f64 {
     let dx = grid.dx;
-    phi.par_iter_mut().zip(fraction.par_iter()).zip(carried.par_iter()).for_each(|((p, &f), &carried)| {
+    phi.par_iter_mut().zip(fraction.par_iter()).zip(carried.par_iter()).enumerate().for_each(|(i, ((p, &f), &carried))| {
+        if !held(i) {
+            *p = dx * phi_from_fraction(f);
+            return;
+        }
         let f_carried = fraction_from_phi(carried / dx);
         let f = f + (f_carried - f).clamp(-band, band);
         *p = if carried.abs() > dx && (f >= 1.0 || f <= 0.0) { carried } else { dx * phi_from_fraction(f) };
@@ -77,13 +82,12 @@ pub fn correct_carried_level_set<const D: usize>(grid: &Grid<D>, fraction: &[f64
     // surface moves as one (a flat surface moved as one stays at rest) by
     // that mean depth less the seeding's (`seeded_depth`, the noise of the
     // jitter, which would otherwise move still water; none: this is the
-    // seeding, and nothing moves).
-    // Only `counted` cells take part: a cell mostly inside a solid holds an
-    // extension of the liquid's level set, not a measured fraction.
-    let crosses = |i: usize, j: usize| counted(j) && (phi[i] < 0.0) != (phi[j] < 0.0);
+    // seeding, and nothing moves), beyond a tolerance.
+    // Only `held` cells take part.
+    let crosses = |i: usize, j: usize| held(j) && (phi[i] < 0.0) != (phi[j] < 0.0);
     let straddles = |i: usize| {
         let c = grid.cell_coords(i);
-        counted(i)
+        held(i)
             && (0..D).any(|a| {
                 let s = grid.cell_stride(a);
                 (c[a] > 0 && crosses(i, i - s)) || (c[a] + 1 < grid.n[a] && crosses(i, i + s))
@@ -92,13 +96,14 @@ pub fn correct_carried_level_set<const D: usize>(grid: &Grid<D>, fraction: &[f64
     let excess = deterministic_sum(phi.len(), |i| if straddles(i) { fraction[i] - fraction_from_phi(phi[i] / dx) } else { 0.0 });
     let crossings = deterministic_sum(phi.len(), |i| {
         let c = grid.cell_coords(i);
-        if !counted(i) {
+        if !held(i) {
             return 0.0;
         }
         (0..D).filter(|&a| c[a] + 1 < grid.n[a] && crosses(i, i + grid.cell_stride(a))).count() as f64
     });
     let depth = if crossings > 0.0 { excess / crossings } else { 0.0 };
-    let shift = dx * (depth - seeded_depth.unwrap_or(depth));
+    let drift = depth - seeded_depth.unwrap_or(depth);
+    let shift = dx * (drift.abs() - SHIFT_TOLERANCE).max(0.0).copysign(drift);
     // Round-off alone moves nothing: a cell centred on the surface would change sides.
     if shift.abs() > 1e-9 * dx {
         phi.par_iter_mut().for_each(|p| {
@@ -110,6 +115,11 @@ pub fn correct_carried_level_set<const D: usize>(grid: &Grid<D>, fraction: &[f64
     redistance_near_surface(grid, phi, REDISTANCE_LAYERS);
     depth
 }
+
+/// Mean depth of the particles' drift, in cells, that the surface does not
+/// follow: moving the whole surface at every step by the noise of the drift
+/// fed the sloshing energy (40 s: 1.011 of the initial, 1.000 with this).
+const SHIFT_TOLERANCE: f64 = 0.02;
 
 /// Layers redistanced beyond the surface: the carried level set's
 /// backtrace reads at most one cell away at `cfl <= 1`, and the layers
@@ -374,13 +384,14 @@ mod tests {
         assert!((phi[cell] - expected - (phi[other] - exact[other])).abs() < 1e-12, "{} against {expected}", phi[cell]);
         // Particles that gain 0.1 of a cell's volume in each of the two cells of
         // every column that the surface crosses, within the band: the surface
-        // rises as one by that depth, 0.2 cells.
+        // rises as one by that depth, 0.2 cells, less the tolerance.
         let (exact, fraction) = flat(&grid, 0.43);
         let gained: Vec<f64> = fraction.iter().map(|&f| if f > 0.0 && f < 1.0 { f + 0.1 } else { f }).collect();
         let mut phi = vec![0.0; exact.len()];
         correct_carried_level_set(&grid, &gained, &exact, 0.2, Some(0.0), |_| true, &mut phi);
         for i in (0..phi.len()).filter(|&i| near(&exact, i)) {
-            assert!((phi[i] - (exact[i] - 0.2 * dx)).abs() < 1e-12, "cell {:?}: {} against {}", grid.cell_coords(i), phi[i], exact[i] - 0.2 * dx);
+            let rise = (0.2 - SHIFT_TOLERANCE) * dx;
+            assert!((phi[i] - (exact[i] - rise)).abs() < 1e-12, "cell {:?}: {} against {}", grid.cell_coords(i), phi[i], exact[i] - rise);
         }
     }
 

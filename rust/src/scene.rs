@@ -115,9 +115,13 @@ fn default_volume_correction() -> bool {
 }
 
 /// The seeding's jitter moves a surface cell's particle fraction by up to
-/// about 0.15 (four seeds of `cases/hydrostatic.toml`; 0.15 still let one
-/// seed stir the water to 1e-10 of its potential energy, 0.2 none).
-pub const DEFAULT_SURFACE_BAND: f64 = 0.2;
+/// about 0.15: the band must hold that (at 0.15 one of four seeds of
+/// `cases/hydrostatic.toml` still stirs the water to 1e-10 of its potential
+/// energy; at 0.17 none does). A wider band holds a moving surface where the
+/// particles have left it, a lag that feeds the wave: 40 s of sloshing
+/// (`cases/stiff/long_sloshing.toml`) peaks at 1.011 of its initial energy at
+/// 0.2 and 1.019 at 0.3, never above 1 at 0.17 (BENCHMARKS.md).
+pub const DEFAULT_SURFACE_BAND: f64 = 0.17;
 
 fn default_surface_band() -> f64 {
     DEFAULT_SURFACE_BAND

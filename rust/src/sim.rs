@@ -434,8 +434,11 @@ impl<const D: usize> Simulation<D> {
         let band = self.scene.simulation.surface_band;
         if band > 0.0 {
             let structure = self.structure.as_ref();
-            let counted = |i: usize| structure.is_none_or(|st| st.open_volume(i) > 0.5);
-            let depth = correct_carried_level_set(&self.grid, &self.fraction, &self.surface_advected, band, self.seeded_depth, counted, &mut self.phi);
+            // Not in cells mostly inside a solid (they hold the liquid's extension, not a
+            // measured fraction), nor next to a moving body or paddle.
+            let grid = &self.grid;
+            let held = |i: usize| structure.is_none_or(|st| st.open_volume(i) > 0.5 && !st.moving_near(grid, i));
+            let depth = correct_carried_level_set(&self.grid, &self.fraction, &self.surface_advected, band, self.seeded_depth, held, &mut self.phi);
             self.seeded_depth.get_or_insert(depth);
         } else {
             level_set(&self.fraction, self.grid.dx, &mut self.phi);
@@ -449,14 +452,15 @@ impl<const D: usize> Simulation<D> {
             }
         }
         let open = self.structure.as_ref().map_or(&self.open, |st| &st.open);
-        // Voids of up to 4 cells across: particle noise, not trapped air.
-        fill_enclosed_voids(&self.grid, open, 1 << (2 * D), &mut self.liquid, &mut self.phi);
         if self.scene.simulation.surface_band > 0.0 {
             // Carried with the liquid's level set extended into the solids, so that
             // the backtrace next to a wall reads the water's surface, not an air
-            // value from inside the wall.
+            // value from inside the wall; the voids filled below are noise of this
+            // step's particles, not part of the surface.
             self.surface.clone_from(&self.phi);
         }
+        // Voids of up to 4 cells across: particle noise, not trapped air.
+        fill_enclosed_voids(&self.grid, open, 1 << (2 * D), &mut self.liquid, &mut self.phi);
     }
 
     /// Steps 6 and 7 with structures. Bodies that move are solved first as
