@@ -655,6 +655,32 @@ impl<const D: usize> Structure<D> {
         }
     }
 
+    /// Faces that the walls close entirely carry the walls' velocity: the
+    /// moving walls' (paddles, held bodies) from the cut, each body's rigid
+    /// velocity (at the start of the step with `start`, else its new one),
+    /// zero at fixed solids and the tank's walls.
+    pub fn set_closed_faces(&self, grid: &Grid<D>, vel: &mut FaceField<D>, start: bool) {
+        for a in 0..D {
+            vel.comp[a].par_iter_mut().zip(self.open.comp[a].par_iter()).zip(self.wall_flux.comp[a].par_iter()).for_each(|((u, &o), &w)| {
+                if o <= 0.0 {
+                    *u = w;
+                }
+            });
+        }
+        for (b, cut) in self.bodies.iter().zip(&self.body_cuts) {
+            let (v, w) = if start { (b.start_velocity, b.start_spin) } else { (b.velocity, b.spin) };
+            for a in 0..D {
+                for &(f, _) in &cut.faces[a] {
+                    if self.open.comp[a][f] <= 0.0 {
+                        let r = grid.face_center(a, grid.face_coords(a, f)) - b.position;
+                        vel.comp[a][f] = (v + crate::bodies::from3::<D>(&w.cross(&to3(&r))))[a];
+                    }
+                }
+            }
+        }
+        vel.enforce_walls(grid);
+    }
+
     /// Add the free bodies to the particles' volume fraction, so that they
     /// count as liquid, and normalise by the open kernel mass.
     pub fn normalise_fraction(&self, grid: &Grid<D>, fraction: &mut [f64]) {

@@ -117,6 +117,10 @@ fn surface_band() -> f64 {
     *BAND.get_or_init(|| std::env::var("PICIN_EXP_BAND").ok().and_then(|v| v.parse().ok()).unwrap_or(0.0))
 }
 
+fn exp_switch(name: &str) -> u32 {
+    std::env::var(name).ok().and_then(|v| v.parse().ok()).unwrap_or(0)
+}
+
 fn region_contains<const D: usize>(region: &Region, x: &Vector<D>) -> bool {
     if let Some(b) = &region.box_ {
         return (0..D).all(|a| x[a] >= b.min[a] && x[a] <= b.max[a]);
@@ -411,6 +415,11 @@ impl<const D: usize> Simulation<D> {
         }
         if self.scene.simulation.transfer == Transfer::Flip {
             self.velocity_before_forces.comp.clone_from(&self.velocity.comp);
+            if exp_switch("PICIN_X_CLOSED") == 2 {
+                if let Some(st) = &self.structure {
+                    st.set_closed_faces(&self.grid, &mut self.velocity_before_forces, true);
+                }
+            }
         }
         let t1 = if timed { self.phases.add("p2g", t0) } else { t0 };
         volume_fraction(&self.grid, &self.particles, &self.cell_start, self.particles_per_cell, self.structure.is_none(), &mut self.fraction);
@@ -547,6 +556,15 @@ impl<const D: usize> Simulation<D> {
                     if u > 0.0 {
                         return true;
                     }
+                    if let Some(st) = &self.structure {
+                        if st.open.comp[a][f] <= 0.0 {
+                            match exp_switch("PICIN_X_CLOSED") {
+                                1 | 3 => return false,
+                                2 => return true,
+                                _ => {}
+                            }
+                        }
+                    }
                     if w == 0.0 {
                         return false;
                     }
@@ -561,8 +579,17 @@ impl<const D: usize> Simulation<D> {
     }
 
     fn extrapolate_velocity(&mut self) {
+        if exp_switch("PICIN_X_CLOSED") == 2 {
+            if let Some(st) = &self.structure {
+                st.set_closed_faces(&self.grid, &mut self.velocity, false);
+            }
+        }
         let mut known = self.known_faces();
         let layers = self.scene.simulation.cfl.ceil() as usize + 2;
+        if exp_switch("PICIN_X_CLOSED") == 3 && self.structure.is_some() && self.scene.simulation.transfer == Transfer::Flip {
+            let mut known_old = known.clone();
+            extrapolate(&self.grid, &mut self.velocity_before_forces, &mut known_old, &self.weight, layers);
+        }
         extrapolate(&self.grid, &mut self.velocity, &mut known, &self.weight, layers);
         let open = self.structure.as_ref().map_or(&self.open, |st| &st.open);
         close_fringe_divergence(&self.grid, &self.liquid, open, &mut self.velocity);
