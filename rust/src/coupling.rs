@@ -168,6 +168,18 @@ fn gradient<const D: usize>(sdf: &impl Fn(&Vector<D>) -> f64, x: &Vector<D>, h: 
     }
 }
 
+/// Open kernel mass from which a cell's particles mark it themselves (a cell
+/// half inside a flat wall holds 0.5). Below it, a cell mostly inside a solid
+/// joins the liquid from a liquid neighbour ([`Structure::extend_liquid_into_solids`]).
+/// Every such cell used to join, and a column of half-cut cells along a
+/// body's side joined upwards from the waterline cell by cell to the body's
+/// top: a water column on the air side of the surface, whose pressure drove
+/// particles up the wall (issue 11; a box of density 500 floating in 0.5 m of
+/// water, dx = 0.02 m, 10 s: kinetic/potential energy 9e-6 -> 3e-7 (1.4e-5 ->
+/// 1.9e-7 with unjittered particles), drift 0.36 -> 0.007 cells, rotation
+/// 9e-3 -> 8e-4 rad; density 250: draft -1.9% -> -0.2% of Archimedes).
+const MARKED_KERNEL_MASS: f64 = 0.25;
+
 /// Push a particle out of an object and cancel its velocity into it.
 #[inline]
 fn push_out<const D: usize>(x: &mut Vector<D>, v: &mut Vector<D>, sdf: &impl Fn(&Vector<D>) -> f64, wall_velocity: impl Fn(&Vector<D>) -> Vector<D>, margin: f64, h: f64) {
@@ -655,32 +667,6 @@ impl<const D: usize> Structure<D> {
         }
     }
 
-    /// Faces that the walls close entirely carry the walls' velocity: the
-    /// moving walls' (paddles, held bodies) from the cut, each body's rigid
-    /// velocity (at the start of the step with `start`, else its new one),
-    /// zero at fixed solids and the tank's walls.
-    pub fn set_closed_faces(&self, grid: &Grid<D>, vel: &mut FaceField<D>, start: bool) {
-        for a in 0..D {
-            vel.comp[a].par_iter_mut().zip(self.open.comp[a].par_iter()).zip(self.wall_flux.comp[a].par_iter()).for_each(|((u, &o), &w)| {
-                if o <= 0.0 {
-                    *u = w;
-                }
-            });
-        }
-        for (b, cut) in self.bodies.iter().zip(&self.body_cuts) {
-            let (v, w) = if start { (b.start_velocity, b.start_spin) } else { (b.velocity, b.spin) };
-            for a in 0..D {
-                for &(f, _) in &cut.faces[a] {
-                    if self.open.comp[a][f] <= 0.0 {
-                        let r = grid.face_center(a, grid.face_coords(a, f)) - b.position;
-                        vel.comp[a][f] = (v + crate::bodies::from3::<D>(&w.cross(&to3(&r))))[a];
-                    }
-                }
-            }
-        }
-        vel.enforce_walls(grid);
-    }
-
     /// Add the free bodies to the particles' volume fraction, so that they
     /// count as liquid, and normalise by the open kernel mass.
     pub fn normalise_fraction(&self, grid: &Grid<D>, fraction: &mut [f64]) {
@@ -707,7 +693,8 @@ impl<const D: usize> Structure<D> {
     /// cell it joins the liquid, with that neighbour's level set, so the
     /// solid wall is a Neumann boundary and never a free surface.
     /// Repeated until nothing joins: a cell that joins may open the way to
-    /// the next one deeper in the solid.
+    /// the next one deeper in the solid. A cell with at least
+    /// [`MARKED_KERNEL_MASS`] is marked by its own particles.
     pub fn extend_liquid_into_solids(&self, grid: &Grid<D>, liquid: &mut [bool], phi: &mut [f64]) {
         while self.extend_liquid_once(grid, liquid, phi) {}
     }
@@ -715,7 +702,7 @@ impl<const D: usize> Structure<D> {
     fn extend_liquid_once(&self, grid: &Grid<D>, liquid: &mut [bool], phi: &mut [f64]) -> bool {
         let joins: Vec<(usize, f64)> = (0..liquid.len())
             .into_par_iter()
-            .filter(|&i| !liquid[i] && self.solid[i] >= 0.5)
+            .filter(|&i| !liquid[i] && self.solid[i] >= 0.5 && self.kernel_mass[i] < MARKED_KERNEL_MASS)
             .filter_map(|i| {
                 let c = grid.cell_coords(i);
                 let mut best: Option<f64> = None;

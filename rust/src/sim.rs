@@ -117,10 +117,6 @@ fn surface_band() -> f64 {
     *BAND.get_or_init(|| std::env::var("PICIN_EXP_BAND").ok().and_then(|v| v.parse().ok()).unwrap_or(0.0))
 }
 
-fn exp_switch(name: &str) -> u32 {
-    std::env::var(name).ok().and_then(|v| v.parse().ok()).unwrap_or(0)
-}
-
 fn region_contains<const D: usize>(region: &Region, x: &Vector<D>) -> bool {
     if let Some(b) = &region.box_ {
         return (0..D).all(|a| x[a] >= b.min[a] && x[a] <= b.max[a]);
@@ -415,11 +411,6 @@ impl<const D: usize> Simulation<D> {
         }
         if self.scene.simulation.transfer == Transfer::Flip {
             self.velocity_before_forces.comp.clone_from(&self.velocity.comp);
-            if exp_switch("PICIN_X_CLOSED") == 2 {
-                if let Some(st) = &self.structure {
-                    st.set_closed_faces(&self.grid, &mut self.velocity_before_forces, true);
-                }
-            }
         }
         let t1 = if timed { self.phases.add("p2g", t0) } else { t0 };
         volume_fraction(&self.grid, &self.particles, &self.cell_start, self.particles_per_cell, self.structure.is_none(), &mut self.fraction);
@@ -544,6 +535,19 @@ impl<const D: usize> Simulation<D> {
     /// take the liquid's extrapolated velocity instead; beyond the
     /// extrapolation band, faces with particle weight keep their velocity
     /// (spray, falling freely).
+    ///
+    /// Faces that a solid or body closes entirely are not known either: the
+    /// projection never touches them, so they held their particle-to-grid
+    /// value plus `g dt` each step, and FLIP gave the particles within a
+    /// cell of a solid a share of free fall (`g dt` on the closed faces,
+    /// read through the interpolation stencil) that the pressure never
+    /// balanced: 0.6 m/s down the sides of a box fixed in mid-water. They
+    /// take the fluid's velocity, extrapolated (free slip), in the new field
+    /// and in the field before forces alike (issue 11; 0.5 m of water, dx =
+    /// 0.02 m, 10 s: kinetic/potential energy 3e-4 -> the plain tank's 9e-8
+    /// with a box fixed in mid-water, 3e-30 with unjittered particles; a
+    /// neutral box drifted 3.6 cells and turned 0.46 rad in 3 s, now 0.001
+    /// cells and 7e-5 rad in 10 s).
     fn known_faces(&self) -> [Vec<bool>; D] {
         let grid = &self.grid;
         let liquid = &self.liquid;
@@ -556,14 +560,8 @@ impl<const D: usize> Simulation<D> {
                     if u > 0.0 {
                         return true;
                     }
-                    if let Some(st) = &self.structure {
-                        if st.open.comp[a][f] <= 0.0 {
-                            match exp_switch("PICIN_X_CLOSED") {
-                                1 | 3 => return false,
-                                2 => return true,
-                                _ => {}
-                            }
-                        }
+                    if self.structure.as_ref().is_some_and(|st| st.open.comp[a][f] <= 0.0) {
+                        return false;
                     }
                     if w == 0.0 {
                         return false;
@@ -579,14 +577,10 @@ impl<const D: usize> Simulation<D> {
     }
 
     fn extrapolate_velocity(&mut self) {
-        if exp_switch("PICIN_X_CLOSED") == 2 {
-            if let Some(st) = &self.structure {
-                st.set_closed_faces(&self.grid, &mut self.velocity, false);
-            }
-        }
         let mut known = self.known_faces();
         let layers = self.scene.simulation.cfl.ceil() as usize + 2;
-        if exp_switch("PICIN_X_CLOSED") == 3 && self.structure.is_some() && self.scene.simulation.transfer == Transfer::Flip {
+        if self.structure.is_some() && self.scene.simulation.transfer == Transfer::Flip {
+            // FLIP's change on a closed face is then its open neighbours' change.
             let mut known_old = known.clone();
             extrapolate(&self.grid, &mut self.velocity_before_forces, &mut known_old, &self.weight, layers);
         }
