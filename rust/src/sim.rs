@@ -863,6 +863,73 @@ mod tests {
         }
     }
 
+    /// 0.5 m of still water in a 1 x 0.8 m tank at dx = 0.02 m with `items`
+    /// (JSON, e.g. `"solid": [...]`), the particles reseeded on the lattice
+    /// without jitter: every discrete state is then exactly still unless
+    /// the solids and bodies stir it. Returns (largest kinetic / potential
+    /// energy, largest body drift in cells, largest body rotation in rad)
+    /// over `t_end`.
+    fn unjittered_rest(items: &str, t_end: f64) -> (f64, f64, f64) {
+        let json = format!(
+            r#"{{"simulation": {{"dimension": 2, "dx": 0.02, "t_end": {t_end}}},
+                "domain": {{"min": [0, 0], "max": [1.0, 0.8]}},
+                "fluid": {{"region": [{{"box": {{"min": [0, 0], "max": [1.0, 0.5]}}}}]}},
+                {items}}}"#
+        );
+        let mut sim = Simulation::<2>::new(&Scene::from_json(&json).unwrap(), 1).unwrap();
+        let st = sim.structure.as_ref().unwrap();
+        sim.particles = Particles::seed_jittered(&sim.grid, 2, 0, false, 0.0, |x| x[1] < 0.5 && !st.occupied_at(x));
+        sim.initial_state().unwrap();
+        let start: Vec<(Vector<2>, f64)> = sim.structure.as_ref().unwrap().bodies.iter().map(|b| (b.position, b.angle())).collect();
+        let potential = 1000.0 * 9.81 * 0.5 * 0.5 / 2.0;
+        let (mut energy, mut drift, mut turn) = (0.0f64, 0.0f64, 0.0f64);
+        let mut t = 0.0;
+        while t < t_end - 1e-9 {
+            t += 0.05;
+            sim.advance_to(t).unwrap();
+            let ke = sim.diagnostics().iter().find(|(k, _)| k == "fluid.kinetic_energy").unwrap().1;
+            energy = energy.max(ke / potential);
+            for (b, (x0, a0)) in sim.structure.as_ref().unwrap().bodies.iter().zip(&start) {
+                drift = drift.max((b.position - x0).norm() / sim.grid.dx);
+                turn = turn.max((b.angle() - a0).abs());
+            }
+        }
+        (energy, drift, turn)
+    }
+
+    /// Issue 11: fixed solids and neutral bodies of corners and flat faces
+    /// leave unjittered still water exactly still over many steps. Faces a
+    /// solid closes held their particle value plus g dt, which FLIP passed
+    /// to the particles beside the solid: kinetic over potential energy
+    /// 3e-4 within 3 s next to a fixed box, a neutral box drifting 3.4 cells.
+    #[test]
+    fn solids_and_neutral_bodies_leave_unjittered_still_water_still() {
+        for (what, items) in [
+            ("box fixed in mid-water", r#""solid": [{"name": "s", "box": {"min": [0.42, 0.17], "max": [0.58, 0.33]}}]"#),
+            ("box on the bed", r#""solid": [{"name": "s", "box": {"min": [0.4, 0.0], "max": [0.6, 0.15]}}]"#),
+            ("berm", r#""solid": [{"name": "s", "polygon": [[0.2, 0.0], [0.8, 0.0], [0.6, 0.2], [0.4, 0.2]]}]"#),
+            ("held box", r#""body": [{"name": "b", "box": {"size": [0.16, 0.16]}, "center": [0.5, 0.25], "density": 1000.0, "dofs": []}]"#),
+            ("neutral box", r#""body": [{"name": "b", "box": {"size": [0.2, 0.2]}, "center": [0.5, 0.25], "density": 1000.0}]"#),
+            ("neutral box turned 30 deg", r#""body": [{"name": "b", "box": {"size": [0.2, 0.2]}, "center": [0.5, 0.25], "angle": 0.5235987755982988, "density": 1000.0}]"#),
+        ] {
+            let (energy, drift, turn) = unjittered_rest(items, 2.0);
+            eprintln!("{what}: kinetic/potential at most {energy:.1e}, drift {drift:.1e} cells, rotation {turn:.1e} rad");
+            assert!(energy < 1e-20 && drift < 1e-9 && turn < 1e-9, "{what}: energy {energy:e}, drift {drift:e}, rotation {turn:e}");
+        }
+    }
+
+    /// Issue 11: a box floating at its Archimedes draft stays there. The
+    /// half-cut cells along its sides above the waterline joined the liquid
+    /// one by one from the waterline up (a water column beside the body, on
+    /// the air side of the surface): kinetic/potential energy 1.4e-5 in 4 s.
+    #[test]
+    fn a_box_floating_at_its_draft_stays_there() {
+        let items = r#""body": [{"name": "b", "box": {"size": [0.3, 0.1]}, "center": [0.5, 0.5], "density": 500.0}]"#;
+        let (energy, drift, turn) = unjittered_rest(items, 2.0);
+        eprintln!("floating box: kinetic/potential at most {energy:.1e}, drift {drift:.1e} cells, rotation {turn:.1e} rad");
+        assert!(energy < 1e-6 && drift < 0.01 && turn < 1e-9, "energy {energy:e}, drift {drift:e}, rotation {turn:e}");
+    }
+
     #[test]
     fn a_step_far_past_the_cfl_limit_stops_the_run() {
         let mut sim = column("");
