@@ -168,18 +168,6 @@ fn gradient<const D: usize>(sdf: &impl Fn(&Vector<D>) -> f64, x: &Vector<D>, h: 
     }
 }
 
-/// Open kernel mass from which a cell's particles mark it themselves (a cell
-/// half inside a flat wall holds 0.5). Below it, a cell mostly inside a solid
-/// joins the liquid from a liquid neighbour ([`Structure::extend_liquid_into_solids`]).
-/// Every such cell used to join, and a column of half-cut cells along a
-/// body's side joined upwards from the waterline cell by cell to the body's
-/// top: a water column on the air side of the surface, whose pressure drove
-/// particles up the wall (issue 11; a box of density 500 floating in 0.5 m of
-/// water, dx = 0.02 m, 10 s: kinetic/potential energy 9e-6 -> 3e-7 (1.4e-5 ->
-/// 1.9e-7 with unjittered particles), drift 0.36 -> 0.007 cells, rotation
-/// 9e-3 -> 8e-4 rad; density 250: draft -1.9% -> -0.2% of Archimedes).
-const MARKED_KERNEL_MASS: f64 = 0.25;
-
 /// Push a particle out of an object and cancel its velocity into it.
 #[inline]
 fn push_out<const D: usize>(x: &mut Vector<D>, v: &mut Vector<D>, sdf: &impl Fn(&Vector<D>) -> f64, wall_velocity: impl Fn(&Vector<D>) -> Vector<D>, margin: f64, h: f64) {
@@ -693,8 +681,7 @@ impl<const D: usize> Structure<D> {
     /// cell it joins the liquid, with that neighbour's level set, so the
     /// solid wall is a Neumann boundary and never a free surface.
     /// Repeated until nothing joins: a cell that joins may open the way to
-    /// the next one deeper in the solid. A cell with at least
-    /// [`MARKED_KERNEL_MASS`] is marked by its own particles.
+    /// the next one deeper in the solid.
     pub fn extend_liquid_into_solids(&self, grid: &Grid<D>, liquid: &mut [bool], phi: &mut [f64]) {
         while self.extend_liquid_once(grid, liquid, phi) {}
     }
@@ -702,7 +689,7 @@ impl<const D: usize> Structure<D> {
     fn extend_liquid_once(&self, grid: &Grid<D>, liquid: &mut [bool], phi: &mut [f64]) -> bool {
         let joins: Vec<(usize, f64)> = (0..liquid.len())
             .into_par_iter()
-            .filter(|&i| !liquid[i] && self.solid[i] >= 0.5 && self.kernel_mass[i] < MARKED_KERNEL_MASS)
+            .filter(|&i| !liquid[i] && self.solid[i] >= 0.5)
             .filter_map(|i| {
                 let c = grid.cell_coords(i);
                 let mut best: Option<f64> = None;

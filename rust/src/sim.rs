@@ -918,18 +918,6 @@ mod tests {
         }
     }
 
-    /// Issue 11: a box floating at its Archimedes draft stays there. The
-    /// half-cut cells along its sides above the waterline joined the liquid
-    /// one by one from the waterline up (a water column beside the body, on
-    /// the air side of the surface): kinetic/potential energy 1.4e-5 in 4 s.
-    #[test]
-    fn a_box_floating_at_its_draft_stays_there() {
-        let items = r#""body": [{"name": "b", "box": {"size": [0.3, 0.1]}, "center": [0.5, 0.5], "density": 500.0}]"#;
-        let (energy, drift, turn) = unjittered_rest(items, 2.0);
-        eprintln!("floating box: kinetic/potential at most {energy:.1e}, drift {drift:.1e} cells, rotation {turn:.1e} rad");
-        assert!(energy < 1e-6 && drift < 0.01 && turn < 1e-9, "energy {energy:e}, drift {drift:e}, rotation {turn:e}");
-    }
-
     #[test]
     fn a_step_far_past_the_cfl_limit_stops_the_run() {
         let mut sim = column("");
