@@ -1,7 +1,6 @@
 """Rest states with solids and bodies (issue 11): still water beside fixed solids,
-neutral bodies that stay where they are put, and a box that metacentric theory
-calls unstable turning over. (Floating boxes at their draft: not yet within the
-issue's bounds, see BENCHMARKS.md.)
+neutral bodies that stay where they are put, floating boxes at their Archimedes
+draft, and a box that metacentric theory calls unstable turning over.
 
 0.5 m of water in a 1 m x 0.8 m tank, dx = 0.02 m, 10 s, default particles
 (jittered). Each test prints what it measured (`pytest -s`). The exact rest
@@ -92,6 +91,27 @@ def test_neutral_body_rests(name: str, shape: dict[str, Any]) -> None:
     print(f"neutral {name}: drift {drift:.3f} cells, rotation {turn:.1e} rad")
     assert drift <= 0.05
     assert turn <= 1e-3
+
+
+@pytest.mark.parametrize("density", [250.0, 500.0, 750.0])
+def test_floating_box_keeps_its_draft_and_stays_upright(density: float) -> None:
+    """Issue 11: a box 0.3 m wide and 0.1 m tall (stable by its metacentric
+    height), all degrees of freedom free, put at its Archimedes draft: the mean
+    centre height over the last 5 s within 1% of the draft, the angle within
+    0.01 rad over 10 s. Measured (carried surface): -0.13%, +0.01%, +0.11%;
+    at most 4.8e-4 rad. Before the lattice kernel mass and the marking of
+    cells beside the body, density 250: -7.5% and 0.048 rad."""
+    width, height = 0.3, 0.1
+    draft = height * density / RHO
+    centre = DEPTH - draft + height / 2   # the seeded water keeps its level around the body
+    body = {"name": "b", "box": {"size": [width, height]}, "center": [0.5, centre], "density": density}
+    ts = run(still_tank(body=[body])).timeseries
+    late = ts["t"] >= T_END / 2
+    error = (ts["b.z"][late].mean() - centre) / draft
+    turn = np.abs(ts["b.angle"]).max()
+    print(f"floating box, density {density}: draft error {error:+.2%}, largest angle {turn:.1e} rad")
+    assert abs(error) <= 0.01
+    assert turn <= 0.01
 
 
 @pytest.mark.parametrize("name, shape", [

@@ -10,7 +10,7 @@ use crate::geometry::{solid_shape, GeometryError, Shape};
 use crate::grid::{FaceField, Grid, Vector};
 use crate::particles::Particles;
 use crate::scene::{Absorber, Coupling, PaddleKind, Scene};
-use crate::solids::{add_kernel_volume, cell_box, close_faces, cut_cells, open_kernel_mass, pressure_force, take_slivers, CutCells};
+use crate::solids::{add_kernel_volume, cell_box, close_faces, cut_cells, lattice_kernel_mass, pressure_force, take_slivers, CutCells};
 use crate::waves::{absorber_rate, PaddleMotion, WavesError};
 use rayon::prelude::*;
 
@@ -87,7 +87,15 @@ pub struct Structure<const D: usize> {
     pub wall_flux: FaceField<D>,
     solid: Vec<f64>,
     occupied: Vec<f64>,
-    /// Tent-kernel mass of each cell that lies in open space.
+    /// Tent-kernel mass of each cell at the seeding lattice's points in open
+    /// space ([`lattice_kernel_mass`]): what a full, unjittered liquid's
+    /// particles give it, by which the particles' volume fraction is
+    /// normalised. The open volume's mass ([`crate::solids::open_kernel_mass`])
+    /// read a cell whose open sliver holds no lattice point as mostly empty,
+    /// and half-cut cells at a body's corners as a quarter cell too shallow;
+    /// the seeded surface inherited it (issue 11; a box of density 500
+    /// floating at its draft, unjittered particles: kinetic/potential energy
+    /// 1.9e-7 -> 3e-29; jittered 2.8e-7 -> 8.8e-8, rotation 8e-4 -> 1.6e-4 rad).
     pub kernel_mass: Vec<f64>,
     touched_faces: [Vec<usize>; D],
     touched_cells: Vec<usize>,
@@ -102,6 +110,8 @@ pub struct Structure<const D: usize> {
     time: f64,
     /// Second projection of a step: moving bodies are walls.
     bodies_as_walls: bool,
+    /// Particles per cell along each axis (the seeding lattice).
+    per_axis: usize,
 }
 
 /// Still-water depth above the floor at `x`, from the initial regions.
@@ -168,6 +178,20 @@ fn gradient<const D: usize>(sdf: &impl Fn(&Vector<D>) -> f64, x: &Vector<D>, h: 
     }
 }
 
+/// Lattice kernel mass ([`Structure::kernel_mass`]) from which a cell's
+/// particles mark it themselves; below it, a cell at least half inside a
+/// solid joins the liquid from a liquid neighbour
+/// ([`Structure::extend_liquid_into_solids`]). A cell half inside a flat wall
+/// holds 0.5, a sliver whose open part holds no lattice point 0.125 or less.
+/// Every such cell used to join, and the half-cut cells along a floating
+/// body's side joined upwards from the waterline, cell by cell, to the body's
+/// top: a water column on the air side of the surface, whose pressure drove
+/// particles up the wall (issue 11; a box 0.3 x 0.1 m of density 250
+/// floating in 0.5 m of water, dx = 0.02 m, 10 s, with the lattice kernel
+/// mass: kinetic/potential energy 5.4e-5 -> 8.8e-8, draft -3.3% -> -0.13% of
+/// Archimedes', rotation 4.3e-2 -> 4.8e-4 rad).
+const MARKED_KERNEL_MASS: f64 = 0.25;
+
 /// Push a particle out of an object and cancel its velocity into it.
 #[inline]
 fn push_out<const D: usize>(x: &mut Vector<D>, v: &mut Vector<D>, sdf: &impl Fn(&Vector<D>) -> f64, wall_velocity: impl Fn(&Vector<D>) -> Vector<D>, margin: f64, h: f64) {
@@ -223,7 +247,8 @@ impl<const D: usize> Structure<D> {
         let solid_names: Vec<String> = scene.solid.iter().map(|s| s.name.clone()).collect();
         let bodies = scene.body.iter().map(|b| RigidBody::new(b, &solid_names, grid.dx)).collect::<Result<Vec<_>, _>>()?;
         let mut kernel_mass = vec![0.0; ncells];
-        open_kernel_mass(grid, &fixed_solid, [0; D], std::array::from_fn(|a| grid.n[a] - 1), &mut kernel_mass);
+        let per_axis = (scene.particles_per_cell() as f64).powf(1.0 / D as f64).round() as usize;
+        lattice_kernel_mass(grid, per_axis, [0; D], std::array::from_fn(|a| grid.n[a] - 1), |x| solids.iter().any(|s| s.shape.signed_distance(x) < 0.0), &mut kernel_mass);
         let nb = bodies.len();
         Ok(Some(Structure {
             solids,
@@ -245,6 +270,7 @@ impl<const D: usize> Structure<D> {
             gravity,
             time: 0.0,
             bodies_as_walls: false,
+            per_axis,
         }))
     }
 
@@ -487,7 +513,13 @@ impl<const D: usize> Structure<D> {
         for &(lo, hi) in previous.iter().chain(boxes.iter()) {
             let lo = lo.map(|v| v.saturating_sub(1));
             let hi: [usize; D] = std::array::from_fn(|a| (hi[a] + 1).min(grid.n[a] - 1));
-            open_kernel_mass(grid, &self.solid, lo, hi, &mut self.kernel_mass);
+            let (solids, paddles, bodies, as_walls) = (&self.solids, &self.paddles, &self.bodies, self.bodies_as_walls);
+            let occupied = |x: &Vector<D>| {
+                solids.iter().any(|s| s.shape.signed_distance(x) < 0.0)
+                    || paddles.iter().any(|p| p.motion.signed_distance(x.as_slice(), t) < 0.0)
+                    || bodies.iter().any(|b| (b.is_held() || b.coupling == Coupling::Implicit || as_walls) && b.signed_distance(x) < 0.0)
+            };
+            lattice_kernel_mass(grid, self.per_axis, lo, hi, occupied, &mut self.kernel_mass);
         }
         self.moving_boxes = boxes;
     }
@@ -681,7 +713,8 @@ impl<const D: usize> Structure<D> {
     /// cell it joins the liquid, with that neighbour's level set, so the
     /// solid wall is a Neumann boundary and never a free surface.
     /// Repeated until nothing joins: a cell that joins may open the way to
-    /// the next one deeper in the solid.
+    /// the next one deeper in the solid. A cell with at least
+    /// [`MARKED_KERNEL_MASS`] is marked by its own particles.
     pub fn extend_liquid_into_solids(&self, grid: &Grid<D>, liquid: &mut [bool], phi: &mut [f64]) {
         while self.extend_liquid_once(grid, liquid, phi) {}
     }
@@ -689,7 +722,7 @@ impl<const D: usize> Structure<D> {
     fn extend_liquid_once(&self, grid: &Grid<D>, liquid: &mut [bool], phi: &mut [f64]) -> bool {
         let joins: Vec<(usize, f64)> = (0..liquid.len())
             .into_par_iter()
-            .filter(|&i| !liquid[i] && self.solid[i] >= 0.5)
+            .filter(|&i| !liquid[i] && self.solid[i] >= 0.5 && self.kernel_mass[i] < MARKED_KERNEL_MASS)
             .filter_map(|i| {
                 let c = grid.cell_coords(i);
                 let mut best: Option<f64> = None;

@@ -918,6 +918,20 @@ mod tests {
         }
     }
 
+    /// Issue 11: a box floating at its Archimedes draft on unjittered water
+    /// stays exactly there. Half-cut cells along its sides joined the liquid
+    /// from the waterline up (a water column beside the body, above the
+    /// surface), and the open-volume kernel mass misread the cells at its
+    /// corners: kinetic/potential energy 1.4e-5 within 4 s, then 1.9e-7 with
+    /// the first fixed.
+    #[test]
+    fn a_box_floating_at_its_draft_stays_there() {
+        let items = r#""body": [{"name": "b", "box": {"size": [0.3, 0.1]}, "center": [0.5, 0.5], "density": 500.0}]"#;
+        let (energy, drift, turn) = unjittered_rest(items, 2.0);
+        eprintln!("floating box: kinetic/potential at most {energy:.1e}, drift {drift:.1e} cells, rotation {turn:.1e} rad");
+        assert!(energy < 1e-20 && drift < 1e-9 && turn < 1e-9, "energy {energy:e}, drift {drift:e}, rotation {turn:e}");
+    }
+
     #[test]
     fn a_step_far_past_the_cfl_limit_stops_the_run() {
         let mut sim = column("");

@@ -214,6 +214,49 @@ pub fn open_kernel_mass<const D: usize>(grid: &Grid<D>, solid: &[f64], lo: [usiz
     }
 }
 
+/// As [`open_kernel_mass`], from the particles' seeding lattice (the
+/// `per_axis^D` sub-cell centres of each cell) instead of the open volume:
+/// the tent weights at the lattice points that `occupied` leaves open, over
+/// `per_axis^D`; a full, unjittered liquid then reads exactly 1 everywhere,
+/// also in cells whose open sliver holds no lattice point.
+pub fn lattice_kernel_mass<const D: usize>(grid: &Grid<D>, per_axis: usize, lo: [usize; D], hi: [usize; D], occupied: impl Fn(&Vector<D>) -> bool + Sync, out: &mut [f64]) {
+    let dims: [usize; D] = std::array::from_fn(|a| hi[a] - lo[a] + 1);
+    let count: usize = dims.iter().product();
+    let per_cell = per_axis.pow(D as u32);
+    let s = grid.dx / per_axis as f64;
+    let inv_dx = 1.0 / grid.dx;
+    let values: Vec<(usize, f64)> = (0..count)
+        .into_par_iter()
+        .map(|i| {
+            let c: [usize; D] = {
+                let l = unravel(dims, i);
+                std::array::from_fn(|a| l[a] + lo[a])
+            };
+            let node = grid.cell_center(c);
+            let mut sum = 0.0;
+            kernel_neighbours(grid, c, |nb, _| {
+                let corner = grid.cell_center(grid.cell_coords(nb)).add_scalar(-0.5 * grid.dx);
+                for sub in 0..per_cell {
+                    let mut k = sub;
+                    let mut x = corner;
+                    for b in 0..D {
+                        x[b] += ((k % per_axis) as f64 + 0.5) * s;
+                        k /= per_axis;
+                    }
+                    let w: f64 = (0..D).map(|b| (1.0 - (x[b] - node[b]).abs() * inv_dx).max(0.0)).product();
+                    if w > 0.0 && !occupied(&x) {
+                        sum += w;
+                    }
+                }
+            });
+            (grid.cell_index(c), sum / per_cell as f64)
+        })
+        .collect();
+    for (i, v) in values {
+        out[i] = v;
+    }
+}
+
 /// Add the tent-kernel volume of an object's cells to a particle volume
 /// fraction (unnormalised), so the object counts as liquid there.
 pub fn add_kernel_volume<const D: usize>(grid: &Grid<D>, cut: &CutCells<D>, fraction: &mut [f64]) {
@@ -342,6 +385,41 @@ mod tests {
         assert!((out[g.cell_index([0, 0])] - 0.875 * 0.875).abs() < 1e-15);
         assert!((out[g.cell_index([2, 0])] - 0.875).abs() < 1e-15);
         assert!((out[g.cell_index([2, 2])] - 1.0).abs() < 1e-15);
+    }
+
+    /// The lattice kernel mass matches the open tank's where nothing is
+    /// solid, and normalises an unjittered full liquid to exactly 1 beside a
+    /// solid, also in a cell whose open sliver holds no lattice point (the
+    /// open volume's mass reads that one about half empty).
+    #[test]
+    fn lattice_kernel_mass_normalises_a_full_lattice_to_one() {
+        use crate::particles::{Particles, SortScratch};
+        let g = Grid::<2>::new([8, 6], 0.1, Vector::<2>::zeros());
+        let mut out = vec![0.0; g.num_cells()];
+        lattice_kernel_mass(&g, 2, [0, 0], [7, 5], |_| false, &mut out);
+        assert!((out[g.cell_index([0, 0])] - 0.875 * 0.875).abs() < 1e-15);
+        assert!((out[g.cell_index([3, 0])] - 0.875).abs() < 1e-15);
+        assert!((out[g.cell_index([3, 3])] - 1.0).abs() < 1e-15);
+        // A wall at x = 0.38: cell 3 (0.3 to 0.4) is 80% solid, its lattice points (0.325, 0.375) inside.
+        let inside = |x: &Vector<2>| x[0] < 0.38;
+        lattice_kernel_mass(&g, 2, [0, 0], [7, 5], inside, &mut out);
+        let parts = Particles::seed_jittered(&g, 2, 0, false, 0.0, |x| !inside(x));
+        let (mut start, mut scratch) = (Vec::new(), SortScratch::default());
+        let mut parts = parts;
+        parts.sort_by_cell(&g, &mut start, &mut scratch);
+        let mut fraction = vec![0.0; g.num_cells()];
+        crate::transfer::volume_fraction(&g, &parts, &start, 4, false, &mut fraction);
+        let solid: Vec<f64> = (0..g.num_cells()).map(|i| { let c = g.cell_coords(i); if c[0] < 3 { 1.0 } else if c[0] == 3 { 0.8 } else { 0.0 } }).collect();
+        let mut open = vec![0.0; g.num_cells()];
+        open_kernel_mass(&g, &solid, [0, 0], [7, 5], &mut open);
+        let sliver = g.cell_index([3, 3]);
+        eprintln!("sliver cell: lattice mass {:.4}, open-volume mass {:.4}, raw fraction {:.4}", out[sliver], open[sliver], fraction[sliver]);
+        for i in 0..g.num_cells() {
+            if out[i] > 0.0 {
+                assert!((fraction[i] / out[i] - 1.0).abs() < 1e-12, "cell {:?}: {}", g.cell_coords(i), fraction[i] / out[i]);
+            }
+        }
+        assert!(fraction[sliver] / open[sliver] < 0.7);
     }
 
     #[test]
