@@ -248,7 +248,7 @@ impl<const D: usize> Structure<D> {
         let bodies = scene.body.iter().map(|b| RigidBody::new(b, &solid_names, grid.dx)).collect::<Result<Vec<_>, _>>()?;
         let mut kernel_mass = vec![0.0; ncells];
         let per_axis = (scene.particles_per_cell() as f64).powf(1.0 / D as f64).round() as usize;
-        lattice_kernel_mass(grid, per_axis, [0; D], std::array::from_fn(|a| grid.n[a] - 1), |x| solids.iter().any(|s| s.shape.signed_distance(x) < 0.0), &mut kernel_mass);
+        lattice_kernel_mass(grid, per_axis, &fixed_solid, [0; D], std::array::from_fn(|a| grid.n[a] - 1), |x| solids.iter().any(|s| s.shape.signed_distance(x) < 0.0), &mut kernel_mass);
         let nb = bodies.len();
         Ok(Some(Structure {
             solids,
@@ -519,7 +519,7 @@ impl<const D: usize> Structure<D> {
                     || paddles.iter().any(|p| p.motion.signed_distance(x.as_slice(), t) < 0.0)
                     || bodies.iter().any(|b| (b.is_held() || b.coupling == Coupling::Implicit || as_walls) && b.signed_distance(x) < 0.0)
             };
-            lattice_kernel_mass(grid, self.per_axis, lo, hi, occupied, &mut self.kernel_mass);
+            lattice_kernel_mass(grid, self.per_axis, &self.solid, lo, hi, occupied, &mut self.kernel_mass);
         }
         self.moving_boxes = boxes;
     }

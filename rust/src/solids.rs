@@ -218,13 +218,36 @@ pub fn open_kernel_mass<const D: usize>(grid: &Grid<D>, solid: &[f64], lo: [usiz
 /// `per_axis^D` sub-cell centres of each cell) instead of the open volume:
 /// the tent weights at the lattice points that `occupied` leaves open, over
 /// `per_axis^D`; a full, unjittered liquid then reads exactly 1 everywhere,
-/// also in cells whose open sliver holds no lattice point.
-pub fn lattice_kernel_mass<const D: usize>(grid: &Grid<D>, per_axis: usize, lo: [usize; D], hi: [usize; D], occupied: impl Fn(&Vector<D>) -> bool + Sync, out: &mut [f64]) {
-    let dims: [usize; D] = std::array::from_fn(|a| hi[a] - lo[a] + 1);
-    let count: usize = dims.iter().product();
+/// also in cells whose open sliver holds no lattice point. `occupied` is
+/// asked only in cells that `solid` cuts (`0 < solid < 1`), once per point;
+/// cells that `solid` fills hold none, open cells all.
+pub fn lattice_kernel_mass<const D: usize>(grid: &Grid<D>, per_axis: usize, solid: &[f64], lo: [usize; D], hi: [usize; D], occupied: impl Fn(&Vector<D>) -> bool + Sync, out: &mut [f64]) {
     let per_cell = per_axis.pow(D as u32);
     let s = grid.dx / per_axis as f64;
     let inv_dx = 1.0 / grid.dx;
+    let point = |cell: usize, sub: usize| {
+        let mut x = grid.cell_center(grid.cell_coords(cell)).add_scalar(-0.5 * grid.dx);
+        let mut k = sub;
+        for b in 0..D {
+            x[b] += ((k % per_axis) as f64 + 0.5) * s;
+            k /= per_axis;
+        }
+        x
+    };
+    // The open points of the cut cells within one cell of the box.
+    let (elo, ehi): ([usize; D], [usize; D]) = (lo.map(|v| v.saturating_sub(1)), std::array::from_fn(|a| (hi[a] + 1).min(grid.n[a] - 1)));
+    let edims: [usize; D] = std::array::from_fn(|a| ehi[a] - elo[a] + 1);
+    let ecount: usize = edims.iter().product();
+    let cut_open: std::collections::HashMap<usize, Vec<bool>> = (0..ecount)
+        .into_par_iter()
+        .filter_map(|i| {
+            let l = unravel(edims, i);
+            let cell = grid.cell_index(std::array::from_fn(|a| l[a] + elo[a]));
+            (solid[cell] > 0.0 && solid[cell] < 1.0).then(|| (cell, (0..per_cell).map(|sub| !occupied(&point(cell, sub))).collect()))
+        })
+        .collect();
+    let dims: [usize; D] = std::array::from_fn(|a| hi[a] - lo[a] + 1);
+    let count: usize = dims.iter().product();
     let values: Vec<(usize, f64)> = (0..count)
         .into_par_iter()
         .map(|i| {
@@ -235,18 +258,16 @@ pub fn lattice_kernel_mass<const D: usize>(grid: &Grid<D>, per_axis: usize, lo: 
             let node = grid.cell_center(c);
             let mut sum = 0.0;
             kernel_neighbours(grid, c, |nb, _| {
-                let corner = grid.cell_center(grid.cell_coords(nb)).add_scalar(-0.5 * grid.dx);
+                if solid[nb] >= 1.0 {
+                    return;
+                }
+                let open = cut_open.get(&nb);
                 for sub in 0..per_cell {
-                    let mut k = sub;
-                    let mut x = corner;
-                    for b in 0..D {
-                        x[b] += ((k % per_axis) as f64 + 0.5) * s;
-                        k /= per_axis;
+                    if open.is_some_and(|o| !o[sub]) {
+                        continue;
                     }
-                    let w: f64 = (0..D).map(|b| (1.0 - (x[b] - node[b]).abs() * inv_dx).max(0.0)).product();
-                    if w > 0.0 && !occupied(&x) {
-                        sum += w;
-                    }
+                    let x = point(nb, sub);
+                    sum += (0..D).map(|b| (1.0 - (x[b] - node[b]).abs() * inv_dx).max(0.0)).product::<f64>();
                 }
             });
             (grid.cell_index(c), sum / per_cell as f64)
@@ -396,20 +417,20 @@ mod tests {
         use crate::particles::{Particles, SortScratch};
         let g = Grid::<2>::new([8, 6], 0.1, Vector::<2>::zeros());
         let mut out = vec![0.0; g.num_cells()];
-        lattice_kernel_mass(&g, 2, [0, 0], [7, 5], |_| false, &mut out);
+        lattice_kernel_mass(&g, 2, &vec![0.0; g.num_cells()], [0, 0], [7, 5], |_| false, &mut out);
         assert!((out[g.cell_index([0, 0])] - 0.875 * 0.875).abs() < 1e-15);
         assert!((out[g.cell_index([3, 0])] - 0.875).abs() < 1e-15);
         assert!((out[g.cell_index([3, 3])] - 1.0).abs() < 1e-15);
         // A wall at x = 0.38: cell 3 (0.3 to 0.4) is 80% solid, its lattice points (0.325, 0.375) inside.
         let inside = |x: &Vector<2>| x[0] < 0.38;
-        lattice_kernel_mass(&g, 2, [0, 0], [7, 5], inside, &mut out);
+        let solid: Vec<f64> = (0..g.num_cells()).map(|i| { let c = g.cell_coords(i); if c[0] < 3 { 1.0 } else if c[0] == 3 { 0.8 } else { 0.0 } }).collect();
+        lattice_kernel_mass(&g, 2, &solid, [0, 0], [7, 5], inside, &mut out);
         let parts = Particles::seed_jittered(&g, 2, 0, false, 0.0, |x| !inside(x));
         let (mut start, mut scratch) = (Vec::new(), SortScratch::default());
         let mut parts = parts;
         parts.sort_by_cell(&g, &mut start, &mut scratch);
         let mut fraction = vec![0.0; g.num_cells()];
         crate::transfer::volume_fraction(&g, &parts, &start, 4, false, &mut fraction);
-        let solid: Vec<f64> = (0..g.num_cells()).map(|i| { let c = g.cell_coords(i); if c[0] < 3 { 1.0 } else if c[0] == 3 { 0.8 } else { 0.0 } }).collect();
         let mut open = vec![0.0; g.num_cells()];
         open_kernel_mass(&g, &solid, [0, 0], [7, 5], &mut open);
         let sliver = g.cell_index([3, 3]);
