@@ -54,22 +54,22 @@ def plain_tank_energy() -> float:
     ("berm", {"polygon": [[0.2, 0.0], [0.8, 0.0], [0.6, 0.2], [0.4, 0.2]]}),
 ])
 def test_fixed_solids_add_no_noise_to_still_water(name: str, solid: dict[str, Any], plain_tank_energy: float) -> None:
-    """A fixed solid of corners and flat faces stirs still water no more than the
-    plain tank's own noise (issue 11 asks for 1e-9 of the potential energy; what
-    is left here is the free surface's, the same with or without the solid).
-    Measured with the carried surface (PICIN_EXP_BAND=0.3): 9.1e-8 against the
-    plain tank's 9.0e-8; before the closed faces were extrapolated, 3e-4 with the
-    box in mid-water."""
+    """A fixed solid of corners and flat faces keeps still water still: kinetic over
+    potential energy at most 1e-9 over 10 s (issue 11), and no more than the plain
+    tank's own. Measured 6e-30, 4e-30, 4e-30 (plain tank 5e-30); before the closed
+    faces were extrapolated, 3e-4 with the box in mid-water."""
     ratio = energy_ratio(run(still_tank(solid=[{"name": "s", **solid}])).timeseries)
     print(f"{name}: kinetic/potential at most {ratio:.2e} (plain tank {plain_tank_energy:.2e})")
+    assert ratio <= 1e-9
     assert ratio <= 1.5 * plain_tank_energy + 1e-12
 
 
 def test_held_box_adds_no_noise_to_still_water(plain_tank_energy: float) -> None:
-    """A box held as a body without degrees of freedom, as the fixed solid."""
+    """A box held as a body without degrees of freedom, as the fixed solid (measured 8e-30)."""
     body = {"name": "b", "box": {"size": [0.16, 0.16]}, "center": [0.5, 0.25], "density": RHO, "dofs": []}
     ratio = energy_ratio(run(still_tank(body=[body])).timeseries)
     print(f"held box: kinetic/potential at most {ratio:.2e} (plain tank {plain_tank_energy:.2e})")
+    assert ratio <= 1e-9
     assert ratio <= 1.5 * plain_tank_energy + 1e-12
 
 

@@ -69,6 +69,13 @@ pub fn correct_carried_level_set<const D: usize>(grid: &Grid<D>, fraction: &[f64
             return;
         }
         let f_carried = fraction_from_phi(carried / dx);
+        if (f_carried - f).abs() <= band {
+            // Held: the carried value itself, not its round trip through the
+            // inversion, whose round-off would pick the side of a cell centred
+            // on the surface at random.
+            *p = carried;
+            return;
+        }
         let f = f + (f_carried - f).clamp(-band, band);
         *p = if carried.abs() > dx && (f >= 1.0 || f <= 0.0) { carried } else { dx * phi_from_fraction(f) };
     });

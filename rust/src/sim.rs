@@ -254,6 +254,10 @@ impl<const D: usize> Simulation<D> {
             st.normalise_fraction(&self.grid, &mut fraction);
         }
         level_set(&fraction, self.grid.dx, &mut self.surface_advected);
+        // A surface through cell centres: the lattice's round-off, not the
+        // scene, would put each of those cells on one side or the other.
+        let dx = self.grid.dx;
+        self.surface_advected.iter_mut().filter(|p| p.abs() < 1e-9 * dx).for_each(|p| *p = 0.0);
         // As every carried surface is: its first correction then measures the seeding alone.
         redistance_near_surface(&self.grid, &mut self.surface_advected, REDISTANCE_LAYERS);
     }
