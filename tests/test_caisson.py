@@ -103,12 +103,17 @@ def test_wave_force_on_the_fixed_caisson_against_standing_wave_theory() -> None:
     assert abs(measured / linear - 1) < tolerance
 
 
-@functools.lru_cache(maxsize=2)
-def full_caisson(threshold_velocity: float = 0.001):
-    """The paper's case as shipped (dx = 0.013 m, 15 s), with the friction's
-    threshold velocity in m/s; each run once for the tests below: about 2
-    minutes on 2 cores."""
-    return run(load_scene(CASES / "caisson.toml", [f"body.caisson.friction.threshold_velocity={threshold_velocity}"]))
+def full_caisson(threshold_velocity: float = 0.001, seed: int = 0):
+    """The paper's case as shipped (dx = 0.013 m, 15 s, seed 0), with the friction's
+    threshold velocity in m/s and the particles' jitter seed; each run once for the
+    tests below: a few minutes on 2 cores."""
+    return _full_caisson(threshold_velocity, seed)
+
+
+@functools.lru_cache(maxsize=4)
+def _full_caisson(threshold_velocity: float, seed: int):
+    return run(load_scene(CASES / "caisson.toml", [f"body.caisson.friction.threshold_velocity={threshold_velocity}",
+                                                   f"simulation.seed={seed}"]))
 
 
 def test_caisson_runs_15_s_at_the_papers_resolution() -> None:
@@ -130,6 +135,19 @@ def test_caisson_slides_landward() -> None:
         print(f"caisson, threshold {threshold * 1000:g} mm/s: {x[-1] * 100:+.2f} cm at 15 s "
               f"(range {x.min() * 100:+.2f} to {x.max() * 100:+.2f} cm)")
         assert x[-1] > min_landward
+
+
+def test_caisson_displacement_does_not_depend_on_the_seed() -> None:
+    """Issue 11, item 6: the answer is a property of the physics, not of the particles'
+    jitter. Three seeds of the case as shipped: the displacement at 15 s within 10% of
+    their mean."""
+    tolerance = 0.10                 # of the three seeds' mean
+    x = np.array([full_caisson(seed=seed).timeseries["caisson.x"][-1] - 5.0 for seed in (0, 1, 2)])
+    mean = x.mean()
+    print(f"caisson, seeds 0, 1, 2: {np.round(100 * x, 2)} cm at 15 s, mean {100 * mean:+.2f} cm, "
+          f"largest difference from the mean {np.abs(x / mean - 1).max():.1%}")
+    assert mean > 0
+    assert np.all(np.abs(x - mean) <= tolerance * mean)
 
 
 def first_slide(ts: dict[str, np.ndarray]) -> tuple[float, float, float]:

@@ -287,3 +287,32 @@ def test_reuse_reads_back_finished_runs_of_the_same_scene(fake_core, tmp_path: P
     changed = convergence_study(scene, [0.1, 0.05, 0.025], probe_mean("p1"), reuse=True,
                                 overrides=["simulation.t_end=0.05"], **args)
     assert len(made) == 6 and all(r.status == "ok" for r in changed.rows)   # another scene: run again
+
+
+def test_falls_verdict_tells_the_floor_from_a_rise() -> None:
+    """Issue 11, item 5: an error that rises only within the seeds' scatter has fallen
+    to its noise floor; one that rises above it is "no", with the stated reason."""
+    from picin_rs.validate import NoiseFloor, falls_verdict
+    floor = NoiseFloor(0.01, (1, 2), 1e-3)
+    assert falls_verdict(np.array([1e-1, 1e-2, 5e-4, 8e-4]), floor) == "yes (to the noise floor, 1e-03)"
+    assert falls_verdict(np.array([1e-1, 1e-2, 2e-3]), floor) == "yes"
+    assert falls_verdict(np.array([1e-1, 1e-2, 2e-2]), floor) == "no (not traced)"
+    assert falls_verdict(np.array([1e-1, 5e-4, 2e-3]), floor, "linear theory") == "no: linear theory"
+    assert falls_verdict(np.array([1e-14, 0.0, 1e-13]), None) == "exact"
+    assert falls_verdict(np.array([1e-2, np.nan]), floor) == "n/a"
+
+
+def test_validate_measures_the_noise_floor_between_seeds(tmp_path: Path) -> None:
+    """The finest quick run of still water again at seeds 1 and 2: the floor is their
+    largest difference, written to the report beside the errors."""
+    pytest.importorskip("picin_rs._core")
+    from picin_rs.validate import CASES, validate
+    studies = validate(tmp_path / "v", quick=True, cases=["still_water"], plot=False)
+    finest = CASES["still_water"]().quick[-1]
+    for seed in (1, 2):
+        assert (tmp_path / "v" / "runs" / "still_water" / f"dx_{finest:.6g}_seed_{seed}" / "timeseries.csv").is_file()
+    summary = (tmp_path / "v" / "summary.md").read_text()
+    print(summary)
+    assert "noise floor" in summary
+    assert f"the largest difference from seeds 1, 2 at dx = {finest:.4g} m" in summary
+    assert {s.case for s in studies} == {"still_water/pressure", "still_water/speed"}

@@ -40,12 +40,14 @@ from .convergence import (
     ERROR_FLOOR,
     ConvergenceStudy,
     plot_error_vs_runtime,
+    _finished_run,
     run_resolutions,
     study_from_runs,
     write_csv,
 )
 from .errors import PicinError
 from .outputs import RunResult
+from .run import run
 from .scene import Scene, load_scene
 
 if sys.version_info >= (3, 11):
@@ -53,7 +55,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["Quantity", "ValidationCase", "CASES", "cases_dir", "validate", "write_summary",
+__all__ = ["Quantity", "ValidationCase", "NoiseFloor", "falls_verdict", "CASES", "cases_dir", "validate", "write_summary",
            "CSV_NAME", "PLOT_NAME", "SUMMARY_NAME"]
 
 CSV_NAME = "error_vs_runtime.csv"
@@ -102,6 +104,9 @@ class Quantity:
         A difference to an experiment or outside theory, reported beside the error.
     comparison_definition : str
         One line: what ``comparison`` returns.
+    limit : str
+        Why the error may stop falling above the noise floor: what in the reference
+        or the measure stops it (empty: nothing known; the report says so).
     """
 
     name: str
@@ -111,6 +116,7 @@ class Quantity:
     definition: str
     comparison: Measure | None = None
     comparison_definition: str = ""
+    limit: str = ""
 
 
 @dataclass(frozen=True)
@@ -138,6 +144,10 @@ class ValidationCase:
         separate study ``CASE_VARIANT``. Empty: one study with the scene as it is.
     full_variants : tuple of str
         Variants run only in the full set.
+    noise_seeds : tuple of int
+        Further jitter seeds the finest cell size runs at: the scatter of the values
+        between seeds is the noise floor under which the error cannot be told from
+        the particles' noise. Empty for a case without particles.
     """
 
     name: str
@@ -149,6 +159,56 @@ class ValidationCase:
     overrides: Callable[[float], list[str]] = field(default=lambda dx: [])
     variants: dict[str, list[str]] = field(default_factory=dict)
     full_variants: tuple[str, ...] = ()
+    noise_seeds: tuple[int, ...] = (1, 2)
+
+
+@dataclass(frozen=True)
+class NoiseFloor:
+    """The scatter of a quantity between jitter seeds at one cell size.
+
+    Attributes
+    ----------
+    dx : float
+        Cell size, m (the study's finest).
+    seeds : tuple of int
+        The seeds compared with the study's own run.
+    error : float
+        Largest difference of a seed's value from the study's run, in the error's
+        units (relative to ``|reference|`` where the error is relative).
+    """
+
+    dx: float
+    seeds: tuple[int, ...]
+    error: float
+
+
+def falls_verdict(errors: np.ndarray, floor: NoiseFloor | None, limit: str = "") -> str:
+    """Whether an error falls at each refinement, and if not, why.
+
+    "yes" when it falls at every refinement, where a step between two errors that
+    both lie within the noise floor counts as falling to it; "exact" when every
+    error is at round-off; otherwise "no", with the quantity's stated ``limit`` or
+    "not traced".
+
+    Examples
+    --------
+    >>> falls_verdict(np.array([1e-2, 1e-3, 2e-4, 3e-4]), NoiseFloor(0.01, (1, 2), 5e-4))
+    'yes (to the noise floor, 5e-04)'
+    >>> falls_verdict(np.array([1e-2, 2e-2]), None, "the reference is linear")
+    'no: the reference is linear'
+    """
+    e = np.asarray(errors, dtype=float)
+    if not np.isfinite(e).all():
+        return "n/a"
+    if bool(np.all(e < ERROR_FLOOR)):
+        return "exact"
+    level = floor.error if floor is not None and math.isfinite(floor.error) else 0.0
+    rises = [i for i in range(1, len(e)) if e[i] >= e[i - 1]]
+    if not rises:
+        return "yes"
+    if all(e[i] <= level and e[i - 1] <= level for i in rises):
+        return f"yes (to the noise floor, {level:.0e})"
+    return f"no: {limit}" if limit else "no (not traced)"
 
 
 # ----------------------------------------------------------------------------- still water
@@ -350,6 +410,7 @@ def _friction() -> ValidationCase:
         scene=lambda: load_scene(path),
         quick=(0.025, 0.02, 0.0125),
         full=(0.025, 0.02, 0.0125, 0.01),
+        noise_seeds=(),                  # no water: no jitter
         quantities=(Quantity(
             "acceleration", acceleration, oracle, True,
             f"|a - a_oracle| / a_oracle, a_oracle = (F - mu_d N) / M = {oracle:.4f} m/s^2, fitted a"),),
@@ -505,6 +566,8 @@ def validate(
     built = [CASES[n]() for n in names]
     studies: list[ConvergenceStudy] = []
     descriptions: dict[str, str] = {}
+    floors: dict[str, NoiseFloor] = {}
+    limits: dict[str, str] = {}
     start = time.perf_counter()
     for case in built:
         dxs = case.quick if quick else case.full
@@ -521,6 +584,12 @@ def validate(
             runs = run_resolutions(scene, dxs, overrides=lambda dx, e=extra: [*e, *case.overrides(dx)],
                                    out=out / "runs" / label, threads=threads, on_run=on_run,
                                    reuse=reuse)
+            finest = dxs[-1]
+            seeded = [_seed_run(scene.with_overrides([f"simulation.dx={finest!r}", *extra, *case.overrides(finest),
+                                                       f"simulation.seed={seed}"]),
+                                out / "runs" / label / f"dx_{finest:.6g}_seed_{seed}", threads, reuse,
+                                lambda r, seed=seed: on_run(finest, r, f"{label} seed {seed}"))
+                      for seed in case.noise_seeds]
             for q in case.quantities:
                 name = f"{label}/{q.name}" if len(case.quantities) > 1 else label
                 study = study_from_runs(name, runs, q.measure, q.reference, relative=q.relative,
@@ -528,8 +597,13 @@ def validate(
                                         comparison_definition=q.comparison_definition)
                 studies.append(study)
                 descriptions[name] = case.description
+                limits[name] = q.limit
+                if seeded:
+                    floors[name] = _noise_floor(study, q, finest, case.noise_seeds, seeded)
                 errs = ", ".join(f"{e:.3g}" for e in study.errors)
-                _log(log, f"picin validate: {name}: errors {errs}; {study.note}")
+                floor = f"; noise floor {floors[name].error:.2g}" if name in floors else ""
+                _log(log, f"picin validate: {name}: errors {errs}{floor}; "
+                          f"falls: {falls_verdict(study.errors, floors.get(name), q.limit)}; {study.note}")
     total = time.perf_counter() - start
     write_csv([r for s in studies for r in s.rows], out / CSV_NAME)
     if plot:
@@ -538,9 +612,44 @@ def validate(
                                   title=f"picin validate{' --quick' if quick else ''}: error against run time")
         else:  # e.g. one Richardson study that did not converge: nothing has an error
             _log(log, f"picin validate: no study has an error to plot; {PLOT_NAME} not written")
-    write_summary(studies, out / SUMMARY_NAME, quick=quick, total_s=total, descriptions=descriptions)
+    write_summary(studies, out / SUMMARY_NAME, quick=quick, total_s=total, descriptions=descriptions,
+                  floors=floors, limits=limits)
     _log(log, f"picin validate: {len(studies)} studies in {total:.0f} s -> {out}")
     return studies
+
+
+def _seed_run(scene: Scene, folder: Path, threads: int, reuse: bool,
+              on_run: Callable[[RunResult], None]) -> RunResult:
+    """One run of the noise floor (read back when ``reuse`` finds it finished)."""
+    result = _finished_run(folder, scene) if reuse else None
+    if result is None:
+        try:
+            result = run(scene, folder, threads=threads)
+        except PicinError as e:
+            result = getattr(e, "result", None)
+            if result is None:
+                raise
+    on_run(result)
+    return result
+
+
+def _noise_floor(study: ConvergenceStudy, q: Quantity, dx: float, seeds: tuple[int, ...],
+                 seeded: Sequence[RunResult]) -> NoiseFloor:
+    """The largest difference between the finest run's value and the same run at other
+    seeds, in the error's units (NaN if a run gave no value)."""
+    values = []
+    for r in seeded:
+        try:
+            values.append(float(q.measure(r)) if r.summary.get("status") == "ok" else math.nan)
+        except (ValueError, KeyError, IndexError):
+            values.append(math.nan)
+    own = study.rows[-1].value
+    scale = 1.0
+    if q.relative:
+        ref = q.reference if q.reference is not None else study.reference
+        scale = abs(ref) if ref is not None and math.isfinite(ref) and ref != 0 else abs(own)
+    spread = max((abs(v - own) for v in values), default=math.nan) if all(map(math.isfinite, values)) else math.nan
+    return NoiseFloor(dx, seeds, spread / scale if scale > 0 else math.nan)
 
 
 def _fmt(v: float, spec: str = ".3g") -> str:
@@ -548,7 +657,8 @@ def _fmt(v: float, spec: str = ".3g") -> str:
 
 
 def write_summary(studies: Sequence[ConvergenceStudy], path: str | Path, *, quick: bool = False,
-                  total_s: float | None = None, descriptions: dict[str, str] | None = None) -> Path:
+                  total_s: float | None = None, descriptions: dict[str, str] | None = None,
+                  floors: dict[str, NoiseFloor] | None = None, limits: dict[str, str] | None = None) -> Path:
     """A short markdown report: per study its reference, error definition, errors, order.
 
     Parameters
@@ -562,8 +672,12 @@ def write_summary(studies: Sequence[ConvergenceStudy], path: str | Path, *, quic
         Total wall time, s.
     descriptions : dict, optional
         One line per study name, describing its case.
+    floors : dict, optional
+        The noise floor per study name (the scatter between seeds at the finest dx).
+    limits : dict, optional
+        Per study name, why its error may stop falling above the floor.
     """
-    descriptions = descriptions or {}
+    descriptions, floors, limits = descriptions or {}, floors or {}, limits or {}
     lines = [f"# picin validate{' --quick' if quick else ''}", ""]
     # Studies of one case share its runs (sloshing: period and amplitude): count each run once.
     runs = {(s.case.split("/")[0], r.dx): r.wall_s for s in studies for r in s.rows}
@@ -572,17 +686,20 @@ def write_summary(studies: Sequence[ConvergenceStudy], path: str | Path, *, quic
                      "time between them. ")
     lines += ["Errors are measured against the reference each study names: an analytic value, "
               "or the Richardson extrapolate of the three finest runs (with their observed order); "
-              "where those do not converge monotonically there is no extrapolate, no error and no order.", ""]
-    lines += ["| case | reference | dx (m) | error | falls at each refinement | observed order | wall time (s) |",
-              "|---|---|---|---|---|---|---|"]
+              "where those do not converge monotonically there is no extrapolate, no error and no order. "
+              "The noise floor is the largest difference of the finest run's value from the same run at "
+              "other jitter seeds: an error within it cannot be told from the particles' noise. Where an "
+              "error rises above the floor, the report says what stops it, or that it is not traced.", ""]
+    lines += ["| case | reference | dx (m) | error | noise floor | falls at each refinement | observed order | wall time (s) |",
+              "|---|---|---|---|---|---|---|---|"]
     for s in studies:
         dx = ", ".join(f"{d:.4g}" for d in s.dxs)
         err = ", ".join(_fmt(e) for e in s.errors)
         wall = ", ".join(f"{r.wall_s:.1f}" for r in s.rows)
-        e = s.errors
-        falls = ("n/a" if not np.isfinite(e).all() else "exact" if bool(np.all(e < ERROR_FLOOR))
-                 else "yes" if bool(np.all(e[1:] < e[:-1])) else "no")
-        lines.append(f"| {s.case} | {s.reference_kind} | {dx} | {err} | {falls} | {_fmt(s.order, '.2f')} | {wall} |")
+        floor = floors.get(s.case)
+        falls = falls_verdict(s.errors, floor, limits.get(s.case, ""))
+        level = _fmt(floor.error, ".2g") if floor is not None else "n/a"
+        lines.append(f"| {s.case} | {s.reference_kind} | {dx} | {err} | {level} | {falls} | {_fmt(s.order, '.2f')} | {wall} |")
     lines.append("")
     for s in studies:
         lines += [f"## {s.case}", ""]
@@ -591,6 +708,10 @@ def write_summary(studies: Sequence[ConvergenceStudy], path: str | Path, *, quic
         ref = (f"{s.reference:.6g} ({s.reference_kind})" if s.reference_kind != "none"
                else "none (the runs did not converge monotonically)")
         lines += [f"- reference: {ref}", f"- error: {s.error_definition}", f"- {s.note}"]
+        if s.case in floors:
+            f = floors[s.case]
+            lines.append(f"- noise floor: {_fmt(f.error, '.3g')}, the largest difference from seeds "
+                         f"{', '.join(map(str, f.seeds))} at dx = {f.dx:.4g} m")
         if s.richardson is not None and s.reference_kind == "analytic" and s.richardson.kind == "monotone":
             lines.append(f"- Richardson extrapolate of the values: {s.richardson.extrapolate:.6g}")
         comp = s.rows[0].comparison_definition if s.rows else ""
