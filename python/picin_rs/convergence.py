@@ -38,8 +38,8 @@ from typing import IO, Any, Literal
 import numpy as np
 
 from .errors import PicinError
-from .outputs import SCENE_FILE, RunResult, read_run
-from .run import run
+from .executor import ClientLike, open_client, run_scenes
+from .outputs import RunResult
 from .scene import Scene, load_scene
 
 __all__ = [
@@ -365,6 +365,7 @@ def run_resolutions(
     threads: int = 0,
     on_run: Callable[[float, RunResult], None] | None = None,
     reuse: bool = False,
+    client: ClientLike = None,
 ) -> list[tuple[float, RunResult]]:
     """Run ``scene`` once at each cell size (coarse first).
 
@@ -390,6 +391,10 @@ def run_resolutions(
         holds a finished run (status ok) of the very same resolved scene
         (``scene.toml`` identical): a report can then be remade, or an interrupted
         study resumed, without rerunning what is done.
+    client : distributed.Client, str or None
+        Run the resolutions as tasks of this Dask client (or of the scheduler at this
+        address), all at once; None runs them here, one after another
+        (:mod:`picin_rs.executor`).
 
     Returns
     -------
@@ -402,38 +407,31 @@ def run_resolutions(
     PicinError
         Bad ``dxs``; SceneError when an override makes the scene invalid.
     """
+    jobs = resolution_jobs(scene, dxs, overrides=overrides, out=out)
+    with open_client(client) as c:
+        ran = run_scenes([(s, o) for _, s, o in jobs], threads=threads, client=c, reuse=reuse,
+                         on_done=None if on_run is None else lambda i, r: on_run(jobs[i][0], r))
+    return [(dx, r) for (dx, _, _), r in zip(jobs, ran)]
+
+
+def resolution_jobs(
+    scene: Scene | str | Path,
+    dxs: Sequence[float],
+    *,
+    overrides: Callable[[float], Sequence[str]] | Sequence[str] | None = None,
+    out: str | Path | None = None,
+) -> list[tuple[float, Scene, Path | None]]:
+    """The runs of :func:`run_resolutions`, coarse first: ``(dx, scene, folder)`` each,
+    the folder ``out/dx_<dx>`` (None without ``out``)."""
     h, _ = _check_series(dxs, list(dxs), need=2)
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
-    results: list[tuple[float, RunResult]] = []
+    jobs: list[tuple[float, Scene, Path | None]] = []
     for dx in sorted(h.tolist(), reverse=True):
         extra = overrides(dx) if callable(overrides) else (overrides or [])
         s = scene.with_overrides([f"simulation.dx={dx!r}", *extra])
-        run_out = None if out is None else Path(out) / f"dx_{dx:.6g}"
-        result = _finished_run(run_out, s) if reuse and run_out is not None else None
-        if result is None:
-            try:
-                result = run(s, run_out, threads=threads)
-            except PicinError as e:
-                partial = getattr(e, "result", None)
-                if partial is None:
-                    raise
-                result = partial
-        results.append((dx, result))
-        if on_run is not None:
-            on_run(dx, result)
-    return results
-
-
-def _finished_run(folder: Path, scene: Scene) -> RunResult | None:
-    """The run in ``folder`` if it finished (status ok) and ran exactly ``scene``; else None."""
-    try:
-        if (folder / SCENE_FILE).read_text(encoding="utf-8") != scene.to_toml():
-            return None
-        result = read_run(folder)
-    except (OSError, ValueError, PicinError):
-        return None
-    return result if result.summary.get("status") == "ok" else None
+        jobs.append((dx, s, None if out is None else Path(out) / f"dx_{dx:.6g}"))
+    return jobs
 
 
 def study_from_runs(
@@ -606,6 +604,7 @@ def convergence_study(
     threads: int = 0,
     on_run: Callable[[float, RunResult], None] | None = None,
     reuse: bool = False,
+    client: ClientLike = None,
 ) -> ConvergenceStudy:
     """Run a scene at several cell sizes and measure how its error falls.
 
@@ -641,6 +640,8 @@ def convergence_study(
         ``on_run(dx, result)`` after each run.
     reuse : bool
         Reuse finished runs of the same scene found in ``out`` (see ``run_resolutions``).
+    client : distributed.Client, str or None
+        Run on this Dask client or scheduler address (see ``run_resolutions``); None: here.
 
     Returns
     -------
@@ -667,7 +668,7 @@ def convergence_study(
         scene = load_scene(scene)
     name = case or (scene.source.stem if scene.source is not None else "scene")
     runs = run_resolutions(scene, dxs, overrides=overrides, out=out, threads=threads, on_run=on_run,
-                           reuse=reuse)
+                           reuse=reuse, client=client)
     return study_from_runs(name, runs, measure, reference, relative=relative,
                            error_definition=error_definition, comparison=comparison,
                            comparison_definition=comparison_definition)

@@ -18,7 +18,8 @@ import numpy as np
 
 from .scene import Scene, load_scene
 
-__all__ = ["RunResult", "read_run", "SCENE_FILE", "TIMESERIES_FILE", "SUMMARY_FILE"]
+__all__ = ["RunResult", "read_run", "describe_columns", "FRAME_FIELDS", "SCENE_FILE",
+           "TIMESERIES_FILE", "SUMMARY_FILE"]
 
 SCENE_FILE = "scene.toml"
 TIMESERIES_FILE = "timeseries.csv"
@@ -53,6 +54,109 @@ class RunResult:
     def ok(self) -> bool:
         """True if the run reached ``t_end``."""
         return self.summary.get("status") == "ok"
+
+    def to_pandas(self) -> Any:
+        """The time series as a pandas DataFrame, one column per column of ``timeseries.csv``.
+
+        The units and meanings are in ``summary["columns"]`` (and in the frame's
+        ``attrs["columns"]``).
+
+        Examples
+        --------
+        >>> df = read_run("runs/dam_break").to_pandas()  # doctest: +SKIP
+        >>> df.plot(x="t", y="fluid.x_max")  # doctest: +SKIP
+        """
+        import pandas as pd
+
+        df = pd.DataFrame({name: np.asarray(v) for name, v in self.timeseries.items()})
+        df.attrs["columns"] = dict(self.summary.get("columns", {}))
+        return df
+
+
+# ----------------------------------------------------------------------------- columns
+
+#: Units of a run's columns: ``area`` and the like are per metre of span in 2D (the
+#: x-z plane), so a 2D run's volume is m^2 and its energy J/m.
+_UNITS = {2: {"volume": "m^2", "energy": "J/m", "force": "N/m"},
+          3: {"volume": "m^3", "energy": "J", "force": "N"}}
+
+#: Fields of the frames (``output.frames``): VTK point data of ``particles_*.vtu`` and
+#: cell data of ``grid_*.vtu``, as written by :mod:`picin_rs.frames`.
+FRAME_FIELDS: dict[str, dict[str, dict[str, str]]] = {
+    "particles": {
+        "pressure": {"unit": "Pa", "description": "pressure relative to the air, interpolated from the "
+                                                 "cells of the last pressure solve"},
+        "velocity": {"unit": "m/s", "description": "particle velocity (x, y, z; y = 0 in 2D)"},
+        "speed": {"unit": "m/s", "description": "particle speed, |velocity|"},
+    },
+    "grid": {
+        "pressure": {"unit": "Pa", "description": "cell pressure of the last solve (ghost-fluid values "
+                                                 "above the surface)"},
+        "level_set": {"unit": "m", "description": "signed distance to the free surface, < 0 in the liquid"},
+        "solid_fraction": {"unit": "1", "description": "fraction of the cell's volume inside solids"},
+        "kind": {"unit": "1", "description": "cell kind: 0 air, 1 liquid, 2 solid"},
+    },
+}
+
+
+def describe_columns(columns: Sequence[str], scene: Scene) -> dict[str, dict[str, str]]:
+    """Unit and meaning of each column of a run's ``timeseries.csv``.
+
+    Parameters
+    ----------
+    columns : sequence of str
+        The header of ``timeseries.csv``.
+    scene : Scene
+        The scene that ran (its gauges, probes, bodies and paddles name the columns).
+
+    Returns
+    -------
+    dict of str to {"unit": str, "description": str}
+        One entry per column this module knows; a column it does not know (a new
+        diagnostic of the core) has no entry, which ``tests/test_outputs.py`` catches.
+
+    Examples
+    --------
+    >>> s = Scene.from_dict({"simulation": {"dimension": 2, "dx": 0.1, "t_end": 1.0},
+    ...                      "domain": {"min": [0, 0], "max": [1, 1]},
+    ...                      "fluid": {"region": [{"box": {"min": [0, 0], "max": [0.5, 0.5]}}]}})
+    >>> describe_columns(["t", "fluid.volume"], s)["fluid.volume"]["unit"]
+    'm^2'
+    """
+    d = scene.dimension
+    u = _UNITS[d]
+    axes = ("x", "z") if d == 2 else ("x", "y", "z")
+    known: dict[str, tuple[str, str]] = {
+        "t": ("s", "simulated time of the row"),
+        "dt": ("s", "the last time step taken"),
+        "step": ("1", "time steps taken since t = 0"),
+        "wall_s": ("s", "wall time since the start of the run, when the row was sampled"),
+        "fluid.volume": (u["volume"], "liquid volume, from the cells' liquid fractions"),
+        "fluid.kinetic_energy": (u["energy"], "kinetic energy of the liquid's particles"),
+        "fluid.x_max": ("m", "largest x of any particle (the surge front); empty without water"),
+    }
+    data = scene.data
+    for g in data.get("gauge", []):
+        known[f"{g['name']}.surface"] = ("m", f"free-surface height (z) at gauge {g['name']!r}")
+    for p in data.get("probe", []):
+        known[f"{p['name']}.p"] = ("Pa", f"pressure relative to the air at probe {p['name']!r}")
+    for b in data.get("body", []):
+        n = b["name"]
+        for a in axes:
+            known[f"{n}.{a}"] = ("m", f"{a} of body {n!r}'s centre of mass")
+            known[f"{n}.v{a}"] = ("m/s", f"{a} velocity of body {n!r}'s centre of mass")
+            known[f"{n}.f{a}"] = (u["force"], f"{a} force of the fluid on body {n!r}")
+        if d == 2:
+            known[f"{n}.angle"] = ("rad", f"rotation of body {n!r}, counter-clockwise in the x-z plane")
+        else:
+            for q in ("qw", "qx", "qy", "qz"):
+                known[f"{n}.{q}"] = ("1", f"orientation quaternion of body {n!r}, component {q[1]}")
+        known[f"{n}.friction"] = (u["force"], f"x force of friction on body {n!r} from the solid it rests on")
+    for p in data.get("paddle", []):
+        n = p["name"]
+        known[f"{n}.x"] = ("m", f"displacement of paddle {n!r} from its rest position")
+        known[f"{n}.fx"] = (u["force"], f"horizontal force of the fluid on paddle {n!r}")
+    return {c: {"unit": known[c][0], "description": known[c][1]} for c in columns if c in known}
 
 
 def _cell(v: float) -> str:

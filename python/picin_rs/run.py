@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -12,7 +13,16 @@ from typing import Any, TextIO
 import numpy as np
 
 from .errors import PicinError, UnstableError
-from .outputs import SCENE_FILE, SUMMARY_FILE, TIMESERIES_FILE, RunResult, TimeseriesWriter, write_summary
+from .outputs import (
+    FRAME_FIELDS,
+    SCENE_FILE,
+    SUMMARY_FILE,
+    TIMESERIES_FILE,
+    RunResult,
+    TimeseriesWriter,
+    describe_columns,
+    write_summary,
+)
 from .scene import Scene, load_scene
 
 __all__ = ["run", "output_times"]
@@ -42,25 +52,72 @@ def output_times(t_end: float, interval: float) -> list[float]:
     return times
 
 
-class _Progress:
-    """A one-line progress bar on a terminal, redrawn with a carriage return."""
+#: Seconds of wall time between the plain progress lines written when stderr is not
+#: a terminal (a log file under nohup or SLURM); ``$PICIN_PROGRESS_INTERVAL`` overrides.
+PROGRESS_INTERVAL_S = 15.0
 
-    def __init__(self, t_end: float, stream: TextIO) -> None:
-        self.t_end, self.stream, self.last = t_end, stream, -1.0
+
+def _progress_interval() -> float:
+    text = os.environ.get("PICIN_PROGRESS_INTERVAL")
+    if not text:
+        return PROGRESS_INTERVAL_S
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (math.isfinite(value) and value >= 0):
+        raise PicinError(f"PICIN_PROGRESS_INTERVAL: must be a number of seconds >= 0, got {text!r}")
+    return value
+
+
+def _duration(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "?"
+    s = int(round(seconds))
+    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
+
+
+class _Progress:
+    """Progress of a run, measured in simulated time, sampled at each output row.
+
+    On a terminal, a tqdm bar (simulated seconds done, their rate per wall second,
+    the ETA); elsewhere (a pipe, nohup, a batch job's log) a plain line at most every
+    ``interval`` wall seconds, which a log keeps readable where a redrawn bar would not.
+    """
+
+    def __init__(self, t_end: float, stream: TextIO, *, interval: float | None = None) -> None:
+        self.t_end, self.stream, self.done = t_end, stream, 0.0
+        self.interval = _progress_interval() if interval is None else interval
+        self.last_line = 0.0
+        self.bar: Any = None
+        if stream.isatty():
+            from tqdm import tqdm
+            self.bar = tqdm(total=t_end, file=stream, unit="s", unit_scale=False, dynamic_ncols=True,
+                            bar_format="{l_bar}{bar}| t = {n:.4g}/{total:.4g} s [{elapsed}<{remaining}, "
+                                       "{rate_fmt}{postfix}]")
 
     def update(self, t: float, steps: int, wall: float, force: bool = False) -> None:
-        if not force and wall - self.last < 0.1:  # redraw at most 10 times a second
+        """Record that the run reached simulated time ``t`` (s) after ``steps`` steps and
+        ``wall`` s; ``force`` writes a plain line regardless of the interval."""
+        if self.bar is not None:
+            self.bar.set_postfix_str(f"step {steps}", refresh=False)
+            self.bar.update(min(t, self.t_end) - self.done)
+            self.done = min(t, self.t_end)
             return
-        self.last = wall
-        frac = min(t / self.t_end, 1.0)
-        bar = "#" * int(30 * frac)
-        self.stream.write(f"\r[{bar:<30}] {100 * frac:5.1f}%  t = {t:.4g} / {self.t_end:.4g} s"
-                          f"  step {steps}  {wall:.1f} s ")
+        if not force and wall - self.last_line < self.interval:
+            return
+        self.last_line = wall
+        rate = t / wall if wall > 0 else float("nan")
+        eta = (self.t_end - t) / rate if rate > 0 else float("nan")
+        self.stream.write(f"picin: t = {t:.4g} / {self.t_end:.4g} s ({100 * min(t / self.t_end, 1.0):.0f}%), "
+                          f"{steps} steps, {rate:.3g} simulated s per wall s, elapsed {_duration(wall)}, "
+                          f"ETA {_duration(eta)}\n")
         self.stream.flush()
 
     def close(self) -> None:
-        self.stream.write("\n")
-        self.stream.flush()
+        """End the bar (a plain log needs nothing more: the run's summary line follows)."""
+        if self.bar is not None:
+            self.bar.close()
 
 
 def _core_module() -> Any:
@@ -88,7 +145,9 @@ def run(scene: Scene | str | Path, out: str | Path | None = None, *, threads: in
     threads : int
         Worker threads of the core; 0 uses every core.
     progress : bool
-        Draw a progress bar on stderr.
+        Report progress on stderr: a bar with rate and ETA on a terminal, else a plain
+        line every ``$PICIN_PROGRESS_INTERVAL`` (default 15) wall seconds. Updated at
+        each output row, so a long ``output.interval`` updates it seldom.
 
     Returns
     -------
@@ -183,7 +242,7 @@ def run(scene: Scene | str | Path, out: str | Path | None = None, *, threads: in
                 frames.write(sim, sim.time, dict(diag))
                 t_frames += time.perf_counter() - t1
             if bar is not None:
-                bar.update(sim.time, sim.steps, t0 - start, force=t == times[-1])
+                bar.update(sim.time, sim.steps, t0 - start)
             t_output += time.perf_counter() - t0 - t_diag
         if frames is not None:
             t1 = time.perf_counter()
@@ -233,7 +292,11 @@ def _finish(scene: Scene, sim: Any, core: Any, out_dir: Path | None, columns: li
         # dict or (name, s) pairs; `output` includes `frames`, present only with frames
         "phases": {**dict(sim.phases()), "output": t_output,
                    **({"frames": t_frames} if t_frames else {})},
+        # What each column of timeseries.csv (and each field of the frames) is, and its unit.
+        "columns": describe_columns(columns, scene),
     }
+    if scene.data["output"]["frames"]:
+        summary["frame_fields"] = FRAME_FIELDS
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
         write_summary(out_dir / SUMMARY_FILE, summary)

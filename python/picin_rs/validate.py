@@ -40,10 +40,11 @@ from .convergence import (
     ERROR_FLOOR,
     ConvergenceStudy,
     plot_error_vs_runtime,
-    run_resolutions,
+    resolution_jobs,
     study_from_runs,
     write_csv,
 )
+from .executor import ClientLike, open_client, run_scenes
 from .errors import PicinError
 from .outputs import RunResult
 from .scene import Scene, load_scene
@@ -455,6 +456,8 @@ def validate(
     log: TextIO | None = None,
     plot: bool = True,
     reuse: bool = False,
+    client: ClientLike = None,
+    workers: int | None = None,
 ) -> list[ConvergenceStudy]:
     """Run the validation cases as convergence studies and write the report.
 
@@ -480,6 +483,12 @@ def validate(
     reuse : bool
         Read back the finished runs of identical scenes already under ``out/runs``
         instead of running them again (their recorded wall times are kept).
+    client : distributed.Client, str or None
+        Run every case's runs as tasks of this Dask client (or of the scheduler at this
+        address), all submitted at once; None (the default) runs them here, one after
+        another (:mod:`picin_rs.executor`).
+    workers : int, optional
+        With ``client=None``: run on a LocalCluster of this many worker processes.
 
     Returns
     -------
@@ -506,30 +515,42 @@ def validate(
     studies: list[ConvergenceStudy] = []
     descriptions: dict[str, str] = {}
     start = time.perf_counter()
+    # Every run of every study first, so that a cluster gets them all at once; then the
+    # studies, measured from their runs.
+    plans: list[tuple[ValidationCase, str, list[tuple[float, Scene, Path | None]]]] = []
     for case in built:
         dxs = case.quick if quick else case.full
         variants = {k: v for k, v in case.variants.items() if not quick or k not in case.full_variants}
         for variant, extra in (variants or {"": []}).items():
             label = f"{case.name}_{variant}" if variant else case.name
-            scene = case.scene()
+            jobs = resolution_jobs(case.scene(), dxs, out=out / "runs" / label,
+                                   overrides=lambda dx, e=extra, c=case: [*e, *c.overrides(dx)])
+            plans.append((case, label, jobs))
+    flat = [(label, dx, scene, folder) for _, label, jobs in plans for dx, scene, folder in jobs]
 
-            def on_run(dx: float, r: RunResult, label: str = label) -> None:
-                s = r.summary
-                _log(log, f"picin validate: {label} dx = {dx:.5g} m: {s['steps']} steps, "
-                          f"{s['wall_s']:.1f} s ({s['status']})")
+    def on_run(i: int, r: RunResult) -> None:
+        label, dx, _, _ = flat[i]
+        s = r.summary
+        _log(log, f"picin validate: {label} dx = {dx:.5g} m: {s['steps']} steps, "
+                  f"{s['wall_s']:.1f} s ({s['status']})")
 
-            runs = run_resolutions(scene, dxs, overrides=lambda dx, e=extra: [*e, *case.overrides(dx)],
-                                   out=out / "runs" / label, threads=threads, on_run=on_run,
-                                   reuse=reuse)
-            for q in case.quantities:
-                name = f"{label}/{q.name}" if len(case.quantities) > 1 else label
-                study = study_from_runs(name, runs, q.measure, q.reference, relative=q.relative,
-                                        error_definition=q.definition, comparison=q.comparison,
-                                        comparison_definition=q.comparison_definition)
-                studies.append(study)
-                descriptions[name] = case.description
-                errs = ", ".join(f"{e:.3g}" for e in study.errors)
-                _log(log, f"picin validate: {name}: errors {errs}; {study.note}")
+    with open_client(client, workers=workers) as c:
+        ran = run_scenes([(scene, folder) for _, _, scene, folder in flat], threads=threads, client=c,
+                         reuse=reuse, names=[f"{label}-dx_{dx:.6g}" for label, dx, _, _ in flat],
+                         on_done=on_run)
+    k = 0
+    for case, label, jobs in plans:
+        runs = [(dx, ran[k + j]) for j, (dx, _, _) in enumerate(jobs)]
+        k += len(jobs)
+        for q in case.quantities:
+            name = f"{label}/{q.name}" if len(case.quantities) > 1 else label
+            study = study_from_runs(name, runs, q.measure, q.reference, relative=q.relative,
+                                    error_definition=q.definition, comparison=q.comparison,
+                                    comparison_definition=q.comparison_definition)
+            studies.append(study)
+            descriptions[name] = case.description
+            errs = ", ".join(f"{e:.3g}" for e in study.errors)
+            _log(log, f"picin validate: {name}: errors {errs}; {study.note}")
     total = time.perf_counter() - start
     write_csv([r for s in studies for r in s.rows], out / CSV_NAME)
     if plot:
