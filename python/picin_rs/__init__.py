@@ -16,10 +16,11 @@ from .errors import PicinError, SceneError, UnstableError
 from .outputs import RunResult, read_run
 from .run import run
 from .scene import Scene, load_scene
+from .sweep import sweep
 
 __all__ = [
     "PicinError", "SceneError", "UnstableError",
-    "Scene", "load_scene", "run", "RunResult", "read_run", "__version__",
+    "Scene", "load_scene", "run", "RunResult", "read_run", "sweep", "__version__",
 ]
 
 

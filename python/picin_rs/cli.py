@@ -49,7 +49,8 @@ def _version() -> str:
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="picin",
-        description="PIC/FLIP free-surface flow (the PICIN method): run a scene file, plot a run.",
+        description="PIC/FLIP free-surface flow (the PICIN method): run a scene file, plot a run, "
+                    "validate, sweep.",
         epilog="Exit status: 0 ok, 2 bad scene or usage (nothing written), "
                "3 unstable run (outputs so far kept), 1 other error.",
     )
@@ -76,7 +77,8 @@ def _parser() -> argparse.ArgumentParser:
                         "(e.g. simulation.dx=0.02, gauge.g1.x=2.5); the value is TOML; repeatable")
     r.add_argument("--threads", "-j", metavar="N", type=_threads, default=0,
                    help="worker threads (default 0: all cores)")
-    r.add_argument("--quiet", "-q", action="store_true", help="no progress bar, no summary line")
+    r.add_argument("--quiet", "-q", action="store_true",
+                   help="no progress (a bar on a terminal, else a line every 15 s), no summary line")
     pl = sub.add_parser(
         "plot", help="draw the standard pictures of a run",
         description="Draw the standard pictures of the run in DIR into FOLDER:\n"
@@ -92,9 +94,100 @@ def _parser() -> argparse.ArgumentParser:
     pl.add_argument("run_dir", metavar="DIR", type=Path, help="a run's output folder")
     pl.add_argument("--out", "-o", metavar="FOLDER", type=Path, default=None,
                     help="folder for the pictures (created; default DIR/plots)")
+    pl.add_argument("--no-animation", action="store_true",
+                    help="skip animation.gif / animation.mp4 (drawing them takes longer than most runs)")
     pl.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
     _validate_parser(sub)
+    _sweep_parser(sub)
     return p
+
+
+def _workers(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {n}")
+    return n
+
+
+def _cluster_arguments(p: argparse.ArgumentParser, default: str) -> None:
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--workers", metavar="N", type=_workers, default=None,
+                   help=f"run on a local Dask cluster of N worker processes ({default})")
+    g.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="run on the Dask cluster whose scheduler is at ADDRESS (e.g. tcp://10.0.0.5:8786); "
+                        "its workers must see the same files")
+
+
+def _sweep_parser(sub: argparse._SubParsersAction) -> None:
+    from .sweep import CASES_DIR, REDUCTIONS, SWEEP_CSV, SWEEP_PLOT
+    sw = sub.add_parser(
+        "sweep", help="run a scene over a set of overrides, on a Dask cluster",
+        description="Run SCENE once per case and write into DIR:\n"
+                    f"  {CASES_DIR + '/NAME/':<14} each case's run (NAME from its overrides)\n"
+                    f"  {SWEEP_CSV:<14} one row per case: its overrides, status (done / failed),\n"
+                    "                 error (one line), reused, steps, t_reached, wall_s, metrics\n"
+                    f"  {SWEEP_PLOT:<14} each metric against the first varied key\n"
+                    "The cases are every combination of the --vary lists, or the rows of --cases\n"
+                    "(a CSV: a header of keys, one row per case, values as --set takes them).\n"
+                    "A case whose folder holds a finished run of the same scene is not run again;\n"
+                    "a case that fails is recorded and the others go on.\n"
+                    "Metrics: a summary.json entry (steps, wall_s, phases.pressure, ...) or\n"
+                    f"REDUCTION:COLUMN of timeseries.csv, REDUCTION one of {', '.join(REDUCTIONS)}\n"
+                    "(argmax/argmin: the time of the extreme).",
+        epilog="Examples:\n  picin sweep cases/dam_break_2d.toml --out runs/sweep "
+               "--vary simulation.transfer=flip,apic --vary simulation.dx=0.02,0.01 "
+               "--metric max:fluid.x_max\n"
+               "  picin sweep cases/floating_box.toml --out runs/boxes --cases boxes.csv --workers 4\n"
+               "  picin sweep cases/wavemaker.toml --out runs/w --vary paddle.piston.wave.height=0.02,0.04 "
+               "--scheduler tcp://10.0.0.5:8786",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sw.add_argument("scene", metavar="SCENE", type=Path, help="scene file (TOML)")
+    sw.add_argument("--out", "-o", metavar="DIR", type=Path, required=True, help="output folder (created)")
+    g = sw.add_mutually_exclusive_group(required=True)
+    g.add_argument("--vary", metavar="KEY=V1,V2,...", action="append", default=None,
+                   help="values of a key by its dotted path (TOML values, as --set takes them); "
+                        "repeatable: the cases are the product of the lists")
+    g.add_argument("--cases", metavar="FILE.csv", type=Path, default=None,
+                   help="a table of cases: one column per key, one row per case")
+    sw.add_argument("--metric", metavar="NAME", action="append", default=[], dest="metrics",
+                    help="a column of sweep.csv per case (see above); repeatable")
+    _cluster_arguments(sw, "default: as many as there are cases, at most the cores")
+    sw.add_argument("--threads", "-j", metavar="N", type=_threads, default=0,
+                    help="core threads per run (default 0: each worker's share of the cores)")
+    sw.add_argument("--no-plot", action="store_true", help=f"do not draw {SWEEP_PLOT}")
+    sw.add_argument("--quiet", "-q", action="store_true", help="no line per case, no summary line")
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from .scene import load_scene
+    from .sweep import SWEEP_CSV, check_metric, parse_vary, read_cases, sweep
+
+    out: Path = args.out
+    if out.exists() and not out.is_dir():
+        _die(f"--out {out}: exists and is not a directory", EXIT_USAGE)
+    try:  # the command line's own mistakes: usage errors, before anything runs
+        vary = parse_vary(args.vary) if args.vary else None
+        cases = read_cases(args.cases) if args.cases is not None else None
+        for m in args.metrics:
+            check_metric(m)
+    except PicinError as e:
+        _die(str(e), EXIT_USAGE)
+    scene = load_scene(args.scene)
+    df = sweep(scene, out, vary=vary, cases=cases, metrics=args.metrics,
+               client=args.scheduler, workers=args.workers, threads=args.threads,
+               log=None if args.quiet else sys.stderr, plot=not args.no_plot)
+    failed = df[df["status"] != "done"]
+    if not args.quiet:
+        print(f"picin: {len(df) - len(failed)} of {len(df)} cases done -> {out / SWEEP_CSV}")
+    if len(failed):
+        first = failed.iloc[0]
+        _die(f"{len(failed)} case(s) failed, first {first['case']}: {first['error']} "
+             f"(the table is in {out / SWEEP_CSV})", EXIT_ERROR)
+    return EXIT_OK
 
 
 def _validate_parser(sub: argparse._SubParsersAction) -> None:
@@ -123,6 +216,7 @@ def _validate_parser(sub: argparse._SubParsersAction) -> None:
     v.add_argument("--reuse", action="store_true",
                    help="read back finished runs of identical scenes already in DIR/runs instead of "
                         "running them again (remake the report, or resume)")
+    _cluster_arguments(v, "default: none, the runs go one after another in this process")
     v.add_argument("--quiet", "-q", action="store_true", help="no progress lines")
 
 
@@ -136,7 +230,8 @@ def _validate(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         _die(f"--out {out}: exists and is not a directory", EXIT_USAGE)
     studies = validate(out, quick=args.quick, cases=args.cases or None, threads=args.threads,
-                       log=None if args.quiet else sys.stderr, reuse=args.reuse)
+                       log=None if args.quiet else sys.stderr, reuse=args.reuse,
+                       client=args.scheduler, workers=args.workers)
     # A run that blew up or could not be measured is an error; a study that does not
     # converge monotonically is a finding, and is in the report.
     failed = [r for s in studies for r in s.rows if r.status != "ok"]
@@ -155,8 +250,8 @@ def _run(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         _die(f"--out {out}: exists and is not a directory", EXIT_USAGE)
     scene = load_scene(args.scene, args.overrides)
-    progress = not args.quiet and sys.stderr.isatty()
-    result = run(scene, out, threads=args.threads, progress=progress)
+    # A bar on a terminal, else a plain line every PICIN_PROGRESS_INTERVAL seconds.
+    result = run(scene, out, threads=args.threads, progress=not args.quiet)
     if not args.quiet:
         s = result.summary
         print(f"picin: {s['steps']} steps to t = {s['t_reached']:g} s in {s['wall_s']:.2f} s "
@@ -177,7 +272,7 @@ def _plot(args: argparse.Namespace) -> int:
     if not has_frames(d) and not args.quiet:
         print(f"picin: note: {d} has no frames (run with --set output.frames=true): "
               "time series only", file=sys.stderr)
-    written = plot_run(d, args.out)
+    written = plot_run(d, args.out, animation=not args.no_animation)
     if not args.quiet:
         for path in written:
             print(path)
@@ -194,6 +289,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             code = _plot(args)
         elif args.command == "validate":
             code = _validate(args)
+        elif args.command == "sweep":
+            code = _sweep(args)
         else:
             code = _run(args)
     except SceneError as e:

@@ -90,7 +90,7 @@ def open_client(client: ClientLike = None, *, workers: int | None = None) -> Ite
     # One task per worker process: a run is already parallel inside (threads_per_run),
     # and a process per run keeps one run's crash from touching another's state.
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR,
+                           dashboard_address=":0", silence_logs=logging.ERROR,
                            env={_THREADS_ENV: str(max(1, usable_cores() // workers))})
     c = Client(cluster)
     try:
@@ -161,7 +161,7 @@ def map_jobs(fn: Callable[..., Any], jobs: Sequence[tuple[Any, ...]], *, client:
 
     tag = uuid4().hex[:8]
     futures = [client.submit(fn, *job, pure=False,
-                             key=f"picin-{(names[i] if names else i)}-{tag}-{i}")
+                             key=f"picin-{tag}-{i}-{names[i] if names else i}")
                for i, job in enumerate(jobs)]
     index = {f.key: i for i, f in enumerate(futures)}
     for future in as_completed(futures):

@@ -414,7 +414,10 @@ def animation(run_dir: str | Path, out: str | Path, *, fps: int = 10,
     return out
 
 
-def plot_run(run_dir: str | Path, out: str | Path | None = None) -> list[Path]:
+_animation = animation  # plot_run's `animation` argument hides the function's name
+
+
+def plot_run(run_dir: str | Path, out: str | Path | None = None, *, animation: bool = True) -> list[Path]:
     """The standard pictures of a run.
 
     ``fluid.png`` always; ``bodies.png`` with bodies; ``gauges.png`` with gauges or
@@ -427,6 +430,8 @@ def plot_run(run_dir: str | Path, out: str | Path | None = None) -> list[Path]:
         A run's output folder.
     out : str or Path, optional
         Folder for the pictures (created); default ``run_dir/plots``.
+    animation : bool
+        Draw ``animation.gif`` (and ``.mp4``); False skips them, the slow part.
 
     Returns
     -------
@@ -457,10 +462,11 @@ def plot_run(run_dir: str | Path, out: str | Path | None = None) -> list[Path]:
     save(gauges(run_dir), "gauges.png")
     if has_frames(run_dir):
         save(snapshot(run_dir), "snapshot.png")
-        written.append(animation(run_dir, folder / "animation.gif"))
+    if has_frames(run_dir) and animation:
+        written.append(_animation(run_dir, folder / "animation.gif"))
         from matplotlib import animation as anim
         if anim.writers.is_available("ffmpeg") and shutil.which("ffmpeg"):
-            written.append(animation(run_dir, folder / "animation.mp4", dpi=110))
+            written.append(_animation(run_dir, folder / "animation.mp4", dpi=110))
     return written
 
 

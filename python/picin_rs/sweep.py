@@ -45,7 +45,7 @@ from .outputs import SUMMARY_FILE, read_run
 from .run import run
 from .scene import Scene, _parse_value, _toml_value, load_scene
 
-__all__ = ["sweep", "Case", "product_cases", "read_cases", "parse_vary", "metric_value",
+__all__ = ["sweep", "Case", "product_cases", "read_cases", "parse_vary", "metric_value", "check_metric",
            "REDUCTIONS", "SWEEP_CSV", "SWEEP_PLOT", "CASES_DIR"]
 
 SWEEP_CSV = "sweep.csv"
@@ -166,7 +166,8 @@ def read_cases(path: str | Path) -> list[Case]:
 
 # ----------------------------------------------------------------------------- metrics
 
-def _check_metric(name: str) -> None:
+def check_metric(name: str) -> None:
+    """Raise PicinError naming ``--metric NAME`` if it is neither form of a metric."""
     if ":" in name:
         red, _, col = name.partition(":")
         if red not in REDUCTIONS or not col:
@@ -301,7 +302,7 @@ def sweep(
     if not todo:
         raise PicinError("the sweep has no cases")
     for m in metrics:
-        _check_metric(m)
+        check_metric(m)
     names = [c.name for c in todo]
     if len(set(names)) != len(names):
         dup = next(n for n in names if names.count(n) > 1)
