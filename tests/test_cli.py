@@ -75,6 +75,22 @@ def test_out_is_a_file_exits_2(write_scene, tmp_path) -> None:
     assert p.returncode == 2 and "is not a directory" in one_error_line(p)
 
 
+def test_progress_lines_in_a_log_and_quiet_silences_them(write_scene, tmp_path) -> None:
+    """stderr is a pipe here, as under nohup or SLURM: plain lines (every row with the
+    interval at 0); --quiet: nothing at all on either stream."""
+    pytest.importorskip("picin_rs._core")
+    scene = write_scene(SCENE_2D)
+    env = {**ENV, "PICIN_PROGRESS_INTERVAL": "0"}
+    run = [sys.executable, "-m", "picin_rs.cli", "run", str(scene), "--out", str(tmp_path / "o"), "-j", "1"]
+    p = subprocess.run(run, capture_output=True, text=True, env=env, timeout=60)
+    assert p.returncode == 0, p.stderr
+    lines = p.stderr.splitlines()
+    print(p.stderr)
+    assert len(lines) == 6 and all(" steps, " in x and " ETA " in x for x in lines)
+    q = subprocess.run([*run, "--quiet"], capture_output=True, text=True, env=env, timeout=60)
+    assert q.returncode == 0 and q.stdout == "" and q.stderr == ""
+
+
 def test_good_run(write_scene, tmp_path) -> None:
     pytest.importorskip("picin_rs._core")
     out = tmp_path / "out"

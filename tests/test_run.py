@@ -2,19 +2,21 @@
 
 from __future__ import annotations
 
+import io
 import json
+import re
 
 import numpy as np
 import pytest
 from conftest import SCENE_2D
-from picin_rs import RunResult, Scene, SceneError, UnstableError, read_run, run
+from picin_rs import PicinError, RunResult, Scene, SceneError, UnstableError, read_run, run
 from picin_rs.analysis import (
     front_position_dimensionless,
     load_reference,
     oscillation_amplitudes,
     zero_crossing_period,
 )
-from picin_rs.run import output_times
+from picin_rs.run import _Progress, output_times
 
 COLUMNS = ["t", "dt", "step", "wall_s", "fluid.volume", "fluid.kinetic_energy", "fluid.x_max",
            "g1.surface", "p1.p"]
@@ -97,10 +99,40 @@ def test_core_scene_error_writes_nothing(fake_core, tmp_path) -> None:
     assert not (tmp_path / "out").exists()
 
 
-def test_progress_bar_goes_to_stderr(fake_core, capsys) -> None:
+def test_progress_off_a_terminal_is_plain_lines(fake_core, capsys, monkeypatch) -> None:
+    """Not on a terminal (capsys is not one): a plain line each PICIN_PROGRESS_INTERVAL
+    seconds (0 here: every row) with simulated time, steps, rate and ETA; no bar."""
+    monkeypatch.setenv("PICIN_PROGRESS_INTERVAL", "0")
     run(Scene.from_toml(SCENE_2D), progress=True)
     cap = capsys.readouterr()
-    assert cap.out == "" and "100.0%" in cap.err and "\r" in cap.err
+    lines = cap.err.splitlines()
+    print(cap.err)
+    assert cap.out == "" and "\r" not in cap.err and len(lines) == 6  # t = 0, 0.02, ..., 0.1
+    assert lines[-1].startswith("picin: t = 0.1 / 0.1 s (100%), 15 steps, ")
+    for line in lines:
+        assert re.fullmatch(r"picin: t = \S+ / 0\.1 s \(\d+%\), \d+ steps, \S+ simulated s per wall s, "
+                            r"elapsed \d+:\d\d, ETA (\d+:\d\d|\?)", line), line
+    monkeypatch.setenv("PICIN_PROGRESS_INTERVAL", "3600")  # a short run: no line at all
+    run(Scene.from_toml(SCENE_2D), progress=True)
+    assert capsys.readouterr().err == ""
+    monkeypatch.setenv("PICIN_PROGRESS_INTERVAL", "soon")
+    with pytest.raises(PicinError, match="PICIN_PROGRESS_INTERVAL: must be a number of seconds"):
+        run(Scene.from_toml(SCENE_2D), progress=True)
+
+
+def test_progress_on_a_terminal_is_a_tqdm_bar(fake_core) -> None:
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    term = Terminal()
+    bar = _Progress(0.1, term)
+    for t, steps in ((0.05, 8), (0.1, 15)):
+        bar.update(t, steps, wall=1.0)
+    bar.close()
+    text = term.getvalue()
+    print(repr(text[-160:]))
+    assert "\r" in text and "100%" in text and "t = 0.1/0.1 s" in text and "step 15" in text
 
 
 # ----------------------------------------------------------------------------- analysis
