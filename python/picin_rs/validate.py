@@ -1,6 +1,7 @@
 """The validation cases as convergence studies (``picin validate``).
 
-Each case is a scene (from ``cases/`` or built here, sized small), the cell sizes to
+Each case is a scene (from the package's ``data/cases/``, which a checkout's ``cases/``
+links to, or built here, sized small), the cell sizes to
 run it at (a quick set and a full one), and one or more quantities measured from
 the same runs, each with its reference and a one-line definition of its error
 (``picin_rs/data/validation/README.md`` has the references). Where an experiment exists
@@ -66,21 +67,17 @@ Measure = Callable[[RunResult], float]
 
 
 def cases_dir() -> Path:
-    """The ``cases/`` folder of the checkout, where the case files are.
-
-    ``$PICIN_CASES_DIR`` if set; else the first ``cases/`` (holding
-    ``dam_break_2d.toml``) found walking up from the working directory and from
-    this package (an installed wheel run from a checkout finds the checkout's).
-    """
+    """The folder of the case files: ``picin_rs/data/cases`` in the installed package
+    (a checkout's ``cases/`` is a link to it), so that ``picin validate`` runs from a
+    wheel in any folder; ``$PICIN_CASES_DIR`` overrides it."""
     env = os.environ.get("PICIN_CASES_DIR")
     if env:
         return Path(env)
-    for start in (Path.cwd().resolve(), Path(__file__).resolve().parent):
-        for d in (start, *start.parents):
-            if (d / "cases" / "dam_break_2d.toml").is_file():
-                return d / "cases"
-    raise PicinError("no cases/ folder found from the working directory or beside the picin_rs package: "
-                     "run from a picin checkout or set PICIN_CASES_DIR")
+    folder = Path(__file__).resolve().parent / "data" / "cases"
+    if not (folder / "dam_break_2d.toml").is_file():
+        raise PicinError(f"{folder}: the package's case files are missing (a broken install?); "
+                         "reinstall picin_rs or set PICIN_CASES_DIR")
+    return folder
 
 
 @dataclass(frozen=True)
