@@ -138,7 +138,7 @@ def _help(*args: str) -> str:
 
 
 def test_help_texts_and_docstrings_name_only_files_that_exist() -> None:
-    texts = {f"picin {' '.join(a)} --help": _help(*a) for a in [(), ("run",), ("plot",), ("validate",)]}
+    texts = {f"picin {' '.join(a)} --help": _help(*a) for a in [(), ("run",), ("plot",), ("validate",), ("sweep",)]}
     assert "cases/" in texts["picin run --help"]  # the run examples name a case
     for f in sorted((ROOT / "python" / "picin_rs").glob("*.py")):
         texts[str(f.relative_to(ROOT))] = f.read_text(encoding="utf-8")  # docstrings, descriptions, comments

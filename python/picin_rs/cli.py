@@ -141,7 +141,7 @@ def _sweep_parser(sub: argparse._SubParsersAction) -> None:
                "--vary simulation.transfer=flip,apic --vary simulation.dx=0.02,0.01 "
                "--metric max:fluid.x_max\n"
                "  picin sweep cases/floating_box.toml --out runs/boxes --cases boxes.csv --workers 4\n"
-               "  picin sweep cases/wavemaker.toml --out runs/w --vary paddle.piston.wave.height=0.02,0.04 "
+               "  picin sweep cases/wavemaker.toml --out runs/w --vary paddle.paddle.wave.height=0,0.03,0.05 "
                "--scheduler tcp://10.0.0.5:8786",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
