@@ -187,29 +187,43 @@ def test_a_worker_killed_mid_case_loses_nothing(client, tank: Path, tmp_path: Pa
     assert len(rows) == 1 + round(t_end / 0.05) + 1 and json.loads(summary.read_text())["status"] == "ok"
 
 
-def test_convergence_study_through_the_cluster_matches_serial(client, tank: Path, tmp_path: Path) -> None:
+def test_convergence_study_and_validate_through_the_cluster_match_serial(client, tank: Path,
+                                                                         tmp_path: Path) -> None:
+    """The same executor: by the client, or by the scheduler's address as
+    `--scheduler` gives it; same scenes, same results as the serial runs."""
+    from picin_rs.validate import validate
+
     args = dict(measure=probe_mean("deep", t_start=0.1), reference=9810 * 0.4, relative=True)
     serial = convergence_study(tank, [0.1, 0.05, 0.025], **args)
-    dask = convergence_study(tank, [0.1, 0.05, 0.025], client=client, out=tmp_path / "c", **args)
+    dask = convergence_study(tank, [0.1, 0.05, 0.025], client=client.scheduler.address, out=tmp_path / "c",
+                             **args)
     print("errors, serial:", serial.errors, "on the cluster:", dask.errors)
-    assert list(serial.errors) == list(dask.errors)  # same scenes, same results
+    assert list(serial.errors) == list(dask.errors)
+    assert sorted(p.name for p in (tmp_path / "c").iterdir()) == ["dx_0.025", "dx_0.05", "dx_0.1"]
+    here = validate(tmp_path / "v1", quick=True, cases=["friction"], plot=False)
+    there = validate(tmp_path / "v2", quick=True, cases=["friction"], plot=False, client=client)
+    print("friction, serial:", here[0].values, "on the cluster:", there[0].values)
+    assert list(here[0].values) == list(there[0].values) and len(there[0].rows) == 3
 
 
-def test_cli_sweep_and_its_usage_errors(tank: Path, tmp_path: Path) -> None:
-    def picin(*args: object) -> subprocess.CompletedProcess[str]:
-        return subprocess.run([sys.executable, "-m", "picin_rs.cli", *map(str, args)],
-                              capture_output=True, text=True, timeout=120)
+def test_cli_sweep_and_its_usage_errors(client, tank: Path, tmp_path: Path, capsys) -> None:
+    from picin_rs import cli
 
-    p = picin("sweep", tank, "--out", tmp_path / "o", "--vary", "simulation.dx=0.1,0.05",
-              "--metric", "last:g1.surface", "--workers", "1", "--no-plot")
+    p = subprocess.run([sys.executable, "-m", "picin_rs.cli", "sweep", str(tank), "--out", str(tmp_path / "o"),
+                        "--vary", "simulation.dx=0.1,0.05", "--metric", "last:g1.surface",
+                        "--scheduler", client.scheduler.address, "--no-plot"],
+                       capture_output=True, text=True, timeout=120)
     print(p.stdout, p.stderr)
     assert p.returncode == 0, p.stderr
     assert p.stdout.strip() == f"picin: 2 of 2 cases done -> {tmp_path / 'o' / 'sweep.csv'}"
     assert "simulation.dx=0.05: done" in p.stderr
     for args, msg in ((["--vary", "simulation.dx"], "--vary simulation.dx: expected KEY=V1,V2,..."),
                       (["--vary", "simulation.dx=1", "--metric", "top:t"], "--metric top:t: expected"),
-                      (["--cases", tmp_path / "none.csv"], "--cases")):
-        q = picin("sweep", tank, "--out", tmp_path / "u", *args)
-        assert q.returncode == 2 and q.stderr.startswith(f"picin: error: {msg}"), q.stderr
-        assert len(q.stderr.splitlines()) == 1
+                      (["--cases", tmp_path / "none.csv"], f"--cases {tmp_path / 'none.csv'}: cannot read"),
+                      (["--vary", "simulation.dx=1", "--workers", "0"], "argument --workers")):
+        with pytest.raises(SystemExit) as e:
+            cli.main(["sweep", str(tank), "--out", str(tmp_path / "u"), *map(str, args)])
+        err = capsys.readouterr().err
+        assert e.value.code == 2 and err.startswith(f"picin: error: {msg}"), err
+        assert len(err.splitlines()) == 1
     assert not (tmp_path / "u").exists()
