@@ -46,5 +46,6 @@ def test_the_detailed_validation_tables_live_in_docs() -> None:
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     detail = (ROOT / "docs" / "validation.md").read_text(encoding="utf-8")
     assert "](docs/validation.md)" in readme
-    for row in ("| dam-break front, mean signed lead over Martin & Moyce", "| case | error | dx (m) | error at each dx"):
+    rows = ("| dam-break front, mean signed lead over Martin & Moyce", "| case | error | dx (m) | error at each dx")
+    for row in rows:
         assert row in detail and row not in readme

@@ -55,9 +55,9 @@ interval = 0.05
 
 @pytest.fixture(scope="module")
 def client():
-    from distributed import Client, LocalCluster
-
     import logging
+
+    from distributed import Client, LocalCluster
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
                            silence_logs=logging.ERROR, env={"PICIN_RUN_THREADS": "1"})
     c = Client(cluster)

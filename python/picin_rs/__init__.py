@@ -6,6 +6,9 @@ Examples
 >>> scene = picin_rs.load_scene("cases/dam_break_2d.toml", ["simulation.dx=0.02"])  # doctest: +SKIP
 >>> result = picin_rs.run(scene, "runs/dam_break")  # doctest: +SKIP
 >>> result.timeseries["fluid.x_max"]  # doctest: +SKIP
+>>> result.to_pandas()  # doctest: +SKIP
+>>> picin_rs.sweep("cases/dam_break_2d.toml", "runs/sweep",
+...                vary={"simulation.transfer": ["flip", "apic"]})  # doctest: +SKIP
 """
 
 from __future__ import annotations

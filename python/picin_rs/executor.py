@@ -29,7 +29,8 @@ from .outputs import SCENE_FILE, RunResult, read_run
 from .run import run
 from .scene import Scene
 
-__all__ = ["ClientLike", "open_client", "map_jobs", "run_scenes", "finished_run", "usable_cores"]
+__all__ = ["ClientLike", "open_client", "map_jobs", "run_scenes", "finished_run", "usable_cores",
+           "threads_for_run"]
 
 #: A ``distributed.Client``, a scheduler address (``"tcp://host:8786"``), or None to
 #: run in this process, one run after another.
@@ -105,7 +106,7 @@ def open_client(client: ClientLike = None, *, workers: int | None = None) -> Ite
 _THREADS_ENV = "PICIN_RUN_THREADS"
 
 
-def _threads_on_worker(threads: int) -> int:
+def threads_for_run(threads: int) -> int:
     """Core threads for a run: ``threads`` if > 0; else on a LocalCluster's worker its
     share of the machine, on another cluster's worker its cores over the tasks it runs
     at once (a worker of a SLURM job owns its cores), and here 0 (every core)."""
@@ -182,7 +183,7 @@ def _run_keeping_partial(scene: Scene, out: Path | None, threads: int) -> RunRes
     ``summary["status"]`` says why) instead of raising. Errors before the run started
     (a scene the core refuses, a folder that cannot be written) still raise."""
     try:
-        return run(scene, out, threads=_threads_on_worker(threads))
+        return run(scene, out, threads=threads_for_run(threads))
     except PicinError as e:
         partial = getattr(e, "result", None)
         if partial is None:

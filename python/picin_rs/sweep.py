@@ -40,7 +40,7 @@ from typing import Any, TextIO
 import numpy as np
 
 from .errors import PicinError
-from .executor import ClientLike, _threads_on_worker, finished_run, map_jobs, open_client, usable_cores
+from .executor import ClientLike, finished_run, map_jobs, open_client, threads_for_run, usable_cores
 from .outputs import SUMMARY_FILE, read_run
 from .run import run
 from .scene import Scene, _parse_value, _toml_value, load_scene
@@ -122,7 +122,10 @@ def parse_vary(items: Sequence[str]) -> dict[str, list[Any]]:
         values = _split_top_level(text)
         if any(v == "" for v in values):
             raise PicinError(f"--vary {item}: an empty value")
-        vary[key] = [_parse_value(key, v) for v in values]
+        try:
+            vary[key] = [_parse_value(key, v) for v in values]
+        except PicinError as e:  # its message names --set; this came from --vary
+            raise PicinError(f"--vary {key}: {str(e).split(': ', 1)[-1]}") from None
     return vary
 
 
@@ -160,7 +163,10 @@ def read_cases(path: str | Path) -> list[Case]:
     for line, row in enumerate(rows[1:], start=2):
         if len(row) != len(header):
             raise PicinError(f"--cases {p}: row {line} has {len(row)} cells, the header {len(header)}")
-        cases.append(Case(tuple((k, _parse_value(k, v.strip())) for k, v in zip(header, row) if v.strip())))
+        try:
+            cases.append(Case(tuple((k, _parse_value(k, v.strip())) for k, v in zip(header, row) if v.strip())))
+        except PicinError as e:
+            raise PicinError(f"--cases {p}: row {line}: {str(e).removeprefix('--set ')}") from None
     return cases
 
 
@@ -220,7 +226,7 @@ def _run_case(scene: Scene, out: str, threads: int) -> tuple[str, str]:
     """Run one case on a worker; never raises for the run's own failure:
     ``("done", "")`` or ``("failed", the one-line error)``."""
     try:
-        run(scene, out, threads=_threads_on_worker(threads))
+        run(scene, out, threads=threads_for_run(threads))
     except Exception as e:  # every failure of one case is that case's, recorded
         return "failed", _one_line(e)
     return "done", ""

@@ -45,8 +45,8 @@ from .convergence import (
     study_from_runs,
     write_csv,
 )
-from .executor import ClientLike, open_client, run_scenes
 from .errors import PicinError
+from .executor import ClientLike, open_client, run_scenes
 from .outputs import RunResult
 from .scene import Scene, load_scene
 
