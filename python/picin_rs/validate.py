@@ -1,6 +1,7 @@
 """The validation cases as convergence studies (``picin validate``).
 
-Each case is a scene (from ``cases/`` or built here, sized small), the cell sizes to
+Each case is a scene (from the package's ``data/cases/``, which a checkout's ``cases/``
+links to, or built here, sized small), the cell sizes to
 run it at (a quick set and a full one), and one or more quantities measured from
 the same runs, each with its reference and a one-line definition of its error
 (``picin_rs/data/validation/README.md`` has the references). Where an experiment exists
@@ -40,14 +41,13 @@ from .convergence import (
     ERROR_FLOOR,
     ConvergenceStudy,
     plot_error_vs_runtime,
-    _finished_run,
-    run_resolutions,
+    resolution_jobs,
     study_from_runs,
     write_csv,
 )
 from .errors import PicinError
+from .executor import ClientLike, open_client, run_scenes
 from .outputs import RunResult
-from .run import run
 from .scene import Scene, load_scene
 
 if sys.version_info >= (3, 11):
@@ -67,21 +67,17 @@ Measure = Callable[[RunResult], float]
 
 
 def cases_dir() -> Path:
-    """The ``cases/`` folder of the checkout, where the case files are.
-
-    ``$PICIN_CASES_DIR`` if set; else the first ``cases/`` (holding
-    ``dam_break_2d.toml``) found walking up from the working directory and from
-    this package (an installed wheel run from a checkout finds the checkout's).
-    """
+    """The folder of the case files: ``picin_rs/data/cases`` in the installed package
+    (a checkout's ``cases/`` is a link to it), so that ``picin validate`` runs from a
+    wheel in any folder; ``$PICIN_CASES_DIR`` overrides it."""
     env = os.environ.get("PICIN_CASES_DIR")
     if env:
         return Path(env)
-    for start in (Path.cwd().resolve(), Path(__file__).resolve().parent):
-        for d in (start, *start.parents):
-            if (d / "cases" / "dam_break_2d.toml").is_file():
-                return d / "cases"
-    raise PicinError("no cases/ folder found from the working directory or beside the picin_rs package: "
-                     "run from a picin checkout or set PICIN_CASES_DIR")
+    folder = Path(__file__).resolve().parent / "data" / "cases"
+    if not (folder / "dam_break_2d.toml").is_file():
+        raise PicinError(f"{folder}: the package's case files are missing (a broken install?); "
+                         "reinstall picin_rs or set PICIN_CASES_DIR")
+    return folder
 
 
 @dataclass(frozen=True)
@@ -516,6 +512,8 @@ def validate(
     log: TextIO | None = None,
     plot: bool = True,
     reuse: bool = False,
+    client: ClientLike = None,
+    workers: int | None = None,
 ) -> list[ConvergenceStudy]:
     """Run the validation cases as convergence studies and write the report.
 
@@ -541,6 +539,12 @@ def validate(
     reuse : bool
         Read back the finished runs of identical scenes already under ``out/runs``
         instead of running them again (their recorded wall times are kept).
+    client : distributed.Client, str or None
+        Run every case's runs as tasks of this Dask client (or of the scheduler at this
+        address), all submitted at once; None (the default) runs them here, one after
+        another (:mod:`picin_rs.executor`).
+    workers : int, optional
+        With ``client=None``: run on a LocalCluster of this many worker processes.
 
     Returns
     -------
@@ -569,41 +573,57 @@ def validate(
     floors: dict[str, NoiseFloor] = {}
     limits: dict[str, str] = {}
     start = time.perf_counter()
+    # Every run of every study first, so that a cluster gets them all at once; then the
+    # studies, measured from their runs.
+    plans: list[tuple[ValidationCase, str, list[tuple[float, Scene, Path | None]],
+                      list[tuple[float, Scene, Path | None]]]] = []
     for case in built:
         dxs = case.quick if quick else case.full
         variants = {k: v for k, v in case.variants.items() if not quick or k not in case.full_variants}
         for variant, extra in (variants or {"": []}).items():
             label = f"{case.name}_{variant}" if variant else case.name
             scene = case.scene()
-
-            def on_run(dx: float, r: RunResult, label: str = label) -> None:
-                s = r.summary
-                _log(log, f"picin validate: {label} dx = {dx:.5g} m: {s['steps']} steps, "
-                          f"{s['wall_s']:.1f} s ({s['status']})")
-
-            runs = run_resolutions(scene, dxs, overrides=lambda dx, e=extra: [*e, *case.overrides(dx)],
-                                   out=out / "runs" / label, threads=threads, on_run=on_run,
-                                   reuse=reuse)
+            jobs = resolution_jobs(scene, dxs, out=out / "runs" / label,
+                                   overrides=lambda dx, e=extra, c=case: [*e, *c.overrides(dx)])
+            # The noise floor: the finest run again at other seeds.
             finest = dxs[-1]
-            seeded = [_seed_run(scene.with_overrides([f"simulation.dx={finest!r}", *extra, *case.overrides(finest),
-                                                       f"simulation.seed={seed}"]),
-                                out / "runs" / label / f"dx_{finest:.6g}_seed_{seed}", threads, reuse,
-                                lambda r, seed=seed: on_run(finest, r, f"{label} seed {seed}"))
-                      for seed in case.noise_seeds]
-            for q in case.quantities:
-                name = f"{label}/{q.name}" if len(case.quantities) > 1 else label
-                study = study_from_runs(name, runs, q.measure, q.reference, relative=q.relative,
-                                        error_definition=q.definition, comparison=q.comparison,
-                                        comparison_definition=q.comparison_definition)
-                studies.append(study)
-                descriptions[name] = case.description
-                limits[name] = q.limit
-                if seeded:
-                    floors[name] = _noise_floor(study, q, finest, case.noise_seeds, seeded)
-                errs = ", ".join(f"{e:.3g}" for e in study.errors)
-                floor = f"; noise floor {floors[name].error:.2g}" if name in floors else ""
-                _log(log, f"picin validate: {name}: errors {errs}{floor}; "
-                          f"falls: {falls_verdict(study.errors, floors.get(name), q.limit)}; {study.note}")
+            seed_jobs = [(finest, scene.with_overrides([f"simulation.dx={finest!r}", *extra, *case.overrides(finest),
+                                                         f"simulation.seed={seed}"]),
+                          out / "runs" / label / f"dx_{finest:.6g}_seed_{seed}") for seed in case.noise_seeds]
+            plans.append((case, label, jobs, seed_jobs))
+    flat = [(label, dx, scene, folder) for _, label, jobs, seed_jobs in plans
+            for dx, scene, folder in (*jobs, *seed_jobs)]
+
+    def on_run(i: int, r: RunResult) -> None:
+        label, dx, _, _ = flat[i]
+        s = r.summary
+        _log(log, f"picin validate: {label} dx = {dx:.5g} m: {s['steps']} steps, "
+                  f"{s['wall_s']:.1f} s ({s['status']})")
+
+    with open_client(client, workers=workers) as c:
+        ran = run_scenes([(scene, folder) for _, _, scene, folder in flat], threads=threads, client=c,
+                         reuse=reuse, names=[f"{label}-dx_{dx:.6g}" for label, dx, _, _ in flat],
+                         on_done=on_run)
+    k = 0
+    for case, label, jobs, seed_jobs in plans:
+        runs = [(dx, ran[k + j]) for j, (dx, _, _) in enumerate(jobs)]
+        k += len(jobs)
+        seeded = ran[k:k + len(seed_jobs)]
+        k += len(seed_jobs)
+        for q in case.quantities:
+            name = f"{label}/{q.name}" if len(case.quantities) > 1 else label
+            study = study_from_runs(name, runs, q.measure, q.reference, relative=q.relative,
+                                    error_definition=q.definition, comparison=q.comparison,
+                                    comparison_definition=q.comparison_definition)
+            studies.append(study)
+            descriptions[name] = case.description
+            limits[name] = q.limit
+            if seeded:
+                floors[name] = _noise_floor(study, q, seed_jobs[0][0], case.noise_seeds, seeded)
+            errs = ", ".join(f"{e:.3g}" for e in study.errors)
+            floor = f"; noise floor {floors[name].error:.2g}" if name in floors else ""
+            _log(log, f"picin validate: {name}: errors {errs}{floor}; "
+                      f"falls: {falls_verdict(study.errors, floors.get(name), q.limit)}; {study.note}")
     total = time.perf_counter() - start
     write_csv([r for s in studies for r in s.rows], out / CSV_NAME)
     if plot:
@@ -616,21 +636,6 @@ def validate(
                   floors=floors, limits=limits)
     _log(log, f"picin validate: {len(studies)} studies in {total:.0f} s -> {out}")
     return studies
-
-
-def _seed_run(scene: Scene, folder: Path, threads: int, reuse: bool,
-              on_run: Callable[[RunResult], None]) -> RunResult:
-    """One run of the noise floor (read back when ``reuse`` finds it finished)."""
-    result = _finished_run(folder, scene) if reuse else None
-    if result is None:
-        try:
-            result = run(scene, folder, threads=threads)
-        except PicinError as e:
-            result = getattr(e, "result", None)
-            if result is None:
-                raise
-    on_run(result)
-    return result
 
 
 def _noise_floor(study: ConvergenceStudy, q: Quantity, dx: float, seeds: tuple[int, ...],
