@@ -300,6 +300,10 @@ def test_falls_verdict_tells_the_floor_from_a_rise() -> None:
     assert falls_verdict(np.array([1e-1, 5e-4, 2e-3]), floor, "linear theory") == "no: linear theory"
     assert falls_verdict(np.array([1e-14, 0.0, 1e-13]), None) == "exact"
     assert falls_verdict(np.array([1e-2, np.nan]), floor) == "n/a"
+    # No Richardson reference: the three finest values within twice the floor, or not.
+    values = np.array([3.30, 3.350, 3.354, 3.352])
+    assert falls_verdict(np.full(4, np.nan), floor, values=values).startswith("converged within the noise")
+    assert falls_verdict(np.full(4, np.nan), NoiseFloor(0.01, (1, 2), 1e-4), values=values) == "n/a"
 
 
 def test_validate_measures_the_noise_floor_between_seeds(tmp_path: Path) -> None:

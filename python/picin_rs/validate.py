@@ -178,13 +178,17 @@ class NoiseFloor:
     error: float
 
 
-def falls_verdict(errors: np.ndarray, floor: NoiseFloor | None, limit: str = "") -> str:
+def falls_verdict(errors: np.ndarray, floor: NoiseFloor | None, limit: str = "",
+                  values: np.ndarray | None = None) -> str:
     """Whether an error falls at each refinement, and if not, why.
 
     "yes" when it falls at every refinement, where a step between two errors that
     both lie within the noise floor counts as falling to it; "exact" when every
     error is at round-off; otherwise "no", with the quantity's stated ``limit`` or
-    "not traced".
+    "not traced". Without errors (a Richardson reference that the three finest
+    ``values`` do not give), "converged within the noise" when those values lie
+    within twice the floor of one another (each may sit one floor from the mean),
+    relative to the finest.
 
     Examples
     --------
@@ -192,9 +196,16 @@ def falls_verdict(errors: np.ndarray, floor: NoiseFloor | None, limit: str = "")
     'yes (to the noise floor, 5e-04)'
     >>> falls_verdict(np.array([1e-2, 2e-2]), None, "the reference is linear")
     'no: the reference is linear'
+    >>> falls_verdict(np.full(3, np.nan), NoiseFloor(0.01, (1, 2), 3e-3), values=np.array([3.35, 3.36, 3.355]))
+    'converged within the noise (the three finest within 3.0e-03)'
     """
     e = np.asarray(errors, dtype=float)
     if not np.isfinite(e).all():
+        v = np.asarray(values if values is not None else [], dtype=float)[-3:]
+        if floor is not None and len(v) == 3 and np.isfinite(v).all() and v[-1] != 0:
+            spread = float(np.ptp(v) / abs(v[-1]))
+            if spread <= 2 * floor.error:
+                return f"converged within the noise (the three finest within {spread:.1e})"
         return "n/a"
     if bool(np.all(e < ERROR_FLOOR)):
         return "exact"
@@ -623,7 +634,7 @@ def validate(
             errs = ", ".join(f"{e:.3g}" for e in study.errors)
             floor = f"; noise floor {floors[name].error:.2g}" if name in floors else ""
             _log(log, f"picin validate: {name}: errors {errs}{floor}; "
-                      f"falls: {falls_verdict(study.errors, floors.get(name), q.limit)}; {study.note}")
+                      f"falls: {falls_verdict(study.errors, floors.get(name), q.limit, study.values)}; {study.note}")
     total = time.perf_counter() - start
     write_csv([r for s in studies for r in s.rows], out / CSV_NAME)
     if plot:
@@ -702,7 +713,7 @@ def write_summary(studies: Sequence[ConvergenceStudy], path: str | Path, *, quic
         err = ", ".join(_fmt(e) for e in s.errors)
         wall = ", ".join(f"{r.wall_s:.1f}" for r in s.rows)
         floor = floors.get(s.case)
-        falls = falls_verdict(s.errors, floor, limits.get(s.case, ""))
+        falls = falls_verdict(s.errors, floor, limits.get(s.case, ""), s.values)
         level = _fmt(floor.error, ".2g") if floor is not None else "n/a"
         lines.append(f"| {s.case} | {s.reference_kind} | {dx} | {err} | {level} | {falls} | {_fmt(s.order, '.2f')} | {wall} |")
     lines.append("")
