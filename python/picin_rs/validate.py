@@ -221,6 +221,11 @@ def falls_verdict(errors: np.ndarray, floor: NoiseFloor | None, limit: str = "",
 # ----------------------------------------------------------------------------- still water
 
 HYDRO_DEPTH, HYDRO_Z = 0.5, 0.1
+# Measured: at dx = 0.0125 m the pressure error is 3.7e-11 with `auto` and 2.5e-14 with
+# pressure_solver = "cholesky"; the rms speed 3.2e-10 and 7.7e-15.
+SOLVER_TOLERANCE_LIMIT = ("the pressure solve's tolerance: above 3,000 unknowns (here from dx = 0.0125 m) "
+                          "`auto` solves by multigrid-preconditioned CG to a relative residual of "
+                          "simulation.pressure_tolerance (1e-8), not to round-off as Cholesky does below")
 
 
 def _still_water() -> ValidationCase:
@@ -247,9 +252,10 @@ def _still_water() -> ValidationCase:
         quantities=(
             Quantity("pressure", pressure, exact, True,
                      f"|p - rho g (h - z)| / (rho g (h - z)) at probe 'deep' (z = {HYDRO_Z} m, {exact:.0f} Pa), "
-                     f"mean over {window[0]:g} to {window[1]:g} s"),
+                     f"mean over {window[0]:g} to {window[1]:g} s", limit=SOLVER_TOLERANCE_LIMIT),
             Quantity("speed", rms_speed, 0.0, False,
-                     f"rms spurious speed of the water (m/s; exact 0), mean over {window[0]:g} to {window[1]:g} s"),
+                     f"rms spurious speed of the water (m/s; exact 0), mean over {window[0]:g} to {window[1]:g} s",
+                     limit=SOLVER_TOLERANCE_LIMIT),
         ),
     )
 
@@ -339,9 +345,15 @@ def _sloshing() -> ValidationCase:
         quantities=(
             Quantity("period", measured_period, period, True,
                      f"|T - T_theory| / T_theory, first-mode period at the left wall; T_theory = {period:.4f} s "
-                     "(linear + third order)"),
+                     "(linear + third order)",
+                     limit="the step does not shrink with dx: the 0.01 s output interval caps it down to L/80, "
+                           "so the time integration's error stays"),
             Quantity("amplitude", amplitude_kept, 1.0, True,
-                     "|A_5 / a - 1|: amplitude of the 5th period over the initial (inviscid: no decay)"),
+                     "|A_5 / a - 1|: amplitude of the 5th period over the initial (inviscid: no decay)",
+                     limit="the FLIP/PIC blend's damping falls with dx, but at L/160 the step falls below the "
+                           "output interval and follows the largest speed, which swings twice a period; a step "
+                           "modulated so pumps the wave (BENCHMARKS.md, Quiet state: 1.086 of the amplitude "
+                           "after 5 periods at L/128, 1.034 with a constant step)"),
         ),
     )
 
