@@ -10,7 +10,7 @@ use rayon::prelude::*;
 pub type Affine<const D: usize> = SMatrix<f64, D, D>;
 
 /// Fraction of the sub-cell spacing over which a seeded particle is jittered.
-const JITTER: f64 = 0.5;
+pub(crate) const JITTER: f64 = 0.5;
 
 /// The fluid's particles.
 #[derive(Clone, Debug, Default)]

@@ -6,7 +6,7 @@ use crate::density::{density_excess, displacement, shift_particles};
 use crate::extrapolate::{close_fringe_divergence, extrapolate};
 use crate::grid::{deterministic_sum, FaceField, Grid, Vector};
 use crate::levelset::{advect_level_set, cell_liquid_fraction, correct_carried_level_set, fill_enclosed_voids, level_set, redistance_near_surface, REDISTANCE_LAYERS};
-use crate::particles::{Particles, SortScratch};
+use crate::particles::{Particles, SortScratch, JITTER};
 use crate::pressure::{apply_gradient, assemble, divergence_rhs, PressureError, PressureSolver, PressureSystem};
 use crate::probes::{pressure_at, surface_height};
 use crate::scene::{Region, Scene, SceneError, Transfer};
@@ -135,6 +135,16 @@ fn region_contains<const D: usize>(region: &Region, x: &Vector<D>) -> bool {
     false
 }
 
+/// The scene's fluid regions seeded with `particles_per_cell` particles per
+/// cell, jittered by `jitter` of the sub-cell spacing (0: the lattice itself),
+/// outside every solid and body.
+fn seed_fluid<const D: usize>(scene: &Scene, grid: &Grid<D>, structure: Option<&Structure<D>>, jitter: f64) -> Particles<D> {
+    let s = &scene.simulation;
+    let per_axis = (scene.particles_per_cell() as f64).powf(1.0 / D as f64).round() as usize;
+    let regions = &scene.fluid.region;
+    Particles::seed_jittered(grid, per_axis, s.seed, s.transfer == Transfer::Apic, jitter, |x| regions.iter().any(|r| region_contains(r, x)) && !structure.is_some_and(|st| st.occupied_at(x)))
+}
+
 impl<const D: usize> Simulation<D> {
     /// Build the simulation: seed the particles and compute the initial
     /// grid state. `threads = 0` uses every core.
@@ -149,12 +159,10 @@ impl<const D: usize> Simulation<D> {
         let n: [usize; D] = std::array::from_fn(|a| ((scene.domain.max[a] - scene.domain.min[a]) / s.dx).round().max(2.0) as usize);
         let grid = Grid::new(n, s.dx, lo);
         let ppc = scene.particles_per_cell();
-        let per_axis = (ppc as f64).powf(1.0 / D as f64).round() as usize;
         let regions = &scene.fluid.region;
         let structure = pool.install(|| Structure::new(scene, &grid))?;
-        let occupied = |x: &Vector<D>| structure.as_ref().is_some_and(|st| st.occupied_at(x));
         let has_moving_bodies = structure.as_ref().is_some_and(|st| st.has_moving_bodies());
-        let particles = pool.install(|| Particles::seed(&grid, per_axis, s.seed, s.transfer == Transfer::Apic, |x| regions.iter().any(|r| region_contains(r, x)) && !occupied(x)));
+        let particles = pool.install(|| seed_fluid(scene, &grid, structure.as_ref(), JITTER));
         // No region at all is a dry scene (bodies, solids and paddles only: no
         // particle, no pressure unknown, every cell air). Regions that are given
         // but seed nothing are most likely a mistake (a region thinner than the
@@ -240,12 +248,7 @@ impl<const D: usize> Simulation<D> {
     /// The level set of the seeding lattice (the sub-cell centres that the
     /// regions contain, without jitter): the surface as the scene draws it.
     fn seeded_surface(&mut self) {
-        let s = &self.scene.simulation;
-        let per_axis = (self.particles_per_cell as f64).powf(1.0 / D as f64).round() as usize;
-        let regions = &self.scene.fluid.region;
-        let structure = self.structure.as_ref();
-        let occupied = |x: &Vector<D>| structure.is_some_and(|st| st.occupied_at(x));
-        let mut lattice = Particles::seed_jittered(&self.grid, per_axis, s.seed, false, 0.0, |x| regions.iter().any(|r| region_contains(r, x)) && !occupied(x));
+        let mut lattice = seed_fluid(&self.scene, &self.grid, self.structure.as_ref(), 0.0);
         let mut start = Vec::new();
         lattice.sort_by_cell(&self.grid, &mut start, &mut SortScratch::default());
         let mut fraction = vec![0.0; self.grid.num_cells()];

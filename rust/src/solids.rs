@@ -195,18 +195,23 @@ pub const MIN_OPEN_FRACTION: f64 = 1e-3;
 /// for each neighbour per axis; outside the tank counts as solid, so a full
 /// cell against a wall reads `0.875` per wall, as the open tank did.
 pub fn open_kernel_mass<const D: usize>(grid: &Grid<D>, solid: &[f64], lo: [usize; D], hi: [usize; D], out: &mut [f64]) {
+    fill_box(grid, lo, hi, out, |c| {
+        let mut sum = 0.0;
+        kernel_neighbours(grid, c, |nb, w| sum += w * (1.0 - solid[nb]).max(0.0));
+        sum
+    });
+}
+
+/// `out[c] = value(c)` for each cell `c` of the box `[lo, hi]`, in parallel.
+fn fill_box<const D: usize>(grid: &Grid<D>, lo: [usize; D], hi: [usize; D], out: &mut [f64], value: impl Fn([usize; D]) -> f64 + Sync) {
     let dims: [usize; D] = std::array::from_fn(|a| hi[a] - lo[a] + 1);
     let count: usize = dims.iter().product();
     let values: Vec<(usize, f64)> = (0..count)
         .into_par_iter()
         .map(|i| {
-            let c: [usize; D] = {
-                let l = unravel(dims, i);
-                std::array::from_fn(|a| l[a] + lo[a])
-            };
-            let mut sum = 0.0;
-            kernel_neighbours(grid, c, |nb, w| sum += w * (1.0 - solid[nb]).max(0.0));
-            (grid.cell_index(c), sum)
+            let l = unravel(dims, i);
+            let c: [usize; D] = std::array::from_fn(|a| l[a] + lo[a]);
+            (grid.cell_index(c), value(c))
         })
         .collect();
     for (i, v) in values {
@@ -246,36 +251,24 @@ pub fn lattice_kernel_mass<const D: usize>(grid: &Grid<D>, per_axis: usize, soli
             (solid[cell] > 0.0 && solid[cell] < 1.0).then(|| (cell, (0..per_cell).map(|sub| !occupied(&point(cell, sub))).collect()))
         })
         .collect();
-    let dims: [usize; D] = std::array::from_fn(|a| hi[a] - lo[a] + 1);
-    let count: usize = dims.iter().product();
-    let values: Vec<(usize, f64)> = (0..count)
-        .into_par_iter()
-        .map(|i| {
-            let c: [usize; D] = {
-                let l = unravel(dims, i);
-                std::array::from_fn(|a| l[a] + lo[a])
-            };
-            let node = grid.cell_center(c);
-            let mut sum = 0.0;
-            kernel_neighbours(grid, c, |nb, _| {
-                if solid[nb] >= 1.0 {
-                    return;
+    fill_box(grid, lo, hi, out, |c| {
+        let node = grid.cell_center(c);
+        let mut sum = 0.0;
+        kernel_neighbours(grid, c, |nb, _| {
+            if solid[nb] >= 1.0 {
+                return;
+            }
+            let open = cut_open.get(&nb);
+            for sub in 0..per_cell {
+                if open.is_some_and(|o| !o[sub]) {
+                    continue;
                 }
-                let open = cut_open.get(&nb);
-                for sub in 0..per_cell {
-                    if open.is_some_and(|o| !o[sub]) {
-                        continue;
-                    }
-                    let x = point(nb, sub);
-                    sum += (0..D).map(|b| (1.0 - (x[b] - node[b]).abs() * inv_dx).max(0.0)).product::<f64>();
-                }
-            });
-            (grid.cell_index(c), sum / per_cell as f64)
-        })
-        .collect();
-    for (i, v) in values {
-        out[i] = v;
-    }
+                let x = point(nb, sub);
+                sum += (0..D).map(|b| (1.0 - (x[b] - node[b]).abs() * inv_dx).max(0.0)).product::<f64>();
+            }
+        });
+        sum / per_cell as f64
+    });
 }
 
 /// Add the tent-kernel volume of an object's cells to a particle volume
