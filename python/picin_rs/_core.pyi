@@ -1,6 +1,8 @@
 """Type stub of the compiled core, built from ``rust/src/bindings.rs`` by maturin."""
 
 
+import os
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -13,6 +15,15 @@ class Simulation:
     """
 
     def __init__(self, scene_json: str, threads: int = 0) -> None: ...
+    @staticmethod
+    def restore(scene_json: str, path: str | os.PathLike[str],
+                threads: int = 0) -> tuple[Simulation, str]:
+        """Build the scene's simulation and continue it from the checkpoint at ``path``:
+        (simulation, the metadata string stored with it). Raises
+        :class:`picin_rs.errors.CheckpointError` for a damaged file or another scene."""
+    def save_checkpoint(self, path: str | os.PathLike[str], meta: str) -> None:
+        """Write the whole state to ``path`` atomically (temporary file, fsync, rename),
+        with ``meta`` stored beside it."""
     @property
     def dimension(self) -> int: ...
     @property
@@ -61,3 +72,11 @@ class Simulation:
     def time_pressure_solve(self, solver: str) -> list[tuple[str, float, int]]:
         """Re-solve the last pressure system with ``solver`` ("cholesky", "multigrid", "pcg"),
         timed in the core: (label, seconds, iterations) per timing."""
+
+def checkpoint_info(path: str | os.PathLike[str]) -> tuple[int, str, str]:
+    """Check a checkpoint file (header, length, hash): (dimension, resolved scene JSON,
+    metadata). Raises :class:`picin_rs.errors.CheckpointError` if it is damaged."""
+
+def check_scene(scene_json: str) -> None:
+    """Check a resolved scene as the core does before building it (limits included);
+    raises :class:`picin_rs.SceneError` naming the key."""

@@ -1,7 +1,7 @@
 """The ``picin`` command.
 
 Exit status: 0 success; 2 bad scene or usage (nothing written); 3 the run became
-unstable (what was written is kept); 1 any other error.
+unstable (what was written is kept); 1 any other error (e.g. nothing to resume).
 """
 
 from __future__ import annotations
@@ -62,15 +62,23 @@ def _parser() -> argparse.ArgumentParser:
                     "  timeseries.csv   one row per output.interval, from t = 0 to t_end\n"
                     "  summary.json     steps, wall time, status, time per phase\n"
                     "  frames/          with output.frames = true: particle and grid\n"
-                    "                   snapshots for ParaView (open frames/particles.pvd)",
+                    "                   snapshots for ParaView (open frames/particles.pvd)\n"
+                    "  checkpoints/     with output.checkpoint_interval: the state, to go on\n"
+                    "                   from with --resume DIR after a crash or a kill",
         epilog="Examples:\n  picin run cases/dam_break_2d.toml --out runs/dam\n"
                "  picin run cases/wavemaker.toml --out runs/fine --set simulation.dx=0.01 "
-               "--set gauge.g1.x=2.5",
+               "--set gauge.g1.x=2.5\n"
+               "  picin run cases/caisson.toml --out runs/caisson "
+               "--set output.checkpoint_interval=1.0\n"
+               "  picin run --resume runs/caisson",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    r.add_argument("scene", metavar="SCENE", type=Path, help="scene file (TOML)")
-    r.add_argument("--out", "-o", metavar="DIR", type=Path, required=True,
+    r.add_argument("scene", metavar="SCENE", type=Path, nargs="?", help="scene file (TOML)")
+    r.add_argument("--out", "-o", metavar="DIR", type=Path,
                    help="output folder (created; its three files are overwritten)")
+    r.add_argument("--resume", metavar="DIR", type=Path,
+                   help="continue the run in DIR from its newest checkpoint, with DIR's own "
+                        "scene.toml (no SCENE, --out or --set)")
     r.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
                    help="override a key by its dotted path, array entries by name "
                         "(e.g. simulation.dx=0.02, gauge.g1.x=2.5); the value is TOML; repeatable")
@@ -148,15 +156,29 @@ def _validate(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from .run import run
+    from .run import resume, run
     from .scene import load_scene
 
-    out: Path = args.out
-    if out.exists() and not out.is_dir():
-        _die(f"--out {out}: exists and is not a directory", EXIT_USAGE)
-    scene = load_scene(args.scene, args.overrides)
     progress = not args.quiet and sys.stderr.isatty()
-    result = run(scene, out, threads=args.threads, progress=progress)
+    if args.resume is not None:
+        if args.scene is not None or args.out is not None or args.overrides:
+            _die("--resume DIR continues DIR's own scene: give no SCENE, --out or --set "
+                 "(see 'picin run --help')", EXIT_USAGE)
+        out: Path = args.resume
+        if not out.is_dir():
+            _die(f"--resume {out}: no such run folder", EXIT_USAGE)
+        args.out = out  # for the messages below and in main()
+        result = resume(out, threads=args.threads, progress=progress)
+    else:
+        missing = [n for n, v in (("SCENE", args.scene), ("--out/-o", args.out)) if v is None]
+        if missing:
+            _die(f"the following arguments are required: {', '.join(missing)} "
+                 "(see 'picin run --help')", EXIT_USAGE)
+        out = args.out
+        if out.exists() and not out.is_dir():
+            _die(f"--out {out}: exists and is not a directory", EXIT_USAGE)
+        scene = load_scene(args.scene, args.overrides)
+        result = run(scene, out, threads=args.threads, progress=progress)
     if not args.quiet:
         s = result.summary
         print(f"picin: {s['steps']} steps to t = {s['t_reached']:g} s in {s['wall_s']:.2f} s "

@@ -7,7 +7,7 @@ found it.
 
 from __future__ import annotations
 
-__all__ = ["PicinError", "SceneError", "UnstableError"]
+__all__ = ["PicinError", "SceneError", "UnstableError", "CheckpointError"]
 
 
 class PicinError(Exception):
@@ -20,3 +20,7 @@ class SceneError(PicinError):
 
 class UnstableError(PicinError):
     """A run blew up; the simulation state is left as it was when the core stopped."""
+
+
+class CheckpointError(PicinError):
+    """A checkpoint cannot be written or read, is damaged, or belongs to another scene."""

@@ -131,18 +131,25 @@ class FrameWriter:
         The resolved scene that runs.
     sim : picin_rs._core.Simulation
         The simulation; its grid is read once here.
+    resume_after : int or None
+        A resumed run (:mod:`picin_rs.checkpoint`): keep the first ``resume_after``
+        frames already in the folder, remove those after them, and number on from there.
     """
 
-    def __init__(self, out_dir: Path, scene: Scene, sim: Any) -> None:
+    def __init__(self, out_dir: Path, scene: Scene, sim: Any,
+                 resume_after: int | None = None) -> None:
         self.meshio = _meshio()
         self.dir = Path(out_dir) / FRAMES_DIR
         self.dir.mkdir(parents=True, exist_ok=True)
-        for old in [*self.dir.glob("*.vtu"), *self.dir.glob("*.pvd")]:
-            old.unlink()
         self.scene = scene
         self.dim = scene.data["simulation"]["dimension"]
         self.entries: dict[str, list[tuple[float, str]]] = {c: [] for c in COLLECTIONS}
         self.count = 0
+        if resume_after is None:
+            for old in [*self.dir.glob("*.vtu"), *self.dir.glob("*.pvd")]:
+                old.unlink()
+        else:
+            self._keep_first(resume_after)
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="picin-frames")
         self._pending: list[Future[None]] = []
         self._open_parts: set[int] = set()  # indices of parts drawn as open polylines
@@ -151,6 +158,29 @@ class FrameWriter:
         solids = sim.solid_outlines() if scene.data.get("solid") else []
         if solids:
             self._write_parts(self.dir / "solids.vtu", [(v, t) for _, v, t in solids])
+
+    def _keep_first(self, n: int) -> None:
+        """Keep frames 0 to n - 1 and their collection entries; remove the rest."""
+        for c in COLLECTIONS:
+            pvd = self.dir / f"{c}.pvd"
+            entries = _read_pvd(pvd) if pvd.is_file() else []
+            if c == "particles" and len(entries) < n:
+                raise PicinError(f"{pvd}: {len(entries)} frames, but the checkpoint was taken "
+                                 f"after {n}")
+            self.entries[c] = entries[:n]
+            for _, name in entries[n:]:
+                (self.dir / name).unlink(missing_ok=True)
+            if pvd.is_file():
+                _write_pvd(pvd, self.entries[c])
+        for old in self.dir.glob("*_[0-9][0-9][0-9][0-9][0-9][0-9].vtu"):
+            if int(old.stem.rsplit("_", 1)[1]) >= n:  # written after the last collection update
+                old.unlink()
+        self.count = n
+
+    def flush(self) -> None:
+        """Wait until every frame taken so far is on disk; raise the first error among them."""
+        while self._pending:
+            self._pending.pop(0).result()
 
     def _grid_geometry(self, sim: Any) -> None:
         n, dx, origin = sim.grid_shape()

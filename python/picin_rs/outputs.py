@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -62,16 +63,23 @@ def _cell(v: float) -> str:
 class TimeseriesWriter:
     """Writes ``timeseries.csv`` a row at a time, flushed so a crash keeps every row."""
 
-    def __init__(self, path: Path, columns: Sequence[str]) -> None:
+    def __init__(self, path: Path, columns: Sequence[str], append: bool = False) -> None:
         self.columns = list(columns)
-        self._f: IO[str] = open(path, "w", encoding="utf-8", newline="")
-        self._f.write(",".join(self.columns) + "\n")
-        self._f.flush()
+        # append: a resumed run goes on after the header and rows already there.
+        self._f: IO[str] = open(path, "a" if append else "w", encoding="utf-8", newline="")
+        if not append:
+            self._f.write(",".join(self.columns) + "\n")
+            self._f.flush()
 
     def write(self, row: Sequence[float | int]) -> None:
         """Append one row (values in column order)."""
         self._f.write(",".join(_cell(v) for v in row) + "\n")
         self._f.flush()
+
+    def sync(self) -> None:
+        """Make the rows written so far last (before a checkpoint that counts them)."""
+        self._f.flush()
+        os.fsync(self._f.fileno())
 
     def close(self) -> None:
         """Close the file."""

@@ -11,11 +11,13 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from .errors import PicinError, UnstableError
+from .checkpoint import (Checkpoint, CheckpointSchedule, cut_timeseries, drop_later_checkpoints,
+                         latest_checkpoint, write_checkpoint)
+from .errors import CheckpointError, PicinError, UnstableError
 from .outputs import SCENE_FILE, SUMMARY_FILE, TIMESERIES_FILE, RunResult, TimeseriesWriter, write_summary
 from .scene import Scene, load_scene
 
-__all__ = ["run", "output_times"]
+__all__ = ["run", "resume", "output_times"]
 
 #: Columns every timeseries.csv starts with.
 BASE_COLUMNS = ("t", "dt", "step", "wall_s")
@@ -114,19 +116,74 @@ def run(scene: Scene | str | Path, out: str | Path | None = None, *, threads: in
     """
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
-    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 0:
-        raise PicinError(f"threads: must be an integer >= 0, got {threads!r}")
+    _check_threads(threads)
     out_dir = None if out is None else Path(out)
     if out_dir is not None and out_dir.exists() and not out_dir.is_dir():
         raise PicinError(f"{out_dir}: exists and is not a directory")
+    return _run(scene, out_dir, threads, progress, None)
+
+
+def resume(out: str | Path, *, threads: int = 0, progress: bool = False) -> RunResult:
+    """Continue the run in ``out`` from its newest checkpoint (``output.checkpoint_interval``).
+
+    The scene is the one the run wrote (``out/scene.toml``). Rows of ``timeseries.csv``
+    and frames written after the checkpoint are dropped and written again, so the
+    outputs end as the unbroken run's would (every row and frame; the ``wall_s``
+    column and the summary's wall times are the two runs' own).
+
+    Parameters
+    ----------
+    out : str or Path
+        The folder of a run made with ``output.checkpoint_interval``.
+    threads, progress
+        As for :func:`run`.
+
+    Returns
+    -------
+    RunResult
+        The whole run, its rows from t = 0.
+
+    Raises
+    ------
+    CheckpointError
+        No checkpoint that reads back whole, one written for another scene, or outputs
+        shorter than the checkpoint.
+
+    Examples
+    --------
+    >>> r = resume("runs/caisson")  # doctest: +SKIP
+    """
+    out_dir = Path(out)
+    if not out_dir.is_dir():
+        raise PicinError(f"{out_dir}: no such run folder")
+    _check_threads(threads)
+    if not (out_dir / SCENE_FILE).is_file():
+        raise CheckpointError(f"{out_dir}: no {SCENE_FILE}, so not a run folder to resume")
+    scene = load_scene(out_dir / SCENE_FILE)
+    return _run(scene, out_dir, threads, progress, latest_checkpoint(out_dir))
+
+
+def _check_threads(threads: int) -> None:
+    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 0:
+        raise PicinError(f"threads: must be an integer >= 0, got {threads!r}")
+
+
+def _run(scene: Scene, out_dir: Path | None, threads: int, progress: bool,
+         restart: Checkpoint | None) -> RunResult:
+    """Run from t = 0, or from the checkpoint ``restart`` in ``out_dir``."""
     core = _core_module()
     sim_cfg = scene.data["simulation"]
     times = output_times(sim_cfg["t_end"], scene.data["output"]["interval"])
 
     start = time.perf_counter()
     try:
-        sim = core.Simulation(scene.to_json(), threads)  # the core's own scene checks run here
+        if restart is None:
+            sim = core.Simulation(scene.to_json(), threads)  # the core's own scene checks run here
+        else:
+            sim, _ = core.Simulation.restore(scene.to_json(), str(restart.path), threads)
     except UnstableError as e:
+        if restart is not None:  # the folder holds the run's outputs: leave them
+            raise
         # The initial (hydrostatic) solve failed: nothing ran, but the folder says why.
         unstarted = SimpleNamespace(time=0.0, steps=0, num_particles=None, num_cells=None,
                                     phases=dict)
@@ -145,16 +202,34 @@ def run(scene: Scene | str | Path, out: str | Path | None = None, *, threads: in
     status = "ok"
     frames = None
     t_frames = 0.0  # wall seconds the run spent on frames (their own phase, `frames`)
+    out_cfg = scene.data["output"]
+    schedule = None
+    if out_dir is not None and out_cfg.get("checkpoint_interval") is not None:
+        schedule = CheckpointSchedule(out_cfg["checkpoint_interval"], sim_cfg["t_end"],
+                                      None if restart is None else restart.meta["next_checkpoint"])
+    phases_before: dict[str, float] = {}  # the core's phases before the checkpoint resumed from
+    if restart is not None:
+        start -= restart.meta["wall_s"]
+        t_output, t_frames = restart.meta["t_output"], restart.meta["t_frames"]
+        phases_before = restart.meta["phases"]
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / SCENE_FILE).write_text(scene.to_toml(), encoding="utf-8")
-        for stale in (TIMESERIES_FILE, SUMMARY_FILE):  # of an earlier run in the same folder
-            (out_dir / stale).unlink(missing_ok=True)
-        if scene.data["output"]["frames"]:
+        if restart is None:
+            (out_dir / SCENE_FILE).write_text(scene.to_toml(), encoding="utf-8")
+            for stale in (TIMESERIES_FILE, SUMMARY_FILE):  # of an earlier run in the same folder
+                (out_dir / stale).unlink(missing_ok=True)
+            drop_later_checkpoints(out_dir, -1)
+        else:
+            (out_dir / SUMMARY_FILE).unlink(missing_ok=True)
+            columns, rows = cut_timeseries(out_dir / TIMESERIES_FILE, restart.rows)
+            writer = TimeseriesWriter(out_dir / TIMESERIES_FILE, columns, append=True)
+            drop_later_checkpoints(out_dir, restart.rows)
+        if out_cfg["frames"]:
             from .frames import FrameWriter
-            frames = FrameWriter(out_dir, scene, sim)
+            frames = FrameWriter(out_dir, scene, sim,
+                                 resume_after=None if restart is None else restart.rows)
     try:
-        for t in times:
+        for t in times[len(rows):]:
             if t > 0.0:
                 sim.advance_to(t)
             t0 = time.perf_counter()
@@ -182,6 +257,15 @@ def run(scene: Scene | str | Path, out: str | Path | None = None, *, threads: in
                 t1 = time.perf_counter()
                 frames.write(sim, sim.time, dict(diag))
                 t_frames += time.perf_counter() - t1
+            if schedule is not None and out_dir is not None and schedule.due(sim.time):
+                if frames is not None:
+                    frames.flush()  # every row and frame before it is on disk
+                if writer is not None:
+                    writer.sync()
+                meta = {"wall_s": time.perf_counter() - start, "next_checkpoint": schedule.next_due,
+                        "t_output": t_output, "t_frames": t_frames,
+                        "phases": _add(phases_before, dict(sim.phases()))}
+                write_checkpoint(sim, out_dir, len(rows), meta, out_cfg["checkpoint_keep"])
             if bar is not None:
                 bar.update(sim.time, sim.steps, t0 - start, force=t == times[-1])
             t_output += time.perf_counter() - t0 - t_diag
@@ -197,17 +281,18 @@ def run(scene: Scene | str | Path, out: str | Path | None = None, *, threads: in
         if isinstance(e, KeyboardInterrupt):
             status = "interrupted"
         result = _finish(scene, sim, core, out_dir, columns, rows, writer, bar, start,
-                         t_output, status, t_frames)
+                         t_output, status, t_frames, phases_before)
         if isinstance(e, Exception):
             e.result = result  # type: ignore[attr-defined]
         raise
     return _finish(scene, sim, core, out_dir, columns, rows, writer, bar, start, t_output, status,
-                   t_frames)
+                   t_frames, phases_before)
 
 
 def _finish(scene: Scene, sim: Any, core: Any, out_dir: Path | None, columns: list[str],
             rows: list[list[float]], writer: TimeseriesWriter | None, bar: _Progress | None,
-            start: float, t_output: float, status: str, t_frames: float = 0.0) -> RunResult:
+            start: float, t_output: float, status: str, t_frames: float = 0.0,
+            phases_before: dict[str, float] | None = None) -> RunResult:
     """Close the files and write summary.json; also on failure, so nothing written is lost."""
     if bar is not None:
         bar.close()
@@ -231,10 +316,15 @@ def _finish(scene: Scene, sim: Any, core: Any, out_dir: Path | None, columns: li
         "particles": sim.num_particles,
         "cells": sim.num_cells,
         # dict or (name, s) pairs; `output` includes `frames`, present only with frames
-        "phases": {**dict(sim.phases()), "output": t_output,
+        "phases": {**_add(phases_before or {}, dict(sim.phases())), "output": t_output,
                    **({"frames": t_frames} if t_frames else {})},
     }
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
         write_summary(out_dir / SUMMARY_FILE, summary)
     return RunResult(timeseries, summary, out_dir, scene)
+
+
+def _add(a: dict[str, float], b: dict[str, float]) -> dict[str, float]:
+    """Phase times of a run resumed from a checkpoint: before it (a) and since (b)."""
+    return {**a, **{k: a.get(k, 0.0) + v for k, v in b.items()}}

@@ -87,7 +87,8 @@ _SCHEMA: dict[str, Any] = {
     "body": [_BODY_KEYS],
     "gauge": [{"name": None, "x": None, "position": None}],
     "probe": [{"name": None, "position": None}],
-    "output": {"interval": None, "frames": None},
+    "output": {"interval": None, "frames": None, "checkpoint_interval": None,
+               "checkpoint_keep": None},
 }
 # Keys of which a table takes exactly one, by the table's schema path: a --set of one
 # replaces the others (``--set body.b.mass=500`` on a body given by density).
@@ -646,11 +647,18 @@ def _bodies(raw: Any, d: int, dom: _Domain, solids: Sequence[str], base: Path,
 
 def _output(raw: Any) -> dict[str, Any]:
     t = _table("output", raw)
-    _known("output", t, ["interval", "frames"])
+    _known("output", t, ["interval", "frames", "checkpoint_interval", "checkpoint_keep"])
     frames = t.get("frames", False)
     if not isinstance(frames, bool):
         _fail("output.frames", f"expected true or false, {_got(frames)}")
-    return {"interval": _number("output.interval", t.get("interval", 0.02), gt=0), "frames": frames}
+    out = {"interval": _number("output.interval", t.get("interval", 0.02), gt=0), "frames": frames}
+    # Checkpoints are off unless asked for; the resolved scene then names neither key.
+    if "checkpoint_interval" in t or "checkpoint_keep" in t:
+        if "checkpoint_interval" in t:
+            out["checkpoint_interval"] = _number("output.checkpoint_interval",
+                                                 t["checkpoint_interval"], gt=0)
+        out["checkpoint_keep"] = _integer("output.checkpoint_keep", t.get("checkpoint_keep", 2), ge=1)
+    return out
 
 
 def _resolve(raw: Mapping[str, Any], base: Path) -> dict[str, Any]:

@@ -2,6 +2,7 @@
 //! conversion, the GIL released around the core, errors mapped onto the
 //! exception tree of `picin_rs.errors`. No physics here.
 
+use crate::checkpoint;
 use crate::scene::Scene;
 use crate::sim::{AnySimulation, SimError};
 use crate::with_sim;
@@ -22,6 +23,7 @@ fn map_error(py: Python<'_>, e: SimError) -> PyErr {
         SimError::Unstable { .. } => error(py, "UnstableError", e.to_string()),
         SimError::Threads(_) => error(py, "PicinError", e.to_string()),
         SimError::Structure(_) => error(py, "SceneError", e.to_string()),
+        SimError::Checkpoint(_) => error(py, "CheckpointError", e.to_string()),
     }
 }
 
@@ -54,6 +56,28 @@ impl PySimulation {
             AnySimulation::new(&scene, threads)
         })?;
         Ok(PySimulation { inner })
+    }
+
+    /// Build the simulation of a resolved scene (JSON) and continue it from the
+    /// checkpoint file at `path`: `(simulation, the metadata stored with it)`.
+    #[staticmethod]
+    #[pyo3(signature = (scene_json, path, threads = 0))]
+    fn restore(py: Python<'_>, scene_json: &str, path: std::path::PathBuf, threads: usize) -> PyResult<(Self, String)> {
+        let text = scene_json.to_owned();
+        let (inner, meta) = guarded(py, move || {
+            let scene = Scene::from_json(&text)?;
+            let file = checkpoint::read_file(&path)?;
+            AnySimulation::restore(&scene, threads, &file)
+        })?;
+        Ok((PySimulation { inner }, meta))
+    }
+
+    /// Write the state to a checkpoint file at `path`, atomically (a temporary
+    /// file beside it, flushed, renamed), with `meta` stored beside the state.
+    fn save_checkpoint(&self, py: Python<'_>, path: std::path::PathBuf, meta: &str) -> PyResult<()> {
+        let inner = &self.inner;
+        let meta = meta.to_owned();
+        guarded(py, move || Ok(checkpoint::write_atomically(&path, &inner.checkpoint(&meta))?))
     }
 
     #[getter]
@@ -204,10 +228,30 @@ fn plain_outline<'py>(py: Python<'py>, (name, v, d, t): PlainOutline) -> PyResul
     Ok((name, v.into_pyarray(py).reshape([nv, d])?, t.into_pyarray(py).reshape([nt, 3])?))
 }
 
+/// Check a resolved scene (JSON) as the core does before it builds anything;
+/// raises `SceneError` naming the key.
+#[pyfunction]
+fn check_scene(py: Python<'_>, scene_json: &str) -> PyResult<()> {
+    let text = scene_json.to_owned();
+    guarded(py, move || Ok(Scene::from_json(&text).map(|_| ())?))
+}
+
+/// Check a checkpoint file (header, length, hash): `(dimension, resolved scene
+/// JSON, metadata)`; raises `CheckpointError` for a damaged or foreign file.
+#[pyfunction]
+fn checkpoint_info(py: Python<'_>, path: std::path::PathBuf) -> PyResult<(usize, String, String)> {
+    guarded(py, move || {
+        let file = checkpoint::read_file(&path)?;
+        Ok(crate::sim::checkpoint_info(&file)?)
+    })
+}
+
 /// The compiled core of picin.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", crate::VERSION)?;
     m.add_class::<PySimulation>()?;
+    m.add_function(wrap_pyfunction!(checkpoint_info, m)?)?;
+    m.add_function(wrap_pyfunction!(check_scene, m)?)?;
     Ok(())
 }

@@ -133,6 +133,39 @@ pub fn from3<const D: usize>(v: &Vector3<f64>) -> Vector<D> {
     Vector::<D>::from_fn(|i, _| v[i])
 }
 
+/// What changes as a body moves; its shape, mass and constraints come from the scene.
+impl<const D: usize> crate::checkpoint::State for RigidBody<D> {
+    fn save(&self, e: &mut crate::checkpoint::Encoder) {
+        e.matrix(&self.position);
+        e.matrix(&self.orientation.quaternion().coords);
+        e.matrix(&self.velocity);
+        e.matrix(&self.spin);
+        e.bool(self.stuck);
+        e.matrix(&self.start_velocity);
+        e.matrix(&self.start_spin);
+        e.matrix(&self.fluid_force);
+        e.matrix(&self.fluid_torque);
+        e.f64(self.friction_force);
+        e.matrix(&self.friction_applied);
+    }
+
+    fn load(&mut self, d: &mut crate::checkpoint::Decoder<'_>) -> Result<(), crate::checkpoint::CheckpointError> {
+        self.position = d.matrix()?;
+        // As stored: renormalising would change the last bits.
+        self.orientation = UnitQuaternion::new_unchecked(nalgebra::Quaternion::from(d.matrix::<4, 1>()?));
+        self.velocity = d.matrix()?;
+        self.spin = d.matrix()?;
+        self.stuck = d.bool()?;
+        self.start_velocity = d.matrix()?;
+        self.start_spin = d.matrix()?;
+        self.fluid_force = d.matrix()?;
+        self.fluid_torque = d.matrix()?;
+        self.friction_force = d.f64()?;
+        self.friction_applied = d.matrix()?;
+        Ok(())
+    }
+}
+
 impl<const D: usize> RigidBody<D> {
     /// Build from the scene; `solids` are the names of the scene's solids,
     /// `dx` sets the spacing of the contact sample points.

@@ -161,6 +161,60 @@ fn reach_through_walls(solid: &crate::scene::Solid, scene: &Scene, by: f64) -> c
     s
 }
 
+/// A paddle whose motion the tank cannot hold is refused before it runs
+/// (`docs/SCENE_FORMAT.md`, "Limits"). Ahead of the face, the water it pushes
+/// must fit below the tank's top: a face advanced by `e` at the still-water
+/// level leaves `L - e` of the length `L` ahead of it, and the water rises by
+/// `L / (L - e)`, so `e <= L (1 - depth / height)`. A piston may not
+/// withdraw behind the tank's back wall. And no face may move faster than
+/// the run's own health check allows a particle (50 times the free-fall
+/// speed of the tank, `Simulation::check_health`): the step follows the
+/// fastest wall, so such a paddle would take steps without end or stop the
+/// run. A regular wave's Biesel stroke grows without bound as the wave
+/// lengthens (`H / S -> k h` for a piston), which is where these bite.
+fn check_paddle_fits<const D: usize>(scene: &Scene, grid: &Grid<D>, p: &crate::scene::Paddle, motion: &PaddleMotion, depth: f64) -> Result<(), WavesError> {
+    let (x_lo, x_hi) = (scene.domain.min[0], scene.domain.max[0]);
+    let (floor, top) = (scene.domain.min[D - 1], scene.domain.max[D - 1]);
+    let height = top - floor;
+    let a = motion.amplitude();
+    let at_surface = match p.kind {
+        PaddleKind::Piston => a,
+        PaddleKind::Flap => {
+            let arm = (floor + depth - motion.hinge_z()).max(0.0);
+            if a >= 0.5 * std::f64::consts::PI { f64::INFINITY } else { a.tan() * arm }
+        }
+    };
+    let key = if p.wave.is_some() { "wave" } else { "stroke" };
+    let why = match &p.wave {
+        Some(w) => format!(" (H = {} m, T = {} s: Biesel's stroke S = {:.4e} m)", w.height, w.period, motion.stroke().unwrap_or(0.0)),
+        None => String::new(),
+    };
+    let room = (x_hi - p.x) * (1.0 - depth / height);
+    if at_surface > room {
+        return Err(WavesError::Invalid {
+            key: format!("paddle.{}.{key}", p.name),
+            problem: format!("the face moves {at_surface:.4e} m at the still-water level{why}, more than the {room:.4e} m the tank holds ahead of it (length ahead x (1 - depth / tank height)); use a shorter period, a smaller height or a longer tank"),
+        });
+    }
+    if p.kind == PaddleKind::Piston && a > p.x - x_lo + 1e-9 * height {
+        return Err(WavesError::Invalid {
+            key: format!("paddle.{}.{key}", p.name),
+            problem: format!("the piston withdraws {a:.4e} m{why}, behind the tank's back wall {:.4e} m behind it; move paddle.{}.x forward or make the stroke smaller", p.x - x_lo, p.name),
+        });
+    }
+    let g = scene.gravity().iter().map(|x| x * x).sum::<f64>().sqrt();
+    let free_fall = (2.0 * g * height).sqrt() + height / scene.simulation.t_end;
+    let limit = 50.0 * free_fall.max(1.0);
+    let speed = motion.max_speed(grid.upper()[D - 1]);
+    if speed > limit {
+        return Err(WavesError::Invalid {
+            key: format!("paddle.{}.{key}", p.name),
+            problem: format!("the face may move at {speed:.4e} m/s{why} (ramp included), more than the {limit:.4e} m/s the run allows any particle (50 times the tank's free-fall speed); use a longer ramp or period or a smaller height"),
+        });
+    }
+    Ok(())
+}
+
 /// Signed-distance gradient by central differences.
 fn gradient<const D: usize>(sdf: &impl Fn(&Vector<D>) -> f64, x: &Vector<D>, h: f64) -> Vector<D> {
     let g = Vector::<D>::from_fn(|a, _| {
@@ -208,6 +262,54 @@ fn push_out<const D: usize>(x: &mut Vector<D>, v: &mut Vector<D>, sdf: &impl Fn(
     }
 }
 
+/// What a step leaves for the next: the cut of the moving walls (and which
+/// faces and cells it touched, which the next cut restores), the kernel mass,
+/// the paddles' forces and the bodies. Shapes and the fixed fields are the scene's.
+impl<const D: usize> crate::checkpoint::State for Structure<D> {
+    fn save(&self, e: &mut crate::checkpoint::Encoder) {
+        e.f64(self.time);
+        self.open.save(e);
+        self.wall_flux.save(e);
+        e.f64s(&self.solid);
+        e.f64s(&self.occupied);
+        e.f64s(&self.kernel_mass);
+        self.touched_faces.iter().for_each(|f| e.usizes(f));
+        e.usizes(&self.touched_cells);
+        let boxes: Vec<usize> = self.moving_boxes.iter().flat_map(|(lo, hi)| lo.iter().chain(hi.iter()).copied()).collect();
+        e.usizes(&boxes);
+        e.f64s(&self.paddles.iter().map(|p| p.force).collect::<Vec<f64>>());
+        e.usize(self.bodies.len());
+        self.bodies.iter().for_each(|b| b.save(e));
+    }
+
+    fn load(&mut self, d: &mut crate::checkpoint::Decoder<'_>) -> Result<(), crate::checkpoint::CheckpointError> {
+        use crate::checkpoint::same_len;
+        self.time = d.f64()?;
+        self.open.load(d)?;
+        self.wall_flux.load(d)?;
+        d.f64s_into("solid fraction", &mut self.solid)?;
+        d.f64s_into("occupied fraction", &mut self.occupied)?;
+        d.f64s_into("kernel mass", &mut self.kernel_mass)?;
+        for f in &mut self.touched_faces {
+            *f = d.usizes()?;
+        }
+        self.touched_cells = d.usizes()?;
+        let boxes = d.usizes()?;
+        if boxes.len() % (2 * D) != 0 {
+            return Err(crate::checkpoint::CheckpointError::Format(format!("{} box corners", boxes.len())));
+        }
+        self.moving_boxes = boxes.chunks(2 * D).map(|c| (std::array::from_fn(|a| c[a]), std::array::from_fn(|a| c[D + a]))).collect();
+        let forces = d.f64s()?;
+        same_len("paddles", forces.len(), self.paddles.len())?;
+        self.paddles.iter_mut().zip(forces).for_each(|(p, f)| p.force = f);
+        same_len("bodies", d.usize()?, self.bodies.len())?;
+        for b in &mut self.bodies {
+            b.load(d)?;
+        }
+        Ok(())
+    }
+}
+
 impl<const D: usize> Structure<D> {
     /// Build from the scene; `None` when the scene has no solid, paddle,
     /// absorber or body.
@@ -241,6 +343,7 @@ impl<const D: usize> Structure<D> {
         for p in &scene.paddle {
             let depth = still_depth(scene, p.x + grid.dx);
             let motion = PaddleMotion::new(p, depth, floor, gravity.norm()).map_err(|source| CouplingError::Paddle { name: p.name.clone(), source })?;
+            check_paddle_fits(scene, grid, p, &motion, depth).map_err(|source| CouplingError::Paddle { name: p.name.clone(), source })?;
             paddles.push(PaddleObject { name: p.name.clone(), motion, kind: p.kind, x: p.x, hinge_z: p.hinge_z.unwrap_or(floor), cut: CutCells::empty(), force: 0.0 });
         }
         let absorbers = scene.absorber.iter().map(|a| (a.clone(), still_depth(scene, 0.5 * (a.x_min + a.x_max)).max(grid.dx))).collect();

@@ -8,6 +8,7 @@
 #![warn(missing_docs)]
 
 pub mod bodies;
+pub mod checkpoint;
 pub mod coupling;
 pub mod density;
 pub mod extrapolate;

@@ -113,6 +113,24 @@ impl<const D: usize> Particles<D> {
     }
 }
 
+impl<const D: usize> crate::checkpoint::State for Particles<D> {
+    fn save(&self, e: &mut crate::checkpoint::Encoder) {
+        e.matrices(&self.pos);
+        e.matrices(&self.vel);
+        e.matrices(&self.affine);
+    }
+
+    /// The particles in their stored order: sums over them run in that
+    /// order, so it is part of the state.
+    fn load(&mut self, d: &mut crate::checkpoint::Decoder<'_>) -> Result<(), crate::checkpoint::CheckpointError> {
+        let (pos, vel, affine) = (d.matrices()?, d.matrices()?, d.matrices()?);
+        crate::checkpoint::same_len("particle velocities", vel.len(), pos.len())?;
+        crate::checkpoint::same_len("particle affine matrices", affine.len(), if self.affine.is_empty() { 0 } else { pos.len() })?;
+        *self = Particles { pos, vel, affine };
+        Ok(())
+    }
+}
+
 /// Buffers of [`Particles::sort_by_cell`], kept between steps.
 #[derive(Clone, Debug, Default)]
 pub struct SortScratch<const D: usize> {

@@ -401,6 +401,17 @@ pub struct OutputSection {
     /// Write frames (handled by the Python side).
     #[serde(default)]
     pub frames: bool,
+    /// Simulated seconds between checkpoints (handled by the Python side,
+    /// which asks the core for them); None: no checkpoints.
+    #[serde(default)]
+    pub checkpoint_interval: Option<f64>,
+    /// Newest checkpoints kept.
+    #[serde(default = "default_checkpoint_keep")]
+    pub checkpoint_keep: usize,
+}
+
+fn default_checkpoint_keep() -> usize {
+    2
 }
 
 fn default_interval() -> f64 {
@@ -409,7 +420,7 @@ fn default_interval() -> f64 {
 
 impl Default for OutputSection {
     fn default() -> Self {
-        OutputSection { interval: default_interval(), frames: false }
+        OutputSection { interval: default_interval(), frames: false, checkpoint_interval: None, checkpoint_keep: default_checkpoint_keep() }
     }
 }
 
@@ -613,6 +624,23 @@ fn body_extent(b: &Body, d: usize) -> Option<(Vec<f64>, Vec<f64>, f64)> {
     None
 }
 
+/// Output rows a run may write: 1e7 rows of ten columns are about 1 GB of CSV,
+/// and the rows are also held in memory.
+pub const MAX_ROWS: f64 = 1e7;
+/// Steps a run may take: at 0.1 ms a step (a small 2D grid), 1e9 steps are
+/// more than a day; a scene that needs more will not end in any useful time.
+pub const MAX_STEPS: f64 = 1e9;
+/// Particles a scene may seed: about 200 bytes each with the solver's
+/// per-particle arrays, so 1e8 take about 20 GB.
+pub const MAX_PARTICLES: f64 = 1e8;
+/// The shortest output interval, as a fraction of the CFL step at the
+/// fastest speed a scene is sure to reach: below it every row cuts a step
+/// short and adds nothing.
+pub const MIN_INTERVAL_OF_STEP: f64 = 0.01;
+/// Below this `simulation.cfl`, the step-count limit names `simulation.cfl`
+/// rather than `simulation.t_end`: 50 times the default's steps.
+const MIN_SENSIBLE_CFL: f64 = 0.01;
+
 impl Scene {
     /// Parse and check a scene given as JSON.
     pub fn from_json(text: &str) -> Result<Scene, SceneError> {
@@ -726,7 +754,70 @@ impl Scene {
             finite_vec(&format!("probe.{}.position", p.name), &p.position, d)?;
         }
         positive("output.interval", self.output.interval)?;
+        if let Some(c) = self.output.checkpoint_interval {
+            positive("output.checkpoint_interval", c)?;
+        }
+        if self.output.checkpoint_keep == 0 {
+            return Err(invalid("output.checkpoint_keep", "must be >= 1 (the newest checkpoint is the one a resumed run needs)"));
+        }
+        self.validate_run_length()
+    }
+
+    /// Runs that could not end, or not in memory, refused up front
+    /// (`docs/SCENE_FORMAT.md`, "Limits"): the step, the rows, the steps
+    /// and the particles a scene asks for.
+    fn validate_run_length(&self) -> Result<(), SceneError> {
+        let s = &self.simulation;
+        let d = s.dimension;
+        let g = self.gravity().iter().map(|x| x * x).sum::<f64>().sqrt();
+        let height = self.domain.max[d - 1] - self.domain.min[d - 1];
+        let interval = self.output.interval;
+        // The speed the run is sure to see: water falling the tank's height, or a body's start.
+        let body_speed = self.body.iter().filter_map(|b| b.velocity.as_ref()).map(|v| v.iter().map(|x| x * x).sum::<f64>().sqrt()).fold(0.0, f64::max);
+        let fastest = (2.0 * g * height).sqrt().max(body_speed);
+        let gravity_wave = (g * s.dx).sqrt();
+        let fast_step = s.cfl * s.dx / (fastest + gravity_wave);
+        if fast_step.is_finite() && interval < MIN_INTERVAL_OF_STEP * fast_step {
+            return Err(invalid(
+                "output.interval",
+                format!("{interval:e} s is below {MIN_INTERVAL_OF_STEP} of the step the run takes at its fastest ({fast_step:.3e} s = cfl dx / (sqrt(2 |g| H) + sqrt(|g| dx)), water falling the tank's height H): rows that close only cut the steps short"),
+            ));
+        }
+        let rows = s.t_end / interval;
+        if rows > MAX_ROWS {
+            return Err(invalid("output.interval", format!("{interval:e} s gives {rows:.3e} rows over simulation.t_end = {} s, more than the {MAX_ROWS:e} a run may write", s.t_end)));
+        }
+        // No step is longer than still water's CFL step (nor than a row).
+        let longest_step = if gravity_wave > 0.0 { (s.cfl * s.dx / gravity_wave).min(interval) } else { interval };
+        let steps = s.t_end / longest_step;
+        if steps > MAX_STEPS {
+            let key = if s.cfl < MIN_SENSIBLE_CFL { "simulation.cfl" } else { "simulation.t_end" };
+            return Err(invalid(key, format!("{} s takes at least {steps:.3e} steps (none is longer than {longest_step:.3e} s: cfl dx / sqrt(|g| dx) at cfl = {}, dx = {} m), more than the {MAX_STEPS:e} a run may take", s.t_end, s.cfl, s.dx)));
+        }
+        let cell_volume = s.dx.powi(d as i32);
+        let liquid: f64 = self.fluid.region.iter().map(|r| self.region_volume(r)).sum();
+        let particles = liquid / cell_volume * self.particles_per_cell() as f64;
+        if particles > MAX_PARTICLES {
+            return Err(invalid("simulation.dx", format!("{} m seeds about {particles:.3e} particles ({} a cell), more than the {MAX_PARTICLES:e} this solver allows (about 20 GB)", s.dx, self.particles_per_cell())));
+        }
         Ok(())
+    }
+
+    /// A fluid region's volume within the domain, m^3 (2D: m^2); an upper bound
+    /// for a polygon that leaves the domain.
+    fn region_volume(&self, r: &Region) -> f64 {
+        let d = self.simulation.dimension;
+        let (lo, hi) = (&self.domain.min, &self.domain.max);
+        if let Some(b) = &r.box_ {
+            return (0..d).map(|a| (b.max[a].min(hi[a]) - b.min[a].max(lo[a])).max(0.0)).product();
+        }
+        if let Some(p) = &r.polygon {
+            let n = p.len();
+            let area = 0.5 * (0..n).map(|i| p[i][0] * p[(i + 1) % n][1] - p[(i + 1) % n][0] * p[i][1]).sum::<f64>().abs();
+            let depth = if d == 3 { hi[1] - lo[1] } else { 1.0 };
+            return area * depth;
+        }
+        0.0
     }
 
     fn validate_solids<'a>(&'a self, d: usize, dom: &Bounds, used: &mut Vec<&'a str>) -> Result<(), SceneError> {

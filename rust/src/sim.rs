@@ -1,6 +1,7 @@
 //! The time step (`docs/DESIGN.md`, steps 1 to 9), assembled from the scene:
 //! work the scene does not need (viscosity, probes) is never done.
 
+use crate::checkpoint::{first_difference, CheckpointError, Decoder, Encoder, State};
 use crate::coupling::{CouplingError, Structure};
 use crate::density::{density_excess, displacement, shift_particles};
 use crate::extrapolate::{close_fringe_divergence, extrapolate};
@@ -37,6 +38,9 @@ pub enum SimError {
     /// The thread pool could not be built.
     #[error("could not start {0} threads")]
     Threads(usize),
+    /// A checkpoint could not be written, read, or used with this scene.
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointError),
 }
 
 /// Wall-clock seconds per named phase, in the order first used.
@@ -737,6 +741,97 @@ impl<const D: usize> Simulation<D> {
     }
 }
 
+/// Checkpoints (`checkpoint.rs`): what one step leaves for the next. The
+/// other fields are rebuilt within every step before they are read (the
+/// sort, the transfers' weights and fractions, the pressure system, the
+/// fields before forces and projection) or are the scene's. The random
+/// numbers are counter based (`rng.rs`): they carry no stream to store.
+impl<const D: usize> Simulation<D> {
+    /// The state as the bytes of a checkpoint file, with `meta` (the
+    /// caller's, e.g. how many output rows were written) stored beside it.
+    pub fn checkpoint(&self, meta: &str) -> Vec<u8> {
+        let mut e = Encoder::default();
+        e.str(&serde_json::to_string(&self.scene).expect("a scene serialises"));
+        e.str(meta);
+        e.f64(self.time);
+        e.u64(self.steps);
+        e.f64(self.last_dt);
+        e.f64(self.max_particle_speed);
+        e.f64(self.held_speed);
+        e.bool(self.seeded_depth.is_some());
+        e.f64(self.seeded_depth.unwrap_or(0.0));
+        self.particles.save(&mut e);
+        e.matrices(&self.velocity_at_particles);
+        self.velocity.save(&mut e);
+        e.f64s(&self.surface);
+        e.f64s(&self.phi);
+        e.bools(&self.liquid);
+        e.f64s(&self.pressure);
+        e.bool(self.structure.is_some());
+        if let Some(st) = &self.structure {
+            st.save(&mut e);
+        }
+        e.finish(D)
+    }
+
+    /// Build the simulation of `scene` and continue it from a checkpoint
+    /// file's bytes; returns the caller's metadata too. Refused unless the
+    /// checkpoint was written by a run of this very scene.
+    pub fn restore(scene: &Scene, threads: usize, file: &[u8]) -> Result<(Self, String), SimError> {
+        let (dimension, mut d) = Decoder::open(file)?;
+        if dimension != D {
+            return Err(CheckpointError::SceneMismatch(format!("the checkpoint is of a {dimension}D run, the scene is {D}D")).into());
+        }
+        let meta = check_scene(&mut d, scene)?;
+        let mut sim = Simulation::new(scene, threads)?;
+        sim.time = d.f64()?;
+        sim.steps = d.u64()?;
+        sim.last_dt = d.f64()?;
+        sim.max_particle_speed = d.f64()?;
+        sim.held_speed = d.f64()?;
+        let (has_depth, depth) = (d.bool()?, d.f64()?);
+        sim.seeded_depth = has_depth.then_some(depth);
+        sim.particles.load(&mut d)?;
+        sim.velocity_at_particles = d.matrices()?;
+        crate::checkpoint::same_len("velocities at the particles", sim.velocity_at_particles.len(), sim.particles.len())?;
+        sim.velocity.load(&mut d)?;
+        d.f64s_into("carried surface", &mut sim.surface)?;
+        d.f64s_into("level set", &mut sim.phi)?;
+        let liquid = d.bools()?;
+        crate::checkpoint::same_len("liquid cells", liquid.len(), sim.liquid.len())?;
+        sim.liquid = liquid;
+        d.f64s_into("pressure", &mut sim.pressure)?;
+        let has_structure = d.bool()?;
+        match (&mut sim.structure, has_structure) {
+            (Some(st), true) => st.load(&mut d)?,
+            (None, false) => {}
+            _ => return Err(CheckpointError::SceneMismatch("solids, paddles or bodies differ".into()).into()),
+        }
+        if !d.at_end() {
+            return Err(CheckpointError::Format("bytes left over after the state (written by another layout?)".into()).into());
+        }
+        Ok((sim, meta))
+    }
+}
+
+/// Read the stored scene and metadata; the scene must be `scene`, key for key.
+fn check_scene(d: &mut Decoder<'_>, scene: &Scene) -> Result<String, CheckpointError> {
+    let stored: serde_json::Value = serde_json::from_str(&d.str()?).map_err(|e| CheckpointError::Format(format!("stored scene: {e}")))?;
+    let here = serde_json::to_value(scene).expect("a scene serialises");
+    if let Some(key) = first_difference(&stored, &here) {
+        let key = if key.is_empty() { "the whole scene".to_string() } else { key };
+        return Err(CheckpointError::SceneMismatch(format!("{key} differs")));
+    }
+    d.str()
+}
+
+/// The dimension, resolved scene (JSON) and metadata of a checkpoint file,
+/// after checking its header, length and hash.
+pub fn checkpoint_info(file: &[u8]) -> Result<(usize, String, String), CheckpointError> {
+    let (dimension, mut d) = Decoder::open(file)?;
+    Ok((dimension, d.str()?, d.str()?))
+}
+
 /// Solve `(A + K C K^T) q = b` by the Woodbury identity: `q = x - Y S^-1 K^T x`
 /// with `x = A^-1 b`, `Y = A^-1 K` and `S = C^-1 + K^T Y` (a few columns, so
 /// one factorisation or hierarchy serves all of them).
@@ -785,6 +880,30 @@ impl AnySimulation {
             2 => AnySimulation::Two(Box::new(Simulation::new(scene, threads)?)),
             _ => AnySimulation::Three(Box::new(Simulation::new(scene, threads)?)),
         })
+    }
+
+    /// Build from a scene of either dimension and continue from a checkpoint
+    /// file's bytes ([`Simulation::restore`]).
+    pub fn restore(scene: &Scene, threads: usize, file: &[u8]) -> Result<(Self, String), SimError> {
+        scene.validate()?;
+        Ok(match scene.simulation.dimension {
+            2 => {
+                let (s, meta) = Simulation::restore(scene, threads, file)?;
+                (AnySimulation::Two(Box::new(s)), meta)
+            }
+            _ => {
+                let (s, meta) = Simulation::restore(scene, threads, file)?;
+                (AnySimulation::Three(Box::new(s)), meta)
+            }
+        })
+    }
+
+    /// The state as the bytes of a checkpoint file ([`Simulation::checkpoint`]).
+    pub fn checkpoint(&self, meta: &str) -> Vec<u8> {
+        match self {
+            AnySimulation::Two(s) => s.checkpoint(meta),
+            AnySimulation::Three(s) => s.checkpoint(meta),
+        }
     }
 
     /// 2 or 3.
@@ -1005,6 +1124,72 @@ mod tests {
         let (energy, drift, turn) = unjittered_rest(items, 2.0);
         eprintln!("floating box: kinetic/potential at most {energy:.1e}, drift {drift:.1e} cells, rotation {turn:.1e} rad");
         assert!(energy < 1e-20 && drift < 1e-9 && turn < 1e-9, "energy {energy:e}, drift {drift:e}, rotation {turn:e}");
+    }
+
+    /// A tank with a piston paddle, an implicitly and an explicitly coupled
+    /// body, an absorber, a gauge and a probe (2D), or a sphere dropped into
+    /// water (3D): every part of the state a checkpoint must carry.
+    fn restart_scenes() -> [&'static str; 2] {
+        [
+            r#"{"simulation": {"dimension": 2, "dx": 0.05, "t_end": 1.0},
+                "domain": {"min": [0, 0], "max": [1.6, 0.6]},
+                "fluid": {"region": [{"box": {"min": [0.1, 0], "max": [1.6, 0.3]}}]},
+                "paddle": [{"name": "pad", "kind": "piston", "x": 0.1, "wave": {"height": 0.04, "period": 0.8}, "ramp": 0.2}],
+                "absorber": [{"x_min": 1.3, "x_max": 1.6}],
+                "body": [{"name": "a", "box": {"size": [0.2, 0.1]}, "center": [0.6, 0.3], "density": 500.0},
+                         {"name": "b", "circle": {"radius": 0.06}, "center": [1.05, 0.35], "density": 700.0, "coupling": "explicit"}],
+                "gauge": [{"name": "g", "x": 0.8}], "probe": [{"name": "p", "position": [0.8, 0.1]}]}"#,
+            r#"{"simulation": {"dimension": 3, "dx": 0.05, "t_end": 1.0},
+                "domain": {"min": [0, 0, 0], "max": [0.4, 0.3, 0.4]},
+                "fluid": {"region": [{"box": {"min": [0, 0, 0], "max": [0.4, 0.3, 0.2]}}]},
+                "body": [{"name": "s", "sphere": {"radius": 0.06}, "center": [0.2, 0.15, 0.3], "density": 800.0}]}"#,
+        ]
+    }
+
+    fn diagnostic_bits(sim: &mut AnySimulation) -> Vec<(String, u64)> {
+        with_sim!(sim, s => s.diagnostics()).into_iter().map(|(k, v)| (k, v.to_bits())).collect()
+    }
+
+    /// Issue 12: a simulation restored from a checkpoint (on another number
+    /// of threads) holds the same state, and steps on to the same bits as the
+    /// one that never stopped: its own checkpoint and its diagnostics.
+    #[test]
+    fn a_run_restored_from_a_checkpoint_continues_bit_for_bit() {
+        for json in restart_scenes() {
+            let scene = Scene::from_json(json).expect("scene");
+            let d = scene.simulation.dimension;
+            let mut unbroken = AnySimulation::new(&scene, 1).expect("simulation");
+            with_sim!(&mut unbroken, s => s.advance_to(0.15)).expect("first part");
+            let file = unbroken.checkpoint("rows 8");
+            let (mut resumed, meta) = AnySimulation::restore(&scene, 2, &file).expect("restore");
+            assert_eq!(meta, "rows 8");
+            assert!(resumed.checkpoint("rows 8") == file, "{d}D: the restored state differs from the stored one");
+            for t in [0.2, 0.3] {
+                with_sim!(&mut unbroken, s => s.advance_to(t)).expect("unbroken");
+                with_sim!(&mut resumed, s => s.advance_to(t)).expect("resumed");
+                let (a, b) = (diagnostic_bits(&mut unbroken), diagnostic_bits(&mut resumed));
+                assert_eq!(a, b, "{d}D at t = {t}: diagnostics differ");
+                assert!(unbroken.checkpoint("") == resumed.checkpoint(""), "{d}D at t = {t}: states differ");
+            }
+            let steps = with_sim!(&resumed, s => s.steps());
+            eprintln!("{d}D: checkpoint of {} bytes at t = 0.15 s; resumed run identical to the unbroken one through t = 0.3 s ({steps} steps)", file.len());
+        }
+    }
+
+    #[test]
+    fn a_checkpoint_of_another_scene_is_refused_naming_the_key() {
+        let scene = Scene::from_json(restart_scenes()[0]).unwrap();
+        let file = AnySimulation::new(&scene, 1).unwrap().checkpoint("");
+        let mut other = scene.clone();
+        other.body[0].density = Some(600.0);
+        let e = AnySimulation::restore(&other, 1, &file).err().expect("refused").to_string();
+        assert!(e.contains("body.[0].density differs"), "{e}");
+        let three = Scene::from_json(restart_scenes()[1]).unwrap();
+        let e = AnySimulation::restore(&three, 1, &file).err().expect("refused").to_string();
+        assert!(e.contains("2D run, the scene is 3D"), "{e}");
+        let e = AnySimulation::restore(&scene, 1, &file[..file.len() - 9]).err().expect("refused").to_string();
+        assert!(e.starts_with("damaged checkpoint"), "{e}");
+        eprintln!("refused: {e}");
     }
 
     #[test]
