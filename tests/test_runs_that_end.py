@@ -43,6 +43,8 @@ def verdict(case: str, overrides: list[str]) -> str:
     # Steps: at most 1e9 (none longer than still water's CFL step).
     ("hydrostatic.toml", ["simulation.t_end=1e12"], ["simulation.t_end=1e5"], "simulation.t_end"),
     ("hydrostatic.toml", ["simulation.cfl=1e-300"], ["simulation.cfl=0.01"], "simulation.cfl"),
+    ("hydrostatic.toml", ["domain.gravity=[0.0, -1e300]"], ["domain.gravity=[0.0, -1e4]"],
+     "domain.gravity"),
     # Particles: at most 1e8.
     ("hydrostatic.toml", ["simulation.dx=2.5e-4", "simulation.particles_per_cell=36"],
      ["simulation.dx=2.5e-4", "simulation.particles_per_cell=4"], "simulation.dx"),
@@ -52,6 +54,9 @@ def verdict(case: str, overrides: list[str]) -> str:
     # A long wave that withdraws the piston behind the back wall, 0.1 m behind it.
     ("wavemaker.toml", [*FLUME, "paddle.paddle.wave.period=6.0", "paddle.paddle.wave.height=0.1"],
      [*FLUME, "paddle.paddle.wave.period=6.0", "paddle.paddle.wave.height=0.03"], "paddle.paddle.wave"),
+    # A body thrown faster than 50 times the tank's free-fall speed (50 x 4.12 m/s here).
+    ("floating_box.toml", ["body.box.velocity=[1e6, 0.0]"], ["body.box.velocity=[100.0, 0.0]"],
+     "body.box.velocity"),
     # A ramp of a microsecond: the face would start at 2.8e4 m/s.
     ("wavemaker.toml", [*FLUME, "paddle.paddle.ramp=1e-6"], [*FLUME, "paddle.paddle.ramp=0.01"],
      "paddle.paddle.wave"),

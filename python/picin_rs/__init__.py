@@ -12,14 +12,14 @@ from __future__ import annotations
 
 from typing import Any
 
-from .errors import PicinError, SceneError, UnstableError
+from .errors import CheckpointError, PicinError, SceneError, UnstableError
 from .outputs import RunResult, read_run
-from .run import run
+from .run import resume, run
 from .scene import Scene, load_scene
 
 __all__ = [
-    "PicinError", "SceneError", "UnstableError",
-    "Scene", "load_scene", "run", "RunResult", "read_run", "__version__",
+    "PicinError", "SceneError", "UnstableError", "CheckpointError",
+    "Scene", "load_scene", "run", "resume", "RunResult", "read_run", "__version__",
 ]
 
 

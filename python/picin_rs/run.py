@@ -84,9 +84,11 @@ def run(scene: Scene | str | Path, out: str | Path | None = None, *, threads: in
         A validated scene, or the path of a scene file.
     out : str, Path or None
         Folder to write ``scene.toml``, ``timeseries.csv`` and ``summary.json`` into
-        (created; the three files are overwritten), and with ``output.frames`` the
-        ``frames/`` folder of :mod:`picin_rs.frames`. None keeps the run in memory
-        (and writes no frames).
+        (created; the three files are overwritten), with ``output.frames`` the
+        ``frames/`` folder of :mod:`picin_rs.frames`, and with
+        ``output.checkpoint_interval`` the ``checkpoints/`` of :mod:`picin_rs.checkpoint`
+        (an earlier run's checkpoints there are removed). None keeps the run in memory
+        (and writes no frames or checkpoints).
     threads : int
         Worker threads of the core; 0 uses every core.
     progress : bool

@@ -36,6 +36,14 @@ pub enum CouplingError {
     /// A body.
     #[error(transparent)]
     Body(#[from] BodyError),
+    /// A paddle's motion that the tank cannot hold; `key` is the dotted path.
+    #[error("{key}: {problem}")]
+    Unfit {
+        /// Dotted key path, e.g. `paddle.left.wave`.
+        key: String,
+        /// What is wrong, with the values.
+        problem: String,
+    },
 }
 
 /// Lattice refinement of the cut of fixed solids and paddles: each face
@@ -172,7 +180,7 @@ fn reach_through_walls(solid: &crate::scene::Solid, scene: &Scene, by: f64) -> c
 /// fastest wall, so such a paddle would take steps without end or stop the
 /// run. A regular wave's Biesel stroke grows without bound as the wave
 /// lengthens (`H / S -> k h` for a piston), which is where these bite.
-fn check_paddle_fits<const D: usize>(scene: &Scene, grid: &Grid<D>, p: &crate::scene::Paddle, motion: &PaddleMotion, depth: f64) -> Result<(), WavesError> {
+fn check_paddle_fits<const D: usize>(scene: &Scene, grid: &Grid<D>, p: &crate::scene::Paddle, motion: &PaddleMotion, depth: f64) -> Result<(), CouplingError> {
     let (x_lo, x_hi) = (scene.domain.min[0], scene.domain.max[0]);
     let (floor, top) = (scene.domain.min[D - 1], scene.domain.max[D - 1]);
     let height = top - floor;
@@ -191,13 +199,13 @@ fn check_paddle_fits<const D: usize>(scene: &Scene, grid: &Grid<D>, p: &crate::s
     };
     let room = (x_hi - p.x) * (1.0 - depth / height);
     if at_surface > room {
-        return Err(WavesError::Invalid {
+        return Err(CouplingError::Unfit {
             key: format!("paddle.{}.{key}", p.name),
             problem: format!("the face moves {at_surface:.4e} m at the still-water level{why}, more than the {room:.4e} m the tank holds ahead of it (length ahead x (1 - depth / tank height)); use a shorter period, a smaller height or a longer tank"),
         });
     }
     if p.kind == PaddleKind::Piston && a > p.x - x_lo + 1e-9 * height {
-        return Err(WavesError::Invalid {
+        return Err(CouplingError::Unfit {
             key: format!("paddle.{}.{key}", p.name),
             problem: format!("the piston withdraws {a:.4e} m{why}, behind the tank's back wall {:.4e} m behind it; move paddle.{}.x forward or make the stroke smaller", p.x - x_lo, p.name),
         });
@@ -207,7 +215,7 @@ fn check_paddle_fits<const D: usize>(scene: &Scene, grid: &Grid<D>, p: &crate::s
     let limit = 50.0 * free_fall.max(1.0);
     let speed = motion.max_speed(grid.upper()[D - 1]);
     if speed > limit {
-        return Err(WavesError::Invalid {
+        return Err(CouplingError::Unfit {
             key: format!("paddle.{}.{key}", p.name),
             problem: format!("the face may move at {speed:.4e} m/s{why} (ramp included), more than the {limit:.4e} m/s the run allows any particle (50 times the tank's free-fall speed); use a longer ramp or period or a smaller height"),
         });
@@ -343,7 +351,7 @@ impl<const D: usize> Structure<D> {
         for p in &scene.paddle {
             let depth = still_depth(scene, p.x + grid.dx);
             let motion = PaddleMotion::new(p, depth, floor, gravity.norm()).map_err(|source| CouplingError::Paddle { name: p.name.clone(), source })?;
-            check_paddle_fits(scene, grid, p, &motion, depth).map_err(|source| CouplingError::Paddle { name: p.name.clone(), source })?;
+            check_paddle_fits(scene, grid, p, &motion, depth)?;
             paddles.push(PaddleObject { name: p.name.clone(), motion, kind: p.kind, x: p.x, hinge_z: p.hinge_z.unwrap_or(floor), cut: CutCells::empty(), force: 0.0 });
         }
         let absorbers = scene.absorber.iter().map(|a| (a.clone(), still_depth(scene, 0.5 * (a.x_min + a.x_max)).max(grid.dx))).collect();

@@ -641,6 +641,15 @@ pub const MIN_INTERVAL_OF_STEP: f64 = 0.01;
 /// rather than `simulation.t_end`: 50 times the default's steps.
 const MIN_SENSIBLE_CFL: f64 = 0.01;
 
+/// A number as a message shows it: plain when moderate, in exponent form when not.
+fn num(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e6).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
 impl Scene {
     /// Parse and check a scene given as JSON.
     pub fn from_json(text: &str) -> Result<Scene, SceneError> {
@@ -769,36 +778,55 @@ impl Scene {
     fn validate_run_length(&self) -> Result<(), SceneError> {
         let s = &self.simulation;
         let d = s.dimension;
-        let g = self.gravity().iter().map(|x| x * x).sum::<f64>().sqrt();
+        // hypot: a gravity of 1e300 squared would overflow.
+        let g = self.gravity().iter().fold(0.0f64, |a, &x| a.hypot(x));
         let height = self.domain.max[d - 1] - self.domain.min[d - 1];
         let interval = self.output.interval;
         // The speed the run is sure to see: water falling the tank's height, or a body's start.
         let body_speed = self.body.iter().filter_map(|b| b.velocity.as_ref()).map(|v| v.iter().map(|x| x * x).sum::<f64>().sqrt()).fold(0.0, f64::max);
         let fastest = (2.0 * g * height).sqrt().max(body_speed);
+        // The run's health check stops any particle faster than 50 times the tank's
+        // free-fall speed; the step follows a body's speed, so a body that starts
+        // faster would take steps without end.
+        let free_fall = (2.0 * g * height).sqrt() + height / s.t_end;
+        let speed_limit = 50.0 * free_fall.max(1.0);
+        for b in &self.body {
+            let v = b.velocity.as_ref().map_or(0.0, |v| v.iter().map(|x| x * x).sum::<f64>().sqrt());
+            if v > speed_limit {
+                return Err(invalid(format!("body.{}.velocity", b.name), format!("{v:.4e} m/s is more than the {speed_limit:.4e} m/s the run allows (50 times the tank's free-fall speed sqrt(2 |g| H) + H / t_end)")));
+            }
+        }
         let gravity_wave = (g * s.dx).sqrt();
         let fast_step = s.cfl * s.dx / (fastest + gravity_wave);
         if fast_step.is_finite() && interval < MIN_INTERVAL_OF_STEP * fast_step {
             return Err(invalid(
                 "output.interval",
-                format!("{interval:e} s is below {MIN_INTERVAL_OF_STEP} of the step the run takes at its fastest ({fast_step:.3e} s = cfl dx / (sqrt(2 |g| H) + sqrt(|g| dx)), water falling the tank's height H): rows that close only cut the steps short"),
+                format!("{} s is below {MIN_INTERVAL_OF_STEP} of the step the run takes at its fastest ({fast_step:.3e} s = cfl dx / (sqrt(2 |g| H) + sqrt(|g| dx)), water falling the tank's height H): rows that close only cut the steps short", num(interval)),
             ));
-        }
-        let rows = s.t_end / interval;
-        if rows > MAX_ROWS {
-            return Err(invalid("output.interval", format!("{interval:e} s gives {rows:.3e} rows over simulation.t_end = {} s, more than the {MAX_ROWS:e} a run may write", s.t_end)));
         }
         // No step is longer than still water's CFL step (nor than a row).
         let longest_step = if gravity_wave > 0.0 { (s.cfl * s.dx / gravity_wave).min(interval) } else { interval };
         let steps = s.t_end / longest_step;
         if steps > MAX_STEPS {
-            let key = if s.cfl < MIN_SENSIBLE_CFL { "simulation.cfl" } else { "simulation.t_end" };
-            return Err(invalid(key, format!("{} s takes at least {steps:.3e} steps (none is longer than {longest_step:.3e} s: cfl dx / sqrt(|g| dx) at cfl = {}, dx = {} m), more than the {MAX_STEPS:e} a run may take", s.t_end, s.cfl, s.dx)));
+            // Name what is out of the ordinary: a tiny cfl, a gravity over 100 g, or else t_end.
+            let key = if s.cfl < MIN_SENSIBLE_CFL {
+                "simulation.cfl"
+            } else if g > 100.0 * 9.81 {
+                "domain.gravity"
+            } else {
+                "simulation.t_end"
+            };
+            return Err(invalid(key, format!("{} s takes at least {steps:.3e} steps (none is longer than {longest_step:.3e} s: cfl dx / sqrt(|g| dx) at cfl = {}, dx = {} m, |g| = {} m/s^2), more than the {MAX_STEPS:e} a run may take", num(s.t_end), num(s.cfl), num(s.dx), num(g))));
+        }
+        let rows = s.t_end / interval;
+        if rows > MAX_ROWS {
+            return Err(invalid("output.interval", format!("{} s gives {rows:.3e} rows over simulation.t_end = {} s, more than the {MAX_ROWS:e} a run may write", num(interval), num(s.t_end))));
         }
         let cell_volume = s.dx.powi(d as i32);
         let liquid: f64 = self.fluid.region.iter().map(|r| self.region_volume(r)).sum();
         let particles = liquid / cell_volume * self.particles_per_cell() as f64;
         if particles > MAX_PARTICLES {
-            return Err(invalid("simulation.dx", format!("{} m seeds about {particles:.3e} particles ({} a cell), more than the {MAX_PARTICLES:e} this solver allows (about 20 GB)", s.dx, self.particles_per_cell())));
+            return Err(invalid("simulation.dx", format!("{} m seeds about {particles:.3e} particles ({} a cell), more than the {MAX_PARTICLES:e} this solver allows (about 20 GB)", num(s.dx), self.particles_per_cell())));
         }
         Ok(())
     }
