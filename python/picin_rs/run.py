@@ -222,8 +222,8 @@ def _run(scene: Scene, out_dir: Path | None, threads: int, progress: bool,
                 (out_dir / stale).unlink(missing_ok=True)
             drop_later_checkpoints(out_dir, -1)
         else:
-            (out_dir / SUMMARY_FILE).unlink(missing_ok=True)
             columns, rows = cut_timeseries(out_dir / TIMESERIES_FILE, restart.rows)
+            (out_dir / SUMMARY_FILE).unlink(missing_ok=True)
             writer = TimeseriesWriter(out_dir / TIMESERIES_FILE, columns, append=True)
             drop_later_checkpoints(out_dir, restart.rows)
         if out_cfg["frames"]:
