@@ -200,10 +200,14 @@ def test_convergence_study_and_validate_through_the_cluster_match_serial(client,
     print("errors, serial:", serial.errors, "on the cluster:", dask.errors)
     assert list(serial.errors) == list(dask.errors)
     assert sorted(p.name for p in (tmp_path / "c").iterdir()) == ["dx_0.025", "dx_0.05", "dx_0.1"]
-    here = validate(tmp_path / "v1", quick=True, cases=["friction"], plot=False)
-    there = validate(tmp_path / "v2", quick=True, cases=["friction"], plot=False, client=client)
+    # still_water also runs its finest cell size at two more seeds (the noise floor).
+    here = validate(tmp_path / "v1", quick=True, cases=["friction", "still_water"], plot=False)
+    there = validate(tmp_path / "v2", quick=True, cases=["friction", "still_water"], plot=False, client=client)
     print("friction, serial:", here[0].values, "on the cluster:", there[0].values)
-    assert list(here[0].values) == list(there[0].values) and len(there[0].rows) == 3
+    assert [list(s.values) for s in here] == [list(s.values) for s in there] and len(there[0].rows) == 3
+    floors = [[line for line in (v / "summary.md").read_text().splitlines() if line.startswith("- noise floor")]
+              for v in (tmp_path / "v1", tmp_path / "v2")]
+    assert floors[0] == floors[1] and len(floors[0]) == 2
 
 
 def test_cli_sweep_and_its_usage_errors(client, tank: Path, tmp_path: Path, capsys) -> None:

@@ -614,8 +614,8 @@ def validate(
                                                          f"simulation.seed={seed}"]),
                           out / "runs" / label / f"dx_{finest:.6g}_seed_{seed}") for seed in case.noise_seeds]
             plans.append((case, label, jobs, seed_jobs))
-    flat = [(label, dx, scene, folder) for _, label, jobs, seed_jobs in plans
-            for dx, scene, folder in (*jobs, *seed_jobs)]
+    flat = [(label if j < len(jobs) else f"{label}_seed_{case.noise_seeds[j - len(jobs)]}", dx, scene, folder)
+            for case, label, jobs, seed_jobs in plans for j, (dx, scene, folder) in enumerate((*jobs, *seed_jobs))]
 
     def on_run(i: int, r: RunResult) -> None:
         label, dx, _, _ = flat[i]
