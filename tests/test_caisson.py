@@ -137,10 +137,11 @@ def test_caisson_slides_landward() -> None:
         assert x[-1] > min_landward
 
 
+@pytest.mark.slow
 def test_caisson_displacement_does_not_depend_on_the_seed() -> None:
     """Issue 11, item 6: the answer is a property of the physics, not of the particles'
     jitter. Three seeds of the case as shipped: the displacement at 15 s within 10% of
-    their mean."""
+    their mean. Two more full caisson runs than the tests above: `pytest -m slow`."""
     tolerance = 0.10                 # of the three seeds' mean
     x = np.array([full_caisson(seed=seed).timeseries["caisson.x"][-1] - 5.0 for seed in (0, 1, 2)])
     mean = x.mean()

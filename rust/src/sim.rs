@@ -100,89 +100,25 @@ pub struct Simulation<const D: usize> {
     last_dt: f64,
     /// Largest particle speed at the end of the last step (particles start at rest).
     max_particle_speed: f64,
-    /// The speed that sets the step (see [`SpeedHold`]).
-    held_speed: SpeedHold,
+    /// The speed that sets the step: the largest particle speed, falling by at
+    /// most a factor [`SPEED_HOLD`] a step.
+    held_speed: f64,
     phases: Phases,
     pool: rayon::ThreadPool,
     /// Solids, paddles, absorbers and bodies; `None` for a plain tank.
     structure: Option<Structure<D>>,
 }
 
-/// The speed that sets the step: the largest particle speed of the last
-/// [`SPEED_WINDOW`] seconds of simulated time, or of the last
-/// `SPEED_CHUNKS * SPEED_CHUNK_STEPS` steps if those are fewer (each up to a
-/// chunk more: the window forgets a chunk at a time). A step that
-/// follows the instantaneous largest speed swings twice per wave period
-/// (fastest through the level, slowest at the turning points), and a
-/// symplectic-Euler step whose size is modulated at twice the oscillation's
-/// frequency pumps its energy (parametric resonance). Held over a window longer
-/// than half a wave period, the step stays constant through a periodic flow, and
-/// it still shrinks at once when the flow speeds up. Counted in time, the hold
-/// does not shorten as the cell shrinks (first sloshing mode at L/128: amplitude
-/// after 5 periods 1.086 with a hold of 1% a step, 1.033 held, 1.034 with a
-/// constant step). The cap in steps lets the step grow back within a few
-/// hundred steps of a spike, as a hold of 1% a step did: held for the whole
-/// window, a 10 m/s impact's splash (`cases/stiff/fast_impact.toml`) kept the
-/// step at 1e-4 s to the end.
-#[derive(Clone, Debug, PartialEq)]
-pub(crate) struct SpeedHold {
-    /// Largest speed within each of the last whole chunks, newest first.
-    chunks: [f64; SPEED_CHUNKS],
-    /// Largest speed within the current chunk.
-    current: f64,
-    /// When the current chunk began, s, and how many steps it holds.
-    start: f64,
-    steps: usize,
-}
-
-/// Seconds of simulated time over which the largest speed holds the step:
-/// half of a 4 s wave period (flumes run 1 to 3 s waves).
-pub(crate) const SPEED_WINDOW: f64 = 2.0;
-/// Chunks the window is kept in (it forgets a quarter at a time).
-const SPEED_CHUNKS: usize = 4;
-/// Most steps in one chunk: 200 steps hold a half period at 300 steps a period.
-const SPEED_CHUNK_STEPS: usize = 50;
-
-impl SpeedHold {
-    fn new() -> Self {
-        Self { chunks: [0.0; SPEED_CHUNKS], current: 0.0, start: 0.0, steps: 0 }
-    }
-
-    /// Record the largest speed at the end of a step ending at `time`.
-    fn record(&mut self, time: f64, speed: f64) {
-        let chunk = SPEED_WINDOW / SPEED_CHUNKS as f64;
-        if self.steps >= SPEED_CHUNK_STEPS || time - self.start >= chunk {
-            let passed = (((time - self.start) / chunk).floor() as usize).clamp(1, SPEED_CHUNKS + 1);
-            for n in 0..passed {
-                self.chunks.rotate_right(1);
-                self.chunks[0] = if n == 0 { self.current } else { 0.0 };
-            }
-            self.current = 0.0;
-            self.start = time;
-            self.steps = 0;
-        }
-        self.current = self.current.max(speed);
-        self.steps += 1;
-    }
-
-    /// The speed that sets the next step.
-    fn speed(&self) -> f64 {
-        self.chunks.iter().fold(self.current, |m, &c| m.max(c))
-    }
-
-    fn save(&self, e: &mut Encoder) {
-        e.f64s(&self.chunks);
-        e.f64(self.current);
-        e.f64(self.start);
-        e.usize(self.steps);
-    }
-
-    fn load(d: &mut Decoder<'_>) -> Result<Self, CheckpointError> {
-        let chunks = d.f64s()?;
-        crate::checkpoint::same_len("held speeds", chunks.len(), SPEED_CHUNKS)?;
-        Ok(Self { chunks: std::array::from_fn(|i| chunks[i]), current: d.f64()?, start: d.f64()?, steps: d.usize()? })
-    }
-}
+/// Factor by which the speed that sets the step may fall per step. A step
+/// that follows the instantaneous largest speed swings twice per sloshing
+/// period (fastest through the level, slowest at the turning points), and
+/// a symplectic-Euler step whose size is modulated at twice the oscillation's
+/// frequency pumps its energy at first order in dt (`cases/stiff/long_sloshing.toml`:
+/// the sloshing energy rose to 1.05 of its initial value in 40 s at cfl 0.5
+/// and to 3.0 at cfl 1; held, it decays slowly at either, with 1-2% more steps
+/// there and 10% more on the caisson). Counted in steps, the hold is too short at
+/// dx = 0.01 m, where the same sloshing gains 7% (BENCHMARKS.md "Long runs").
+const SPEED_HOLD: f64 = 0.99;
 
 fn region_contains<const D: usize>(region: &Region, x: &Vector<D>) -> bool {
     if let Some(b) = &region.box_ {
@@ -270,7 +206,7 @@ impl<const D: usize> Simulation<D> {
             steps: 0,
             last_dt: 0.0,
             max_particle_speed: 0.0,
-            held_speed: SpeedHold::new(),
+            held_speed: 0.0,
             phases: Phases::default(),
             pool,
             structure,
@@ -421,12 +357,12 @@ impl<const D: usize> Simulation<D> {
 
     /// The CFL step: `cfl dx / (u_max + sqrt(|g| dx))`; the gravity term
     /// bounds the step in still water and covers acceleration within a step.
-    /// `u_max` is the held speed (see [`SpeedHold`]), so the step shrinks at
-    /// once when the flow speeds up and grows back only after the window.
+    /// `u_max` is the held speed (see [`SPEED_HOLD`]), so the step shrinks at
+    /// once when the flow speeds up and grows back by at most about 1% a step.
     fn stable_dt(&self) -> f64 {
         let dx = self.grid.dx;
         let walls = self.structure.as_ref().map_or(0.0, |st| st.max_speed(&self.grid));
-        let speed = self.held_speed.speed().max(walls) + (self.gravity.norm() * dx).sqrt();
+        let speed = self.held_speed.max(walls) + (self.gravity.norm() * dx).sqrt();
         let dt = self.scene.simulation.cfl * dx / speed.max(1e-12);
         dt.min(self.scene.output.interval)
     }
@@ -660,33 +596,10 @@ impl<const D: usize> Simulation<D> {
     fn extrapolate_velocity(&mut self) {
         let mut known = self.known_faces();
         let layers = self.scene.simulation.cfl.ceil() as usize + 2;
-        if let (Some(st), Transfer::Flip) = (&self.structure, self.scene.simulation.transfer) {
-            // FLIP's change on a closed face is then its open neighbours' change, and
-            // so next to a moving body or paddle, where the fringe is what the body
-            // lifts or drags along (taking the liquid's velocity there, a light body
-            // breaking the surface took the momentum of the film over it: it rose to
-            // the lid, cases/stiff/light_body.toml). Elsewhere, on an open face beyond
-            // the liquid, the field before forces keeps the particles' own velocity, so
-            // that FLIP hands the fringe the liquid's extrapolated velocity, as in a
-            // tank without structures: with the liquid's change alone the fringe kept
-            // its own noise, and FLIP in a body's wake grew unstable at small steps
-            // (cases/stiff/heavy_body.toml and fast_impact.toml at cfl 0.25 blew up).
-            let mut extended = self.velocity_before_forces.clone();
-            extrapolate(&self.grid, &mut extended, &mut known.clone(), &self.weight, layers);
-            let grid = &self.grid;
-            for a in 0..D {
-                self.velocity_before_forces.comp[a].par_iter_mut().zip(extended.comp[a].par_iter()).zip(st.open.comp[a].par_iter()).enumerate().for_each(|(f, ((old, &e), &o))| {
-                    let moving = {
-                        let mut c = grid.face_coords(a, f);
-                        let above = c[a] < grid.n[a] && st.moving_near(grid, grid.cell_index(c));
-                        c[a] = c[a].wrapping_sub(1);
-                        above || (c[a] < grid.n[a] && st.moving_near(grid, grid.cell_index(c)))
-                    };
-                    if o <= 0.0 || moving {
-                        *old = e;
-                    }
-                });
-            }
+        if self.structure.is_some() && self.scene.simulation.transfer == Transfer::Flip {
+            // FLIP's change on a closed face is then its open neighbours' change.
+            let mut known_old = known.clone();
+            extrapolate(&self.grid, &mut self.velocity_before_forces, &mut known_old, &self.weight, layers);
         }
         extrapolate(&self.grid, &mut self.velocity, &mut known, &self.weight, layers);
         let open = self.structure.as_ref().map_or(&self.open, |st| &st.open);
@@ -753,7 +666,7 @@ impl<const D: usize> Simulation<D> {
     fn check_health(&mut self, dt: f64) -> Result<(), SimError> {
         let speed = self.measure_max_speed();
         self.max_particle_speed = speed;
-        self.held_speed.record(self.time, speed);
+        self.held_speed = speed.max(self.held_speed * SPEED_HOLD);
         if !speed.is_finite() {
             return Err(self.unstable(format!("a particle velocity is not finite; {} or simulation.dx", self.remedy())));
         }
@@ -847,7 +760,7 @@ impl<const D: usize> Simulation<D> {
         e.u64(self.steps);
         e.f64(self.last_dt);
         e.f64(self.max_particle_speed);
-        self.held_speed.save(&mut e);
+        e.f64(self.held_speed);
         e.bool(self.seeded_depth.is_some());
         e.f64(self.seeded_depth.unwrap_or(0.0));
         self.particles.save(&mut e);
@@ -878,7 +791,7 @@ impl<const D: usize> Simulation<D> {
         sim.steps = d.u64()?;
         sim.last_dt = d.f64()?;
         sim.max_particle_speed = d.f64()?;
-        sim.held_speed = SpeedHold::load(&mut d)?;
+        sim.held_speed = d.f64()?;
         let (has_depth, depth) = (d.bool()?, d.f64()?);
         sim.seeded_depth = has_depth.then_some(depth);
         sim.particles.load(&mut d)?;
@@ -1008,45 +921,6 @@ impl AnySimulation {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_held_speed_is_the_window_s_largest() {
-        let mut hold = SpeedHold::new();
-        let dt = SPEED_WINDOW / (SPEED_CHUNKS * SPEED_CHUNK_STEPS) as f64;
-        // A speed swinging at 1 s period: the hold stays at its peak once the window has seen one.
-        let mut held = Vec::new();
-        for n in 1..=600 {
-            let t = n as f64 * dt;
-            hold.record(t, (2.0 * std::f64::consts::PI * t).sin().abs());
-            held.push(hold.speed());
-        }
-        assert!(held[100..].iter().all(|&s| (s - 1.0).abs() < 2e-3), "{:?}", &held[100..110]);
-        // It rises at once, and forgets a peak only after the window has passed.
-        hold.record(6.01, 5.0);
-        assert_eq!(hold.speed(), 5.0);
-        let mut t = 6.01;
-        while t < 6.01 + SPEED_WINDOW * 1.3 {
-            t += 0.01;
-            hold.record(t, 0.1);
-            let age = t - 6.01;
-            if age < SPEED_WINDOW {
-                assert_eq!(hold.speed(), 5.0, "{age}");
-            }
-        }
-        assert!(hold.speed() < 1.0, "{}", hold.speed());
-        // A long pause forgets everything but the current chunk.
-        hold.record(100.0, 0.2);
-        assert_eq!(hold.speed(), 0.2);
-        // With small steps the window is the last SPEED_CHUNKS * SPEED_CHUNK_STEPS steps.
-        hold.record(100.0 + 1e-4, 7.0);
-        let steps = SPEED_CHUNKS * SPEED_CHUNK_STEPS;
-        let mut held = 0;
-        for n in 0..2 * steps {
-            hold.record(100.0 + 1e-4 * (n + 2) as f64, 0.3);
-            held += usize::from(hold.speed() == 7.0);
-        }
-        assert!((steps..=steps + SPEED_CHUNK_STEPS).contains(&held), "held {held} steps");
-    }
 
     /// A 0.2 x 0.4 m column in a 1 x 0.5 m tank at dx = 0.05; `extra` is spliced into `simulation`.
     fn column(extra: &str) -> Simulation<2> {
