@@ -352,8 +352,9 @@ def _sloshing() -> ValidationCase:
                      "|A_5 / a - 1|: amplitude of the 5th period over the initial (inviscid: no decay)",
                      limit="the FLIP/PIC blend's damping falls with dx, but at L/160 the step falls below the "
                            "output interval and follows the largest speed, which swings twice a period; a step "
-                           "modulated so pumps the wave (BENCHMARKS.md, Quiet state: 1.086 of the amplitude "
-                           "after 5 periods at L/128, 1.034 with a constant step)"),
+                           "modulated so pumps the wave (BENCHMARKS.md, \"Waves' energy and the step\": at "
+                           "a = 0.02 m and L/128, 1.086 of the amplitude after 5 periods, 1.034 with a constant "
+                           "step)"),
         ),
     )
 
