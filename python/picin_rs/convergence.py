@@ -434,6 +434,19 @@ def resolution_jobs(
     return jobs
 
 
+def measured(measure: Measure, result: RunResult) -> tuple[float, str]:
+    """``measure(result)`` and the run's status: NaN, and why, where the run did not
+    finish or the measure failed or was not finite."""
+    status = str(result.summary.get("status", "ok"))
+    if status != "ok":
+        return float("nan"), status
+    try:
+        value = float(measure(result))
+    except (ValueError, KeyError, IndexError, ZeroDivisionError, PicinError) as e:
+        return float("nan"), f"measure failed: {e}"
+    return value, "ok" if math.isfinite(value) else f"measure gave {value}"
+
+
 def study_from_runs(
     case: str,
     runs: Sequence[tuple[float, RunResult]],
@@ -490,15 +503,7 @@ def study_from_runs(
     statuses: list[str] = []
     compared: list[float] = []
     for dx, result in ordered:
-        status = str(result.summary.get("status", "ok"))
-        value = float("nan")
-        if status == "ok":
-            try:
-                value = float(measure(result))
-                if not math.isfinite(value):
-                    status = f"measure gave {value}"
-            except (ValueError, KeyError, IndexError, ZeroDivisionError, PicinError) as e:
-                status = f"measure failed: {e}"
+        value, status = measured(measure, result)
         values.append(value)
         statuses.append(status)
         diff = float("nan")

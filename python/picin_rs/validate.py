@@ -40,6 +40,7 @@ from .analysis import (
 from .convergence import (
     ERROR_FLOOR,
     ConvergenceStudy,
+    measured,
     plot_error_vs_runtime,
     resolution_jobs,
     study_from_runs,
@@ -666,12 +667,7 @@ def _noise_floor(study: ConvergenceStudy, q: Quantity, dx: float, seeds: tuple[i
                  seeded: Sequence[RunResult]) -> NoiseFloor:
     """The largest difference between the finest run's value and the same run at other
     seeds, in the error's units (NaN if a run gave no value)."""
-    values = []
-    for r in seeded:
-        try:
-            values.append(float(q.measure(r)) if r.summary.get("status") == "ok" else math.nan)
-        except (ValueError, KeyError, IndexError):
-            values.append(math.nan)
+    values = [measured(q.measure, r)[0] for r in seeded]
     own = study.rows[-1].value
     scale = 1.0
     if q.relative:
