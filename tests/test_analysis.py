@@ -11,6 +11,7 @@ References and tolerances:
 from __future__ import annotations
 
 import doctest
+import math
 
 import numpy as np
 import pytest
@@ -157,3 +158,24 @@ def test_standing_wave_force_matches_readme() -> None:
 def test_docstring_examples() -> None:
     failures, _ = doctest.testmod(analysis, optionflags=doctest.ELLIPSIS)
     assert failures == 0
+
+
+def test_viscous_standing_wave_solves_the_linear_boundary_conditions() -> None:
+    """The reduced relation's root makes the three linearised surface conditions (kinematic,
+    tangential and normal stress) of the potential part cosh k(z+h) and the vortical part
+    sinh m(z+h) singular: their determinant vanishes; and the rate tends to 2 nu k^2."""
+    k, h, g = math.pi, 0.5, 9.81
+    for nu in (0.01, 1e-3):
+        rate, omega = analysis.viscous_standing_wave(nu, k, h, g)
+        s = complex(-rate, omega)
+        m = np.sqrt(k * k + s / nu + 0j)
+        conditions = np.array([
+            [s, -k * np.sinh(k * h), 1j * k * np.sinh(m * h)],
+            [0, 2j * k * k * np.sinh(k * h), (m * m + k * k) * np.sinh(m * h)],
+            [g, (s + 2 * nu * k * k) * np.cosh(k * h), -2j * nu * k * m * np.cosh(m * h)],
+        ])
+        scale = np.prod(np.linalg.norm(conditions, axis=1))
+        print(f"nu = {nu}: rate {rate:.5f} 1/s = {rate / (2 * nu * k * k):.4f} x 2 nu k^2, "
+              f"|det| / scale {abs(np.linalg.det(conditions)) / scale:.1e}")
+        assert abs(np.linalg.det(conditions)) < 1e-9 * scale
+    assert analysis.viscous_standing_wave(1e-7, k, h, g)[0] / (2e-7 * k * k) == pytest.approx(1.0, abs=1e-3)

@@ -20,7 +20,7 @@ import pytest
 pytest.importorskip("picin_rs._core")
 
 from picin_rs import Scene, load_scene, run  # noqa: E402
-from picin_rs.analysis import oscillation_amplitudes, zero_crossing_period  # noqa: E402
+from picin_rs.analysis import oscillation_amplitudes, viscous_standing_wave, zero_crossing_period  # noqa: E402
 
 CASES = Path(__file__).resolve().parents[1] / "cases"
 G = 9.81
@@ -95,6 +95,21 @@ def third_order_period(L: float, h: float, a: float) -> float:
     return 2 * math.pi / w
 
 
+# Issue 11, item 4's wave: the first mode at L/64, amplitude 2% of L.
+L64, H64, A64, DX64 = 1.0, 0.5, 0.02, 1.0 / 64
+
+
+def first_mode_l64(t_end: float, *overrides: str) -> dict[str, np.ndarray]:
+    """Timeseries of the first sloshing mode released from rest at L/64, a = 0.02 L."""
+    k = math.pi / L64
+    scene = load_scene(CASES / "standing_wave.toml", [f"simulation.dx={DX64}", f"gauge.left.x={DX64 / 2}",
+                                                      f"simulation.t_end={t_end:.4f}", *overrides])
+    xs = np.linspace(L64, 0.0, 161)
+    scene.data["fluid"]["region"][0]["polygon"] = [[0.0, 0.0], [L64, 0.0]] + [
+        [float(x), float(H64 + A64 * math.cos(k * x))] for x in xs]
+    return run(scene).timeseries
+
+
 def test_sloshing_keeps_its_period_and_amplitude_at_l_over_64() -> None:
     """Issue 11, item 4: first mode, L/64, amplitude 2% of L, no viscosity: period
     within 0.5% of third-order theory, at least 97% of the amplitude after 5 periods,
@@ -102,19 +117,13 @@ def test_sloshing_keeps_its_period_and_amplitude_at_l_over_64() -> None:
     the wall gauge also sees the second harmonic), 0.17%. Without the band the
     period is +0.90% off."""
     max_period_error, min_amplitude, max_volume_drift = 0.005, 0.97, 0.01
-    L, h, a, dx = 1.0, 0.5, 0.02, 1.0 / 64
-    k = math.pi / L
-    period = third_order_period(L, h, a)
+    k = math.pi / L64
+    period = third_order_period(L64, H64, A64)
 
     def slosh(*overrides: str) -> tuple[float, np.ndarray, float]:
-        scene = load_scene(CASES / "standing_wave.toml", [f"simulation.dx={dx}", f"gauge.left.x={dx / 2}",
-                                                          f"simulation.t_end={5.1 * period:.4f}", *overrides])
-        xs = np.linspace(L, 0.0, 161)
-        scene.data["fluid"]["region"][0]["polygon"] = [[0.0, 0.0], [L, 0.0]] + [
-            [float(x), float(h + a * math.cos(k * x))] for x in xs]
-        ts = run(scene).timeseries
-        eta = ts["left.surface"] - h
-        amplitudes = oscillation_amplitudes(ts["t"], eta) / (a * math.cos(k * dx / 2))
+        ts = first_mode_l64(5.1 * period, *overrides)
+        eta = ts["left.surface"] - H64
+        amplitudes = oscillation_amplitudes(ts["t"], eta) / (A64 * math.cos(k * DX64 / 2))
         volume = ts["fluid.volume"]
         return (zero_crossing_period(ts["t"], eta) / period - 1, amplitudes,
                 float(np.abs(volume / volume[0] - 1).max()))
@@ -126,3 +135,50 @@ def test_sloshing_keeps_its_period_and_amplitude_at_l_over_64() -> None:
     assert abs(error) < max_period_error
     assert amplitudes[-1] >= min_amplitude
     assert drift < max_volume_drift
+
+
+@pytest.mark.xfail(strict=True, reason="issue 11 item 4, open: 0.78 of the energy kept (seeds 0, 1, 2: "
+                   "0.778, 0.786, 0.758); FLIP's PIC share, applied per step, takes most (BENCHMARKS.md)")
+def test_sloshing_keeps_its_energy_for_40_seconds_at_l_over_64() -> None:
+    """Issue 11, item 4: at least 90% of the energy after 40 s (33 periods), volume within
+    1%. A standing wave's energy is twice its kinetic energy averaged over a period, which
+    needs no rest state; the last whole period's against the first's."""
+    min_energy_kept, max_volume_drift = 0.90, 0.01
+    period = third_order_period(L64, H64, A64)
+    ts = first_mode_l64(40.0)
+    t, ke = ts["t"], ts["fluid.kinetic_energy"]
+    n = int(40.0 / period)
+    energy = np.array([2 * ke[(t >= i * period) & (t < (i + 1) * period)].mean() for i in range(n)])
+    kept = energy[-1] / energy[0]
+    volume = ts["fluid.volume"]
+    drift = float(np.abs(volume / volume[0] - 1).max())
+    linear = RHO * G * A64**2 * L64 / 4
+    print(f"\nsloshing L/64, 40 s: first period's energy {energy[0] / linear:.3f} of linear theory's, "
+          f"{kept:.3f} of it kept after {n} periods (every 5th: {np.round(energy[::5] / energy[0], 3)}), "
+          f"volume drift {100 * drift:.2f}%")
+    assert drift < max_volume_drift
+    assert kept >= min_energy_kept
+
+
+@pytest.mark.xfail(strict=True, reason="issue 11 item 4, open: +4.7% against the exact linear rate "
+                   "(+3.4% at L/40), the same wave without viscosity does not decay")
+def test_viscous_sloshing_decays_at_the_linear_rate_at_l_over_64() -> None:
+    """Issue 11, item 4: with viscosity, the decay rate within 3% of Lamb's linear theory
+    (the exact root for this depth and viscosity, 9% below its small-viscosity limit
+    2 nu k^2 here). Fitted over the whole periods after the first; the same wave without
+    viscosity is run too and printed, for FLIP's own share."""
+    max_rate_error, nu = 0.03, 0.01
+    k = math.pi / L64
+
+    def rate(*overrides: str) -> float:
+        ts = first_mode_l64(6.0, *overrides)
+        eta = ts["left.surface"] - H64
+        amplitudes = oscillation_amplitudes(ts["t"], eta)
+        n = np.arange(1, len(amplitudes))
+        return float(-np.polyfit(n * zero_crossing_period(ts["t"], eta), np.log(amplitudes[1:]), 1)[0])
+
+    fitted, inviscid = rate(f"fluid.viscosity={nu}"), rate()
+    exact, _ = viscous_standing_wave(nu, k, H64, G)
+    print(f"\nviscous sloshing L/64, nu = {nu}: decay rate {fitted:.4f} 1/s against {exact:.4f} "
+          f"({100 * (fitted / exact - 1):+.1f}%; 2 nu k^2 = {2 * nu * k * k:.4f}); without viscosity {inviscid:+.4f} 1/s")
+    assert abs(fitted / exact - 1) < max_rate_error

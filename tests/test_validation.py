@@ -16,7 +16,12 @@ import pytest
 pytest.importorskip("picin_rs._core")
 
 from picin_rs import load_scene, run  # noqa: E402
-from picin_rs.analysis import load_reference, oscillation_amplitudes, zero_crossing_period  # noqa: E402
+from picin_rs.analysis import (  # noqa: E402
+    load_reference,
+    oscillation_amplitudes,
+    viscous_standing_wave,
+    zero_crossing_period,
+)
 
 CASES = Path(__file__).resolve().parents[1] / "cases"
 G = 9.81
@@ -138,10 +143,16 @@ def test_sloshing_period_and_amplitude() -> None:
 
 
 def test_viscous_sloshing_decays_at_lambs_rate() -> None:
-    """Free-slip tank: a standing wave decays as exp(-2 nu k^2 t) (Lamb)."""
+    """Free-slip tank: a standing wave decays at the rate of Lamb's viscous linear theory.
+
+    The reference is the exact root of the linear viscous relation for this depth
+    (`viscous_standing_wave`), not its small-viscosity limit 2 nu k^2, which lies 9%
+    above it at this viscosity (nu k^2 / omega = 0.02). Item 4 of issue 11 asks for 3%
+    at L/64: `tests/test_quiet.py`.
+    """
     nu = 0.01                 # m^2/s, so the viscous decay dominates FLIP's own
     rate_tolerance = 0.10     # relative error of the fitted amplitude decay rate
-    L, h, a = 1.0, 0.5, 0.03
+    L, h = 1.0, 0.5
     k = math.pi / L
     ts = run_case("standing_wave", f"fluid.viscosity={nu}", "simulation.t_end=6.0").timeseries
     amplitudes = oscillation_amplitudes(ts["t"], ts["left.surface"] - h)
@@ -149,7 +160,8 @@ def test_viscous_sloshing_decays_at_lambs_rate() -> None:
     # Fit over the whole periods after the first (which starts at the crest).
     n = np.arange(1, len(amplitudes))
     fitted = -np.polyfit(n * period, np.log(amplitudes[1:]), 1)[0]
-    exact = 2 * nu * k**2
-    print(f"\nviscous sloshing nu={nu}: amplitude decay rate {fitted:.4f} 1/s vs 2 nu k^2 = {exact:.4f} 1/s "
-          f"({100 * (fitted / exact - 1):+.1f}%)")
+    exact, omega = viscous_standing_wave(nu, k, h, G)
+    print(f"\nviscous sloshing nu={nu}: amplitude decay rate {fitted:.4f} 1/s vs linear theory {exact:.4f} 1/s "
+          f"({100 * (fitted / exact - 1):+.1f}%; 2 nu k^2 = {2 * nu * k**2:.4f} 1/s, {100 * (fitted / (2 * nu * k**2) - 1):+.1f}%); "
+          f"period {period:.4f} s vs {2 * math.pi / omega:.4f} s")
     assert abs(fitted / exact - 1) < rate_tolerance

@@ -21,6 +21,7 @@ __all__ = [
     "wave_height",
     "reflection_coefficient",
     "standing_wave_force_amplitude",
+    "viscous_standing_wave",
 ]
 
 
@@ -485,6 +486,53 @@ def standing_wave_force_amplitude(
     """
     k = wave_number(period, depth, g)
     return float(rho * g * height * np.tanh(k * depth) / k)
+
+
+def viscous_standing_wave(
+    viscosity: float, k: float, depth: float, g: float = 9.81
+) -> tuple[float, float]:
+    """Decay rate (1/s) and angular frequency (rad/s) of a linear standing wave in a viscous fluid.
+
+    The exact linear theory for a free surface over a free-slip bed of depth h,
+    with free-slip side walls (the standing wave cos(kx) satisfies them): a mode
+    ``exp(s t)`` has ``s`` a root of
+
+        (s + 2 nu k^2)^2 + g k tanh(kh) = 4 nu^2 k^3 m tanh(kh) coth(mh),
+        m^2 = k^2 + s / nu,
+
+    Lamb's (1932, art. 349) deep-water relation with the bed's ``tanh`` and
+    ``coth`` (the potential part ``cosh k(z+h)`` and the vortical part
+    ``sinh m(z+h)`` each meet the free-slip bed). For small ``nu k^2 / omega``
+    the decay rate tends to Lamb's ``2 nu k^2``, which it falls below by 9% at
+    ``nu = 0.01 m^2/s``, ``k = pi 1/m``: the asymptote is not the reference at such
+    viscosities. Newton's method from ``s = -2 nu k^2 + i omega_0``.
+
+    Examples
+    --------
+    >>> rate, omega = viscous_standing_wave(0.01, math.pi, 0.5)
+    >>> round(rate / (2 * 0.01 * math.pi**2), 3)
+    0.911
+    >>> rate, omega = viscous_standing_wave(1e-6, math.pi, 0.5)
+    >>> round(rate / (2e-6 * math.pi**2), 3)
+    0.999
+    """
+    nu, tanh_kh = viscosity, math.tanh(k * depth)
+
+    def residual(s: complex) -> complex:
+        m = np.sqrt(k * k + s / nu + 0j)
+        # coth(mh) from exp(-2mh), which cannot overflow (m * coth(mh) is even in m).
+        m = m if m.real >= 0 else -m
+        e = np.exp(-2 * m * depth)
+        return (s + 2 * nu * k * k) ** 2 + g * k * tanh_kh - 4 * nu**2 * k**3 * m * tanh_kh * (1 + e) / (1 - e)
+
+    s = complex(-2 * nu * k * k, math.sqrt(g * k * tanh_kh))
+    for _ in range(100):
+        step = 1e-7 * abs(s)
+        ds = residual(s) / ((residual(s + step) - residual(s - step)) / (2 * step))
+        s -= ds
+        if abs(ds) <= 1e-13 * abs(s):
+            break
+    return float(-s.real), float(s.imag)
 
 
 def sainflou_forces(
