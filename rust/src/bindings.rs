@@ -126,6 +126,12 @@ impl PySimulation {
         }
     }
 
+    /// `n` steps of the stable size (the benchmarks' fixed work; no output time is landed on).
+    fn advance_steps(&mut self, py: Python<'_>, n: usize) -> PyResult<()> {
+        let inner = &mut self.inner;
+        guarded(py, move || with_sim!(inner, s => s.advance_steps(n)))
+    }
+
     /// Diagnostics as ordered `(column, value)` pairs.
     fn diagnostics(&mut self, py: Python<'_>) -> PyResult<Vec<(String, f64)>> {
         let inner = &mut self.inner;
@@ -246,6 +252,20 @@ fn checkpoint_info(py: Python<'_>, path: std::path::PathBuf) -> PyResult<(usize,
     })
 }
 
+/// The machine's memory bandwidth, bytes/s: the best of `repeats` STREAM triads
+/// over three arrays of `len` f64 on `threads` threads (0: all cores).
+#[pyfunction]
+#[pyo3(signature = (len = 1 << 25, threads = 0, repeats = 5))]
+fn stream_triad(py: Python<'_>, len: usize, threads: usize, repeats: usize) -> f64 {
+    py.detach(move || crate::bench::stream_triad(len, threads, repeats))
+}
+
+/// Bytes a step streams per particle for its particle arrays (`bench.rs`).
+#[pyfunction]
+fn particle_bytes_per_step(dimension: usize) -> f64 {
+    crate::bench::particle_bytes_per_step(dimension)
+}
+
 /// The compiled core of picin.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -253,5 +273,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PySimulation>()?;
     m.add_function(wrap_pyfunction!(checkpoint_info, m)?)?;
     m.add_function(wrap_pyfunction!(check_scene, m)?)?;
+    m.add_function(wrap_pyfunction!(stream_triad, m)?)?;
+    m.add_function(wrap_pyfunction!(particle_bytes_per_step, m)?)?;
     Ok(())
 }

@@ -7,6 +7,7 @@
 //! only translate.
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod bodies;
 pub mod checkpoint;
 pub mod coupling;

@@ -400,6 +400,18 @@ impl<const D: usize> Simulation<D> {
         })
     }
 
+    /// `n` steps of the stable size, landing on no particular time: the
+    /// benchmarks' fixed amount of work.
+    pub fn advance_steps(&mut self, n: usize) -> Result<(), SimError> {
+        self.pool_install(|sim| {
+            for _ in 0..n {
+                let dt = sim.stable_dt();
+                sim.step_here(dt)?;
+            }
+            Ok(())
+        })
+    }
+
     fn unstable(&self, reason: impl Into<String>) -> SimError {
         SimError::Unstable { time: self.time, step: self.steps, reason: reason.into() }
     }
