@@ -21,6 +21,12 @@ __all__ = [
     "wave_height",
     "reflection_coefficient",
     "standing_wave_force_amplitude",
+    "SpectralParameters",
+    "wave_spectrum",
+    "spectral_parameters",
+    "significant_wave_height_zero_crossing",
+    "jonswap_spectrum",
+    "solitary_runup",
 ]
 
 
@@ -526,3 +532,216 @@ def sainflou_forces(
     crest = (depth + height + setup) * (rho * g * depth + p1) / 2 - still
     trough = still - (depth - height + setup) * (rho * g * depth - p1) / 2
     return float(crest), float(trough)
+
+
+# ----------------------------------------------------------------------------- irregular waves
+
+
+def wave_spectrum(
+    t: ArrayLike,
+    eta: ArrayLike,
+    segment: float | None = None,
+    overlap: float = 0.5,
+    window: str = "hann",
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """One-sided variance density spectrum of a surface record by Welch's method.
+
+    The record is resampled to uniform steps (linear interpolation; a gauge's
+    rows are uniform already), cut into segments of ``segment`` s overlapping by
+    ``overlap``, each detrended to zero mean and windowed; the periodograms are
+    averaged. The density integrates to the record's variance:
+    ``sum(S) * df == var(eta)`` for a boxcar window over one segment.
+
+    Parameters
+    ----------
+    t : array_like
+        Times, s, increasing.
+    eta : array_like
+        Surface elevation, m.
+    segment : float, optional
+        Segment length, s; default the whole record (a single periodogram). The
+        frequency resolution is ``1 / segment``: for a peak period within 5%
+        take segments of 10 peak periods or more.
+    overlap : float
+        Fraction of a segment shared with the next, in [0, 1).
+    window : {"hann", "boxcar"}
+        Taper of each segment. Use ``"boxcar"`` over a record of exactly one
+        repeat period of a synthesised sea: its components then fall on the bins.
+
+    Returns
+    -------
+    f, S : ndarray
+        Frequencies (Hz, from 0 to Nyquist) and density (m^2/Hz).
+
+    Examples
+    --------
+    >>> t = np.arange(0, 64, 0.05)
+    >>> f, S = wave_spectrum(t, 0.02 * np.cos(2 * np.pi * 0.5 * t), window="boxcar")
+    >>> float(f[np.argmax(S)])
+    0.5
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(eta, dtype=float)
+    if t.ndim != 1 or t.shape != y.shape or len(t) < 4:
+        raise ValueError(f"t and eta must be 1D arrays of one length >= 4, got {t.shape} and {y.shape}")
+    if not np.all(np.diff(t) > 0):
+        raise ValueError("t must increase")
+    if not 0.0 <= overlap < 1.0:
+        raise ValueError(f"overlap must be in [0, 1), got {overlap}")
+    dt = float(np.median(np.diff(t)))
+    n_total = int(round((t[-1] - t[0]) / dt)) + 1
+    tu = t[0] + dt * np.arange(n_total)
+    yu = np.interp(tu, t, y)
+    n = n_total if segment is None else int(round(segment / dt))
+    if not 4 <= n <= n_total:
+        raise ValueError(f"segment must be between 4 samples and the record ({n_total * dt:.4g} s), got {segment}")
+    if window == "hann":
+        w = np.hanning(n + 1)[:n]   # periodic Hann: no lost sample at the ends
+    elif window == "boxcar":
+        w = np.ones(n)
+    else:
+        raise ValueError(f'window must be "hann" or "boxcar", got {window!r}')
+    step = max(1, int(round(n * (1.0 - overlap))))
+    starts = range(0, n_total - n + 1, step)
+    acc = np.zeros(n // 2 + 1)
+    for i0 in starts:
+        seg = yu[i0:i0 + n]
+        spec = np.abs(np.fft.rfft((seg - seg.mean()) * w)) ** 2
+        acc += spec
+    acc /= len(starts)
+    density = acc * dt / np.sum(w**2)
+    # one-sided: double all bins but 0 and (even n) Nyquist
+    density[1:(n + 1) // 2] *= 2.0
+    f = np.fft.rfftfreq(n, dt)
+    return f, density
+
+
+class SpectralParameters(dict):  # type: ignore[type-arg]
+    """Hm0 (m), Tp, Tm01, Tm02 (s) and the moments m0, m1, m2 of a spectrum,
+    as a dict with attribute access (``p.hm0`` or ``p["hm0"]``)."""
+
+    def __getattr__(self, name: str) -> float:
+        try:
+            return float(self[name])
+        except KeyError as e:
+            raise AttributeError(name) from e
+
+
+def spectral_parameters(
+    f: ArrayLike, S: ArrayLike, f_min: float = 0.0, f_max: float = math.inf
+) -> SpectralParameters:
+    """Sea-state parameters of a variance density spectrum.
+
+    Moments m_n = sum f^n S df over ``f_min <= f <= f_max`` (Hz; to leave out
+    what is not wave, e.g. a seiche below f_min or noise above f_max);
+    Hm0 = 4 sqrt(m0), Tm01 = m0/m1, Tm02 = sqrt(m0/m2). Tp = 1/fp, fp from a
+    parabola through the largest bin and its two neighbours (within half a bin
+    of it), which takes Tp off the frequency grid.
+
+    Examples
+    --------
+    >>> f = np.linspace(0, 2, 201); S = np.exp(-((f - 0.8) / 0.05) ** 2)
+    >>> round(spectral_parameters(f, S).tp, 3)
+    1.25
+    """
+    f = np.asarray(f, dtype=float)
+    S = np.asarray(S, dtype=float)
+    if f.ndim != 1 or f.shape != S.shape or len(f) < 3:
+        raise ValueError(f"f and S must be 1D arrays of one length >= 3, got {f.shape} and {S.shape}")
+    df = float(f[1] - f[0])
+    m = (f >= f_min) & (f <= f_max)
+    if not m.any():
+        raise ValueError(f"no frequency in [{f_min}, {f_max}] Hz")
+    fm, Sm = f[m], S[m]
+    m0, m1, m2 = (float(np.sum(fm**k * Sm) * df) for k in (0, 1, 2))
+    i = int(np.argmax(Sm))
+    fp = float(fm[i])
+    if 0 < i < len(fm) - 1:
+        a, b, c = Sm[i - 1], Sm[i], Sm[i + 1]
+        denom = a - 2 * b + c
+        if denom < 0:
+            fp += 0.5 * df * (a - c) / denom
+    return SpectralParameters(hm0=4 * math.sqrt(m0), tp=1 / fp if fp > 0 else math.inf,
+                              tm01=m0 / m1 if m1 > 0 else math.inf, tm02=math.sqrt(m0 / m2) if m2 > 0 else math.inf,
+                              m0=m0, m1=m1, m2=m2, fp=fp)
+
+
+def significant_wave_height_zero_crossing(
+    t: ArrayLike, eta: ArrayLike, t_start: float | None = None, t_end: float | None = None
+) -> tuple[float, int]:
+    """H1/3 (m): the mean height of the highest third of the waves between
+    zero down-crossings of ``eta - mean(eta)`` over a window, and how many waves.
+
+    A wave runs from one down-crossing to the next; its height is its crest
+    minus its trough. Crossings are found on the samples, so keep the sampling
+    step below a tenth of the shortest wave's period.
+
+    Examples
+    --------
+    >>> t = np.arange(0, 100, 0.01)
+    >>> h, n = significant_wave_height_zero_crossing(t, 0.05 * np.sin(2 * np.pi * t))
+    >>> round(h, 4), n
+    (0.1, 99)
+    """
+    tw, y = _window(t, eta, t_start, t_end)
+    y = y - y.mean()
+    down = np.flatnonzero((y[:-1] >= 0) & (y[1:] < 0))
+    heights = np.array([y[a:b + 1].max() - y[a:b + 1].min() for a, b in zip(down[:-1], down[1:])])
+    if len(heights) == 0:
+        raise ValueError("no complete wave between two zero down-crossings in the window")
+    highest = np.sort(heights)[::-1][: max(1, len(heights) // 3)]
+    return float(highest.mean()), len(heights)
+
+
+def jonswap_spectrum(
+    f: ArrayLike, hs: float, tp: float, gamma: float = 3.3, f_min: float = 0.0, f_max: float = math.inf,
+    df: float | None = None,
+) -> NDArray[np.float64]:
+    """JONSWAP variance density (m^2/Hz) at frequencies ``f`` (Hz); gamma = 1 is
+    Pierson-Moskowitz. The reference the paddle's sea is measured against.
+
+    S(f) = A f^-5 exp(-1.25 (fp/f)^4) gamma^r, r = exp(-(f - fp)^2 / (2 sigma^2 fp^2)),
+    sigma = 0.07 (f <= fp) or 0.09, fp = 1/tp (Hasselmann et al. 1973), with A set
+    so that m0 = hs^2 / 16 over [f_min, f_max]: by the rule sum S df over the
+    paddle's component frequencies when ``df`` is given (as the paddle scales
+    them, `rust/src/waves.rs`, ``Sea``), else by quadrature. Zero outside the band.
+    """
+    f = np.asarray(f, dtype=float)
+    fp = 1.0 / tp
+
+    def shape(x: NDArray[np.float64]) -> NDArray[np.float64]:
+        x = np.asarray(x, dtype=float)
+        out = np.zeros_like(x)
+        pos = x > 0
+        xp = x[pos]
+        sigma = np.where(xp <= fp, 0.07, 0.09)
+        r = np.exp(-((xp - fp) ** 2) / (2 * sigma**2 * fp**2))
+        out[pos] = xp**-5.0 * np.exp(-1.25 * (fp / xp) ** 4) * gamma**r
+        return out
+
+    hi = min(f_max, 20.0 * fp)
+    if df is not None:
+        n0 = math.ceil(f_min / df - 1e-9)
+        grid = df * np.arange(max(n0, 1), int(math.floor(hi / df + 1e-9)) + 1)
+        grid = grid[grid < f_max - 1e-9 * df] if math.isfinite(f_max) else grid
+        m0 = float(np.sum(shape(grid)) * df)
+    else:
+        grid = np.linspace(max(f_min, 1e-3 * fp), hi, 20001)
+        m0 = float(np.trapezoid(shape(grid), grid)) if hasattr(np, "trapezoid") else float(np.trapz(shape(grid), grid))
+    out = shape(f) * (hs**2 / 16.0 / m0)
+    out[(f < f_min) | (f > f_max)] = 0.0
+    return out
+
+
+def solitary_runup(height: float, depth: float) -> tuple[float, float]:
+    """Run-up (m above still water) of a solitary wave on a vertical wall:
+    (second order, third order).
+
+    With eps = H/h, R/h = 2 eps + eps^2/2 to second order (Byatt-Smith 1971) and
+    R/h = 2 eps + eps^2/2 + 3 eps^3/4 to third order (Su & Mirie 1980, the
+    head-on collision of two equal solitary waves, which is the reflection at a
+    wall by symmetry).
+    """
+    eps = height / depth
+    second = depth * (2 * eps + 0.5 * eps**2)
+    return second, second + depth * 0.75 * eps**3

@@ -25,8 +25,8 @@ from .frames import Frame, frame_times, read_frame, read_solids
 from .outputs import SCENE_FILE, TIMESERIES_FILE, RunResult, read_run
 from .scene import Scene
 
-__all__ = ["snapshot", "body_timeseries", "gauges", "fluid_timeseries", "animation",
-           "plot_run"]
+__all__ = ["snapshot", "body_timeseries", "gauges", "fluid_timeseries", "sea_spectrum",
+           "animation", "plot_run"]
 
 #: Figure width, inches.
 WIDTH = 9.0
@@ -321,6 +321,65 @@ def gauges(run_dir: str | Path) -> Any:
     return fig
 
 
+def sea_spectrum(run_dir: str | Path, t_start: float | None = None) -> Any:
+    """Measured spectrum at each gauge against the paddle's target, for a run whose
+    paddle makes an irregular sea (``paddle.P.wave.spectrum``).
+
+    The record analysed is the last repeat period 1/df of the sea (df the spacing
+    of its components) from ``t_start`` on, as one boxcar periodogram: over exactly
+    a repeat period the components fall on the bins. A record shorter than that
+    (from ``t_start``, default the end of the ramp) is analysed by Welch with Hann
+    segments of half its length. Hm0 and Tp are over the sea's band.
+
+    Returns
+    -------
+    matplotlib.figure.Figure or None
+        None when the paddle makes no sea or the scene has no gauge.
+
+    Examples
+    --------
+    >>> sea_spectrum("runs/irregular_waves").savefig("spectrum.png")  # doctest: +SKIP
+    """
+    from .analysis import jonswap_spectrum, spectral_parameters, wave_spectrum
+
+    run = _load(run_dir)
+    scene = _scene(run)
+    paddles = scene.data.get("paddle", [])
+    wave = paddles[0].get("wave") if paddles else None
+    gauges_ = [n for n in _names(scene, "gauge") if f"{n}.surface" in run.timeseries]
+    if not wave or "spectrum" not in wave or not gauges_:
+        return None
+    hs, tp = wave["hs"], wave["tp"]
+    gamma = wave.get("gamma", 1.0)
+    f_min, f_max = wave["f_min"], wave["f_max"]
+    df = (f_max - f_min) / wave["components"]
+    ts = run.timeseries
+    t = ts["t"]
+    start = paddles[0].get("ramp", 0.0) if t_start is None else t_start
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(WIDTH, 4.5))
+    fine = np.linspace(0.5 * f_min, 1.2 * f_max, 800)
+    target = jonswap_spectrum(fine, hs, tp, gamma, f_min=f_min, f_max=f_max, df=df)
+    ax.plot(fine, target, "k-", lw=2, label=f"target {wave['spectrum']} (Hm0 {hs:g} m, Tp {tp:g} s)")
+    for n in gauges_:
+        eta = ts[f"{n}.surface"]
+        if t[-1] - start >= 1.0 / df - 1e-9:
+            m = t >= t[-1] - 1.0 / df + 0.5 * (t[1] - t[0])
+            f, S = wave_spectrum(t[m], eta[m], window="boxcar")
+        else:
+            m = t >= start
+            f, S = wave_spectrum(t[m], eta[m], segment=0.5 * (t[m][-1] - t[m][0]))
+        p = spectral_parameters(f, S, f_min=f_min - 1e-9, f_max=f_max)
+        ax.plot(f, S, label=f"{n}: Hm0 {p.hm0:.4f} m ({p.hm0 / hs - 1:+.1%}), Tp {p.tp:.3f} s ({p.tp / tp - 1:+.1%})")
+    ax.set_xlim(0, 1.2 * f_max)
+    ax.set_xlabel("f (Hz)")
+    ax.set_ylabel("S (m$^2$/Hz)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize="small")
+    ax.set_title("sea spectrum: measured at the gauges against the paddle's target")
+    return fig
+
+
 def fluid_timeseries(run_dir: str | Path) -> Any:
     """Liquid volume (relative change), kinetic energy (J, per m in 2D) and surge front (m).
 
@@ -421,7 +480,7 @@ def plot_run(run_dir: str | Path, out: str | Path | None = None, *, animation: b
     """The standard pictures of a run.
 
     ``fluid.png`` always; ``bodies.png`` with bodies; ``gauges.png`` with gauges or
-    probes; with frames also ``snapshot.png`` (the last frame) and ``animation.gif``
+    probes; ``spectrum.png`` when the paddle makes an irregular sea; with frames also ``snapshot.png`` (the last frame) and ``animation.gif``
     (``animation.mp4`` too when ffmpeg is installed).
 
     Parameters
@@ -460,6 +519,7 @@ def plot_run(run_dir: str | Path, out: str | Path | None = None, *, animation: b
     save(fluid_timeseries(run_dir), "fluid.png")
     save(body_timeseries(run_dir), "bodies.png")
     save(gauges(run_dir), "gauges.png")
+    save(sea_spectrum(run_dir), "spectrum.png")
     if has_frames(run_dir):
         save(snapshot(run_dir), "snapshot.png")
     if has_frames(run_dir) and animation:

@@ -63,9 +63,16 @@ _SECTIONS = ("simulation", "domain", "fluid", "solid", "paddle", "absorber", "bo
 _REGION_KEYS: dict[str, Any] = {"box": {"min": None, "max": None}, "polygon": None}
 _SOLID_KEYS: dict[str, Any] = {"name": None, "box": {"min": None, "max": None}, "polygon": None,
                                "mesh": None}
+#: A paddle's ``wave``: a regular wave (height, period), an irregular sea from a
+#: spectrum (spectrum, hs, tp, gamma, seed, components, f_min, f_max) or a solitary
+#: wave (solitary, height). The core (``WaveSpec::resolve``) checks which keys go
+#: together and their ranges; here only their types.
+_WAVE_KEYS: dict[str, Any] = dict.fromkeys(["height", "period", "spectrum", "hs", "tp", "gamma",
+                                            "seed", "components", "f_min", "f_max", "solitary"])
+_SPECTRA = ("jonswap", "pierson_moskowitz")
 _PADDLE_KEYS: dict[str, Any] = {"name": None, "kind": None, "x": None, "hinge_z": None,
-                                "wave": {"height": None, "period": None}, "stroke": None,
-                                "ramp": None}
+                                "wave": _WAVE_KEYS, "stroke": None,
+                                "ramp": None, "absorption": None}
 _ABSORBER_KEYS: dict[str, Any] = {"x_min": None, "x_max": None, "strength": None}
 #: Largest ``simulation.cfl`` accepted: above it the solver is not validated.
 MAX_CFL = 1.0
@@ -479,14 +486,53 @@ def _paddles(raw: Any, d: int, dom: _Domain, regions: list[dict[str, Any]], base
         elif "hinge_z" in t:
             _fail(k + ".hinge_z", 'only a kind = "flap" paddle has a hinge')
         if _one_of(k, t, ("wave", "stroke")) == "wave":
-            w = _table(k + ".wave", t["wave"])
-            _known(k + ".wave", w, list(_PADDLE_KEYS["wave"]))
-            p["wave"] = {"height": _number(k + ".wave.height", _required(k + ".wave", w, "height"), ge=0),
-                         "period": _number(k + ".wave.period", _required(k + ".wave", w, "period"), gt=0)}
+            p["wave"] = _wave(k + ".wave", t["wave"])
         else:
             p["stroke"] = _file(k + ".stroke", t["stroke"], base)
         p["ramp"] = _number(k + ".ramp", t.get("ramp", 0.0), ge=0)
+        if "absorption" in t:
+            p["absorption"] = _flag(k + ".absorption", t["absorption"])
         out.append(p)
+    return out
+
+
+def _flag(key: str, v: Any) -> bool:
+    if not isinstance(v, bool):
+        _fail(key, f"expected true or false, {_got(v)}")
+    return v
+
+
+def _wave(key: str, raw: Any) -> dict[str, Any]:
+    """A paddle's ``wave`` table, typed; which keys go together is the core's check."""
+    w = _table(key, raw)
+    _known(key, w, list(_WAVE_KEYS))
+    if "spectrum" not in w and not w.get("solitary", False):
+        # A regular wave, checked here as it always was.
+        for name in w:
+            if name not in ("height", "period", "solitary"):
+                _fail(f"{key}.{name}", "is not a key of a regular wave (an irregular sea needs `spectrum`)")
+        return {"height": _number(key + ".height", _required(key, w, "height"), ge=0),
+                "period": _number(key + ".period", _required(key, w, "period"), gt=0)}
+    out: dict[str, Any] = {}
+    for name, v in w.items():
+        if name == "spectrum":
+            out[name] = _choice(key + ".spectrum", v, _SPECTRA)
+        elif name == "solitary":
+            out[name] = _flag(key + ".solitary", v)
+        elif name in ("seed", "components"):
+            out[name] = _integer(f"{key}.{name}", v, ge=0 if name == "seed" else 1)
+        else:
+            out[name] = _number(f"{key}.{name}", v)
+    tp = out.get("tp")
+    if "spectrum" in out and isinstance(tp, float) and tp > 0:
+        # The defaults of WaveSpec::resolve, written into the resolved scene so that
+        # its readers (plot.sea_spectrum) see the components the paddle makes.
+        if out["spectrum"] == "jonswap":
+            out.setdefault("gamma", 3.3)
+        out.setdefault("seed", 0)
+        out.setdefault("components", 200)
+        out.setdefault("f_min", 0.5 / tp)
+        out.setdefault("f_max", 3.0 / tp)
     return out
 
 

@@ -70,6 +70,12 @@ struct PaddleObject<const D: usize> {
     hinge_z: f64,
     cut: CutCells<D>,
     force: f64,
+    /// Still-water level at the paddle, m.
+    still_level: f64,
+    /// With absorption: the surface height the gauge at the face read in the
+    /// still water of t = 0, from which it measures the elevation (so that the
+    /// level set's offset at the wall is no elevation).
+    rest_reading: Option<f64>,
 }
 
 /// The implicitly coupled bodies' part of one pressure solve.
@@ -193,9 +199,11 @@ fn check_paddle_fits<const D: usize>(scene: &Scene, grid: &Grid<D>, p: &crate::s
         }
     };
     let key = if p.wave.is_some() { "wave" } else { "stroke" };
-    let why = match &p.wave {
-        Some(w) => format!(" (H = {} m, T = {} s: Biesel's stroke S = {:.4e} m)", w.height, w.period, motion.stroke().unwrap_or(0.0)),
-        None => String::new(),
+    let why = match p.wave.as_ref().map(|w| w.resolve(&format!("paddle.{}.wave", p.name))) {
+        Some(Ok(crate::scene::WaveKind::Regular { height, period })) => format!(" (H = {height} m, T = {period} s: Biesel's stroke S = {:.4e} m)", motion.stroke().unwrap_or(0.0)),
+        Some(Ok(crate::scene::WaveKind::Sea(s))) => format!(" (a sea of hs = {} m, tp = {} s)", s.hs, s.tp),
+        Some(Ok(crate::scene::WaveKind::Solitary { height })) => format!(" (a solitary wave of H = {height} m: Goring's stroke {:.4e} m)", motion.stroke().unwrap_or(0.0)),
+        _ => String::new(),
     };
     let room = (x_hi - p.x) * (1.0 - depth / height);
     if at_surface > room {
@@ -204,6 +212,7 @@ fn check_paddle_fits<const D: usize>(scene: &Scene, grid: &Grid<D>, p: &crate::s
             problem: format!("the face moves {at_surface:.4e} m at the still-water level{why}, more than the {room:.4e} m the tank holds ahead of it (length ahead x (1 - depth / tank height)); use a shorter period, a smaller height or a longer tank"),
         });
     }
+    let a = motion.max_withdrawal();
     if p.kind == PaddleKind::Piston && a > p.x - x_lo + 1e-9 * height {
         return Err(CouplingError::Unfit {
             key: format!("paddle.{}.{key}", p.name),
@@ -286,6 +295,12 @@ impl<const D: usize> crate::checkpoint::State for Structure<D> {
         let boxes: Vec<usize> = self.moving_boxes.iter().flat_map(|(lo, hi)| lo.iter().chain(hi.iter()).copied()).collect();
         e.usizes(&boxes);
         e.f64s(&self.paddles.iter().map(|p| p.force).collect::<Vec<f64>>());
+        // Only a scene with an absorbing paddle stores its state, so other
+        // scenes' checkpoints are what they were.
+        for p in self.paddles.iter().filter(|p| p.motion.absorbs()) {
+            let (offset, rate) = p.motion.absorption_state().unwrap_or((0.0, 0.0));
+            e.f64s(&[offset, rate, p.rest_reading.unwrap_or(f64::NAN)]);
+        }
         e.usize(self.bodies.len());
         self.bodies.iter().for_each(|b| b.save(e));
     }
@@ -310,6 +325,12 @@ impl<const D: usize> crate::checkpoint::State for Structure<D> {
         let forces = d.f64s()?;
         same_len("paddles", forces.len(), self.paddles.len())?;
         self.paddles.iter_mut().zip(forces).for_each(|(p, f)| p.force = f);
+        for p in self.paddles.iter_mut().filter(|p| p.motion.absorbs()) {
+            let state = d.f64s()?;
+            same_len("paddle absorption state", state.len(), 3)?;
+            p.motion.set_absorption_state(state[0], state[1]);
+            p.rest_reading = state[2].is_finite().then_some(state[2]);
+        }
         same_len("bodies", d.usize()?, self.bodies.len())?;
         for b in &mut self.bodies {
             b.load(d)?;
@@ -352,7 +373,7 @@ impl<const D: usize> Structure<D> {
             let depth = still_depth(scene, p.x + grid.dx);
             let motion = PaddleMotion::new(p, depth, floor, gravity.norm()).map_err(|source| CouplingError::Paddle { name: p.name.clone(), source })?;
             check_paddle_fits(scene, grid, p, &motion, depth)?;
-            paddles.push(PaddleObject { name: p.name.clone(), motion, kind: p.kind, x: p.x, hinge_z: p.hinge_z.unwrap_or(floor), cut: CutCells::empty(), force: 0.0 });
+            paddles.push(PaddleObject { name: p.name.clone(), motion, kind: p.kind, x: p.x, hinge_z: p.hinge_z.unwrap_or(floor), cut: CutCells::empty(), force: 0.0, still_level: floor + depth, rest_reading: None });
         }
         let absorbers = scene.absorber.iter().map(|a| (a.clone(), still_depth(scene, 0.5 * (a.x_min + a.x_max)).max(grid.dx))).collect();
         let solid_names: Vec<String> = scene.solid.iter().map(|s| s.name.clone()).collect();
@@ -551,6 +572,22 @@ impl<const D: usize> Structure<D> {
     /// Cell fraction not taken by solids or bodies.
     pub fn open_volume(&self, cell: usize) -> f64 {
         (1.0 - self.occupied[cell]).max(0.0)
+    }
+
+    /// Active absorption (`paddle.P.absorption`): each absorbing paddle reads
+    /// the surface one cell ahead of its face in the level set `phi` of time
+    /// `t` (3D: on the flume's centre line) and sets its correction for the
+    /// step to `t + dt` (`waves.rs`, `PaddleMotion::absorb`). Call before
+    /// [`begin_step`](Self::begin_step); nothing to do without such a paddle.
+    pub fn absorb_at_paddles(&mut self, grid: &Grid<D>, phi: &[f64], t: f64, dt: f64) {
+        let bed = &self.fixed_solid;
+        for p in self.paddles.iter_mut().filter(|p| p.motion.absorbs()) {
+            let mut at: Vec<f64> = (1..D - 1).map(|a| grid.origin[a] + 0.5 * grid.n[a] as f64 * grid.dx).collect();
+            at.insert(0, p.motion.face_x_at(p.still_level, t, grid.dx));
+            let reading = crate::probes::surface_height(grid, phi, Some(bed), &at);
+            let rest = *p.rest_reading.get_or_insert(reading);
+            p.motion.absorb(reading - rest, t, dt);
+        }
     }
 
     /// Steps 2 and 3: move the bodies over `dt` and the paddles to `t_new`,

@@ -214,14 +214,159 @@ pub enum PaddleKind {
     Flap,
 }
 
-/// A regular wave asked of a paddle.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+/// Shape of a sea-state spectrum.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SpectrumKind {
+    /// JONSWAP (Hasselmann et al. 1973), peak enhancement `gamma`.
+    Jonswap,
+    /// Pierson & Moskowitz (1964): JONSWAP with gamma = 1.
+    PiersonMoskowitz,
+}
+
+/// The wave asked of a paddle, as the scene gives it: a regular wave (`height`,
+/// `period`), an irregular sea from a spectrum (`spectrum`, `hs`, `tp`, ...) or a
+/// solitary wave (`solitary = true`, `height`). [`WaveSpec::resolve`] says which
+/// and fills in the defaults. Keys left out are not written back, so a regular
+/// wave serialises as it always has.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WaveSpec {
-    /// Wave height (crest to trough), m.
-    pub height: f64,
-    /// Period, s.
-    pub period: f64,
+    /// Regular: wave height (crest to trough), m. Solitary: crest above still water, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub height: Option<f64>,
+    /// Regular: period, s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub period: Option<f64>,
+    /// Irregular: the spectrum's shape.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spectrum: Option<SpectrumKind>,
+    /// Irregular: significant wave height Hm0 = 4 sqrt(m0), m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hs: Option<f64>,
+    /// Irregular: peak period, s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tp: Option<f64>,
+    /// JONSWAP peak enhancement factor (default 3.3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gamma: Option<f64>,
+    /// Irregular: seed of the random phases (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// Irregular: number of frequency components (default 200).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub components: Option<usize>,
+    /// Irregular: lowest frequency, Hz (default 0.5 / tp).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f_min: Option<f64>,
+    /// Irregular: highest frequency, Hz (default 3 / tp).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f_max: Option<f64>,
+    /// A solitary wave of crest `height` (Goring 1978).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub solitary: bool,
+}
+
+/// An irregular sea, defaults filled in.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SeaSpec {
+    /// Spectrum shape.
+    pub kind: SpectrumKind,
+    /// Significant wave height Hm0, m.
+    pub hs: f64,
+    /// Peak period, s.
+    pub tp: f64,
+    /// Peak enhancement factor (1 for Pierson-Moskowitz).
+    pub gamma: f64,
+    /// Seed of the random phases.
+    pub seed: u64,
+    /// Number of frequency components.
+    pub components: usize,
+    /// Frequency band, Hz.
+    pub f_min: f64,
+    /// Frequency band, Hz.
+    pub f_max: f64,
+}
+
+/// Which wave a [`WaveSpec`] asks for.
+#[derive(Clone, Debug, PartialEq)]
+pub enum WaveKind {
+    /// Regular linear wave of height H (m) and period T (s).
+    Regular {
+        /// m
+        height: f64,
+        /// s
+        period: f64,
+    },
+    /// Irregular sea.
+    Sea(SeaSpec),
+    /// Solitary wave of crest height H (m).
+    Solitary {
+        /// m
+        height: f64,
+    },
+}
+
+/// Most components an irregular sea may have: each costs a sine per table sample.
+pub const MAX_SEA_COMPONENTS: usize = 4096;
+
+impl WaveSpec {
+    /// The wave asked for, with defaults; `key` is the table's path
+    /// (`paddle.P.wave`), which names the key in an error.
+    pub fn resolve(&self, key: &str) -> Result<WaveKind, SceneError> {
+        let k = |name: &str| format!("{key}.{name}");
+        let sea_keys = [("hs", self.hs.is_some()), ("tp", self.tp.is_some()), ("gamma", self.gamma.is_some()), ("seed", self.seed.is_some()), ("components", self.components.is_some()), ("f_min", self.f_min.is_some()), ("f_max", self.f_max.is_some())];
+        let refuse = |what: &str, present: &[(&str, bool)]| -> Result<(), SceneError> {
+            match present.iter().find(|(_, p)| *p) {
+                Some((name, _)) => Err(invalid(k(name), format!("is not a key of {what}"))),
+                None => Ok(()),
+            }
+        };
+        if self.solitary {
+            refuse("a solitary wave", &[("period", self.period.is_some()), ("spectrum", self.spectrum.is_some())])?;
+            refuse("a solitary wave", &sea_keys)?;
+            let height = self.height.ok_or_else(|| invalid(k("height"), "a solitary wave needs its crest height, m"))?;
+            positive(&k("height"), height)?;
+            return Ok(WaveKind::Solitary { height });
+        }
+        if let Some(kind) = self.spectrum {
+            refuse("an irregular sea (its height is `hs`, its period `tp`)", &[("height", self.height.is_some()), ("period", self.period.is_some())])?;
+            let hs = self.hs.ok_or_else(|| invalid(k("hs"), "an irregular sea needs its significant wave height hs, m"))?;
+            let tp = self.tp.ok_or_else(|| invalid(k("tp"), "an irregular sea needs its peak period tp, s"))?;
+            non_negative(&k("hs"), hs)?;
+            positive(&k("tp"), tp)?;
+            let gamma = match (kind, self.gamma) {
+                (SpectrumKind::PiersonMoskowitz, Some(_)) => return Err(invalid(k("gamma"), "only a JONSWAP spectrum has a peak enhancement (Pierson-Moskowitz is gamma = 1)")),
+                (SpectrumKind::PiersonMoskowitz, None) => 1.0,
+                (SpectrumKind::Jonswap, g) => g.unwrap_or(3.3),
+            };
+            if !(gamma.is_finite() && gamma >= 1.0) {
+                return Err(invalid(k("gamma"), format!("must be a finite number >= 1, got {gamma}")));
+            }
+            let components = self.components.unwrap_or(200);
+            if !(1..=MAX_SEA_COMPONENTS).contains(&components) {
+                return Err(invalid(k("components"), format!("must be between 1 and {MAX_SEA_COMPONENTS}, got {components}")));
+            }
+            let f_min = self.f_min.unwrap_or(0.5 / tp);
+            let f_max = self.f_max.unwrap_or(3.0 / tp);
+            positive(&k("f_min"), f_min)?;
+            positive(&k("f_max"), f_max)?;
+            if f_max <= f_min {
+                return Err(invalid(k("f_max"), format!("must be above f_min ({f_min} Hz), got {f_max}")));
+            }
+            return Ok(WaveKind::Sea(SeaSpec { kind, hs, tp, gamma, seed: self.seed.unwrap_or(0), components, f_min, f_max }));
+        }
+        refuse("a regular wave (an irregular sea needs `spectrum`)", &sea_keys)?;
+        match (self.height, self.period) {
+            (Some(height), Some(period)) => {
+                // 0 is still water (the paddle at rest), so a sweep over heights may start there.
+                non_negative(&k("height"), height)?;
+                positive(&k("period"), period)?;
+                Ok(WaveKind::Regular { height, period })
+            }
+            _ => Err(invalid(key, "needs `height` and `period` (a regular wave), `spectrum`, `hs` and `tp` (an irregular sea), or `solitary = true` and `height`")),
+        }
+    }
 }
 
 /// `[[paddle]]`: a moving wall that makes waves.
@@ -246,6 +391,10 @@ pub struct Paddle {
     /// Smooth start, s.
     #[serde(default)]
     pub ramp: f64,
+    /// Active absorption: the face's velocity is corrected by the surface
+    /// elevation measured at it, less the target's (`waves.rs`, `Absorption`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub absorption: bool,
 }
 
 /// `[[absorber]]`: a damping zone between `x_min` and `x_max`.
@@ -901,11 +1050,18 @@ impl Scene {
             }
             match (&p.wave, &p.stroke) {
                 (Some(w), None) => {
-                    // 0 is still water (the paddle at rest), so a sweep over heights may start there.
-                    non_negative(&format!("{key}.wave.height"), w.height)?;
-                    positive(&format!("{key}.wave.period"), w.period)?;
+                    if let WaveKind::Solitary { .. } = w.resolve(&format!("{key}.wave"))? {
+                        if p.ramp != 0.0 {
+                            return Err(invalid(format!("{key}.ramp"), format!("a solitary wave starts from rest by itself; leave the ramp at 0, got {}", p.ramp)));
+                        }
+                    }
                 }
-                (None, Some(path)) => check_path(&format!("{key}.stroke"), path)?,
+                (None, Some(path)) => {
+                    check_path(&format!("{key}.stroke"), path)?;
+                    if p.absorption {
+                        return Err(invalid(format!("{key}.absorption"), "needs a `wave`: the target elevation at the paddle comes from it, and a stroke file has none"));
+                    }
+                }
                 _ => return Err(invalid(key, "needs exactly one of `wave` or `stroke`")),
             }
             non_negative(&format!("{key}.ramp"), p.ramp)?;

@@ -621,6 +621,7 @@ impl<const D: usize> Simulation<D> {
         advect(&self.grid, &mut self.particles, &self.velocity, &self.velocity_at_particles, dt);
         let t0 = self.phases.add("advect", t0);
         if let Some(st) = &mut self.structure {
+            st.absorb_at_paddles(&self.grid, &self.phi, self.time, dt);
             st.begin_step(&self.grid, dt, self.time + dt, &mut self.particles);
             self.phases.add("structures", t0);
         }

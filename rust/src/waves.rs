@@ -8,7 +8,7 @@
 use std::f64::consts::PI;
 use std::path::Path;
 
-use crate::scene::{Absorber, Paddle, PaddleKind};
+use crate::scene::{Absorber, Paddle, PaddleKind, SceneError, SeaSpec, WaveKind};
 
 /// What can go wrong building a paddle's motion from the scene.
 #[derive(Debug, thiserror::Error)]
@@ -183,6 +183,11 @@ struct StrokeTable {
 }
 
 impl StrokeTable {
+    /// A table with the given slopes at the samples (exact ones, from a formula).
+    fn with_slopes(t: Vec<f64>, v: Vec<f64>, m: Vec<f64>) -> Self {
+        Self { t, v, m }
+    }
+
     fn new(t: Vec<f64>, v: Vec<f64>) -> Self {
         let n = t.len();
         let mut m = vec![0.0; n];
@@ -267,17 +272,178 @@ fn quadratic_roots(a: f64, b: f64, c: f64) -> Vec<f64> {
 enum Base {
     /// amplitude · sin(ω t)
     Regular { amplitude: f64, omega: f64 },
+    /// A stroke file, or a solitary wave's stroke (held at both ends).
     Table(StrokeTable),
+    /// One repeat period of an irregular sea's motion, repeated.
+    Periodic { table: StrokeTable, period: f64 },
 }
+
+/// Spectral density shape of JONSWAP (Hasselmann et al. 1973) at f (Hz), peak
+/// fp, without its scale: f⁻⁵ exp(−1.25 (fp/f)⁴) γ^r, r = exp(−(f − fp)² / (2 σ² fp²)),
+/// σ = 0.07 below the peak and 0.09 above. γ = 1 is Pierson & Moskowitz (1964).
+/// The scale is set by Hm0 ([`Sea::new`]).
+pub fn jonswap_shape(f: f64, fp: f64, gamma: f64) -> f64 {
+    if !(f > 0.0) {
+        return 0.0;
+    }
+    let sigma = if f <= fp { 0.07 } else { 0.09 };
+    let r = (-(f - fp).powi(2) / (2.0 * sigma * sigma * fp * fp)).exp();
+    f.powi(-5) * (-1.25 * (fp / f).powi(4)).exp() * gamma.powf(r)
+}
+
+/// Stream of [`crate::rng::uniform`] that draws a sea's phases (the particles use others).
+const SEA_PHASE_STREAM: u64 = 0x5ea5_0001;
+
+/// The components of an irregular sea: elevation η(t) = Σ aᵢ cos(ωᵢ t + φᵢ) of
+/// the progressive wave at the paddle.
+///
+/// Frequencies fᵢ = (n₀ + i) Δf, i < N, with Δf = (f_max − f_min) / N and n₀ the
+/// first multiple of Δf at or above f_min: every component is a whole number of
+/// cycles in the repeat period T_R = 1/Δf, so a record of T_R holds the target
+/// spectrum exactly (no leakage between components). Amplitudes are deterministic,
+/// aᵢ = √(2 S(fᵢ) Δf), and only the phases φᵢ are random (uniform, counter-based:
+/// the same seed gives the same sea on any machine): random amplitudes would add
+/// a Rayleigh scatter of each aᵢ, and with it of Hm0 and of the spectrum's shape,
+/// that only averaging over many records removes (Tucker et al. 1984). S is
+/// scaled so that m₀ = Σ aᵢ² / 2 = hs² / 16 over the components: Hm0 = hs.
+#[derive(Clone, Debug)]
+pub struct Sea {
+    /// Frequencies, Hz.
+    pub f: Vec<f64>,
+    /// Elevation amplitudes aᵢ, m.
+    pub amplitude: Vec<f64>,
+    /// Phases φᵢ, rad.
+    pub phase: Vec<f64>,
+    /// Target spectral density S(fᵢ), m²/Hz.
+    pub density: Vec<f64>,
+    /// Component spacing Δf, Hz (the repeat period is 1/Δf).
+    pub df: f64,
+}
+
+impl Sea {
+    /// The components of `s`.
+    pub fn new(s: &SeaSpec) -> Self {
+        let n = s.components;
+        let df = (s.f_max - s.f_min) / n as f64;
+        let n0 = (s.f_min / df - 1e-9).ceil().max(1.0);
+        let fp = 1.0 / s.tp;
+        let f: Vec<f64> = (0..n).map(|i| (n0 + i as f64) * df).collect();
+        let shape: Vec<f64> = f.iter().map(|&f| jonswap_shape(f, fp, s.gamma)).collect();
+        let m0_shape: f64 = shape.iter().sum::<f64>() * df;
+        let scale = if m0_shape > 0.0 { s.hs * s.hs / 16.0 / m0_shape } else { 0.0 };
+        let density: Vec<f64> = shape.iter().map(|v| v * scale).collect();
+        let amplitude = density.iter().map(|d| (2.0 * d * df).sqrt()).collect();
+        let phase = (0..n as u64).map(|i| 2.0 * PI * crate::rng::uniform(s.seed, i, SEA_PHASE_STREAM)).collect();
+        Sea { f, amplitude, phase, density, df }
+    }
+
+    /// Elevation of the progressive wave at the paddle, m.
+    pub fn elevation(&self, t: f64) -> f64 {
+        (0..self.f.len()).map(|i| self.amplitude[i] * (2.0 * PI * self.f[i] * t + self.phase[i]).cos()).sum()
+    }
+}
+
+/// Samples per shortest period in a sea's table: cubic Hermite with exact slopes
+/// errs by h⁴ |X⁗| / 384, 4e-6 of the amplitude at 32 samples.
+const SEA_SAMPLES_PER_PERIOD: f64 = 32.0;
+
+/// Most table samples × components a sea may cost to build (about a second).
+const SEA_MAX_WORK: f64 = 1e8;
+
+/// Goring's (1978) piston motion for a solitary wave of height H in depth h:
+/// dX/dt = c η / (h + η) with η = H sech²(κ θ), θ = c (t − t₀) − X,
+/// κ = √(3H / 4h³), c = √(g (h + H)). In θ it integrates in closed form,
+/// X = (H / κh) (tanh κθ − tanh κθ₀), t = t₀ + (θ + X)/c, and starts at rest at
+/// t = 0 from θ₀ = −c t₀, κθ₀ = −[`SOLITARY_START`]; the table runs to κθ = +that.
+#[derive(Clone, Debug)]
+struct Solitary {
+    height: f64,
+    kappa: f64,
+    c: f64,
+    t0: f64,
+}
+
+/// κθ at the start of a solitary wave's motion: the paddle leaves rest at a
+/// speed c η/(h + η) with η = H sech²(5) = 1.8e-4 H.
+const SOLITARY_START: f64 = 5.0;
+
+impl Solitary {
+    fn new(height: f64, depth: f64, g: f64) -> Self {
+        let kappa = (0.75 * height / depth.powi(3)).sqrt();
+        let c = (g * (depth + height)).sqrt();
+        Solitary { height, kappa, c, t0: SOLITARY_START / (kappa * c) }
+    }
+
+    /// The stroke as a table in θ, with the exact slopes dX/dt.
+    fn table(&self, depth: f64) -> StrokeTable {
+        let n = 4000;
+        let th0 = -SOLITARY_START / self.kappa;
+        let x = |th: f64| self.height / (self.kappa * depth) * ((self.kappa * th).tanh() - (self.kappa * th0).tanh());
+        let (mut t, mut v, mut m) = (Vec::with_capacity(n + 1), Vec::with_capacity(n + 1), Vec::with_capacity(n + 1));
+        for j in 0..=n {
+            let th = th0 * (1.0 - 2.0 * j as f64 / n as f64);
+            let xs = x(th);
+            let eta = self.height / (self.kappa * th).cosh().powi(2);
+            t.push(self.t0 + (th + xs) / self.c);
+            v.push(xs);
+            m.push(self.c * eta / (depth + eta));
+        }
+        StrokeTable::with_slopes(t, v, m)
+    }
+
+    /// The wave's elevation at the paddle face when it is at X: η(θ), θ = c (t − t₀) − X.
+    fn elevation(&self, t: f64, x: f64) -> f64 {
+        self.height / (self.kappa * (self.c * (t - self.t0) - x)).cosh().powi(2)
+    }
+}
+
+/// What the paddle aims to send down the flume, for the absorption: the
+/// progressive wave's elevation at the paddle (m) as a function of time.
+#[derive(Clone, Debug)]
+enum Target {
+    /// (H/2) cos(ω t), ramped.
+    Regular { half_height: f64, omega: f64 },
+    Sea(Sea),
+    Solitary(Solitary),
+}
+
+/// Active absorption (Schäffer & Klopman 2000, their shallow-water form made
+/// exact at a design frequency). The reflected wave η_R = η − η_target at the
+/// face is cancelled by a correction velocity of the face at the still-water
+/// level, u_c = −G η_R, with G = ω_d / (H/S)(k_d h): the face velocity
+/// amplitude per elevation amplitude of a progressive wave that the paddle
+/// makes at ω_d ((H/S) Biesel's transfer function). In shallow water G → √(g/h),
+/// the AWAS gain, for all frequencies; in intermediate depth it absorbs ω_d
+/// exactly and the band around it approximately. The correction's displacement
+/// leaks back to 0 over `leak` s (3 design periods: at the design frequency that
+/// costs 0.14% of the correction and 3° of phase), so that a bias b in the
+/// measured level holds the paddle only G b · leak back, instead of walking it
+/// away at G b. (With 10 periods a 0.15 mm bias held a piston 1 cm back.)
+#[derive(Clone, Debug)]
+struct Absorption {
+    gain: f64,
+    leak: f64,
+    /// Motion variable per face displacement at the still-water level (1 for a
+    /// piston, 1/d rad per m for a flap).
+    per_surface: f64,
+    /// Correction to the motion variable and its rate (the state).
+    offset: f64,
+    rate: f64,
+}
+
+/// Design periods over which an absorbing paddle's correction leaks back to 0.
+const ABSORPTION_LEAK_PERIODS: f64 = 3.0;
 
 /// Motion of one paddle: built from the scene's [`Paddle`], the still-water depth
 /// at the paddle, the floor height and |g|.
 ///
 /// The motion variable X(t) is the face's displacement from its rest x (m) for a
 /// piston, and its angle from vertical (rad, positive with the top toward +x) for
-/// a flap. X(t) = ramp(t) · base(t), where base is A sin(ω t) for a regular wave
-/// and the interpolated stroke file otherwise. Nothing moves before t = 0 (a
-/// regular wave) or before the file's first time.
+/// a flap. X(t) = ramp(t) · base(t), where base is A sin(ω t) for a regular wave,
+/// the sum of a sea's components ([`Sea`]) through Biesel's transfer function each,
+/// Goring's motion for a solitary wave, or the interpolated stroke file. Nothing
+/// moves before t = 0 (a wave) or before the file's first time. With absorption,
+/// a correction ([`Absorption`]) driven by the measured surface is added.
 #[derive(Clone, Debug)]
 pub struct PaddleMotion {
     kind: PaddleKind,
@@ -289,8 +455,10 @@ pub struct PaddleMotion {
     base_max: (f64, f64),
     /// Stroke S at the still-water level (m), regular waves only.
     stroke: Option<f64>,
-    /// Wave number (rad/m), regular waves only.
+    /// Wave number (rad/m), regular waves (a sea: at its peak).
     k: Option<f64>,
+    target: Option<Target>,
+    absorption: Option<Absorption>,
 }
 
 impl PaddleMotion {
@@ -303,7 +471,9 @@ impl PaddleMotion {
     /// atan((S/2) / d), d = still-water level − hinge_z, so the face at the still
     /// surface moves by exactly ±S/2; the transfer function is the one for a hinge
     /// at height hinge_z − z_floor ([`flap_height_to_stroke_hinged`]), which is the
-    /// bottom-hinged formula when the hinge is on the floor (the default).
+    /// bottom-hinged formula when the hinge is on the floor (the default). A sea
+    /// does the same per component, the face at the still surface moving by the
+    /// sum of the components' strokes (a flap: θ = atan(X/d)).
     pub fn new(p: &Paddle, depth: f64, z_floor: f64, g: f64) -> Result<Self, WavesError> {
         let key = |k: &str| format!("paddle.{}.{k}", p.name);
         let invalid = |k: &str, problem: String| WavesError::Invalid { key: key(k), problem };
@@ -340,49 +510,142 @@ impl PaddleMotion {
                 h
             }
         };
-        let (base, stroke, k) = match (&p.wave, &p.stroke) {
+        let arm = z_floor + depth - hinge_z;
+        let l = hinge_z - z_floor;
+        // Biesel's H/S at kh for this paddle.
+        let transfer = |k: f64| match p.kind {
+            PaddleKind::Piston => piston_height_to_stroke(k * depth),
+            PaddleKind::Flap => flap_height_to_stroke_hinged(k * depth, k * l),
+        };
+        let wave = match (&p.wave, &p.stroke) {
             (Some(_), Some(_)) => return Err(WavesError::BothMotions { paddle: p.name.clone() }),
             (None, None) => return Err(WavesError::NoMotion { paddle: p.name.clone() }),
-            (Some(w), None) => {
-                // Height 0 is still water: the paddle stays at rest.
-                if !(w.height.is_finite() && w.height >= 0.0) {
-                    return Err(invalid("wave.height", format!("must be finite and >= 0, got {}", w.height)));
+            (Some(w), None) => Some(w.resolve(&key("wave")).map_err(|e| match e {
+                SceneError::Invalid { key, problem } => WavesError::Invalid { key, problem },
+                SceneError::Parse(problem) => WavesError::Invalid { key: key("wave"), problem },
+            })?),
+            (None, Some(_)) => None,
+        };
+        if p.absorption && wave.is_none() {
+            return Err(invalid("absorption", "needs a `wave`: the target elevation at the paddle comes from it, and a stroke file has none".to_string()));
+        }
+        // (base, stroke, k, target, design ω and gain of the absorption)
+        let (base, stroke, k, target, design) = match (wave, &p.stroke) {
+            (Some(WaveKind::Regular { height, period }), _) => {
+                if !(height.is_finite() && height >= 0.0) {
+                    return Err(invalid("wave.height", format!("must be finite and >= 0, got {height}")));
                 }
-                if !(w.period.is_finite() && w.period > 0.0) {
-                    return Err(invalid("wave.period", format!("must be positive, got {}", w.period)));
+                if !(period.is_finite() && period > 0.0) {
+                    return Err(invalid("wave.period", format!("must be positive, got {period}")));
                 }
-                let omega = 2.0 * PI / w.period;
-                if depth == 0.0 && w.height > 0.0 {
-                    return Err(invalid("wave", format!("a paddle that makes waves (H = {} m) needs water in front of it; the still-water depth at the paddle is 0", w.height)));
+                let omega = 2.0 * PI / period;
+                if depth == 0.0 && height > 0.0 {
+                    return Err(invalid("wave", format!("a paddle that makes waves (H = {height} m) needs water in front of it; the still-water depth at the paddle is 0")));
                 }
                 let k = (depth > 0.0).then(|| wave_number(omega, depth, g));
                 let (s, amplitude) = match k {
-                    Some(k) if w.height > 0.0 => match p.kind {
-                        PaddleKind::Piston => {
-                            let s = w.height / piston_height_to_stroke(k * depth);
-                            (s, 0.5 * s)
+                    Some(k) if height > 0.0 => {
+                        let s = height / transfer(k);
+                        match p.kind {
+                            PaddleKind::Piston => (s, 0.5 * s),
+                            PaddleKind::Flap => (s, (0.5 * s / arm).atan()),
                         }
-                        PaddleKind::Flap => {
-                            let l = hinge_z - z_floor;
-                            let s = w.height / flap_height_to_stroke_hinged(k * depth, k * l);
-                            (s, (0.5 * s / (depth - l)).atan())
-                        }
-                    },
+                    }
                     // Height 0, in water or dry: still water, no stroke.
                     _ => (0.0, 0.0),
                 };
                 if !(s.is_finite() && amplitude.is_finite()) {
-                    return Err(invalid("wave", format!("no finite stroke makes H = {} m, T = {} s here", w.height, w.period)));
+                    return Err(invalid("wave", format!("no finite stroke makes H = {height} m, T = {period} s here")));
                 }
-                (Base::Regular { amplitude, omega }, Some(s), k)
+                let design = k.map(|k| (omega, omega / transfer(k)));
+                (Base::Regular { amplitude, omega }, Some(s), k, Some(Target::Regular { half_height: 0.5 * height, omega }), design)
             }
-            (None, Some(path)) => (Base::Table(read_stroke(&p.name, path, p.kind)?), None, None),
+            (Some(WaveKind::Sea(spec)), _) => {
+                if depth == 0.0 {
+                    return Err(invalid("wave", "an irregular sea needs water in front of the paddle; the still-water depth at the paddle is 0".to_string()));
+                }
+                if spec.hs > 0.0 && p.ramp == 0.0 {
+                    return Err(invalid("ramp", "an irregular sea would start with the paddle displaced and moving; give a ramp > 0 s (e.g. 2 tp)".to_string()));
+                }
+                let sea = Sea::new(&spec);
+                let period = 1.0 / sea.df;
+                let f_top = sea.f.last().copied().unwrap_or(spec.f_max);
+                let samples = (period * f_top * SEA_SAMPLES_PER_PERIOD).ceil().max(8.0);
+                if samples * sea.f.len() as f64 > SEA_MAX_WORK {
+                    return Err(invalid("wave.components", format!("{} components over {}..{} Hz repeat after {period:.4e} s: {samples:.3e} table samples, more than this build will tabulate; use fewer components or a wider band", spec.components, spec.f_min, spec.f_max)));
+                }
+                let n = samples as usize;
+                // Face displacement at the still surface per component, and its ω.
+                let comps: Vec<(f64, f64, f64)> = (0..sea.f.len())
+                    .map(|i| {
+                        let omega = 2.0 * PI * sea.f[i];
+                        (sea.amplitude[i] / transfer(wave_number(omega, depth, g)), omega, sea.phase[i])
+                    })
+                    .collect();
+                if comps.iter().any(|c| !c.0.is_finite()) {
+                    return Err(invalid("wave", format!("no finite stroke makes this sea here (f_min = {} Hz)", spec.f_min)));
+                }
+                let (mut ts, mut vs, mut ms) = (Vec::with_capacity(n + 1), Vec::with_capacity(n + 1), Vec::with_capacity(n + 1));
+                for j in 0..=n {
+                    let t = period * j as f64 / n as f64;
+                    let (mut x, mut dx) = (0.0, 0.0);
+                    for &(a, omega, phase) in &comps {
+                        let (s, c) = (omega * t + phase).sin_cos();
+                        x += a * s;
+                        dx += a * omega * c;
+                    }
+                    let (v, m) = match p.kind {
+                        PaddleKind::Piston => (x, dx),
+                        PaddleKind::Flap => ((x / arm).atan(), dx * arm / (arm * arm + x * x)),
+                    };
+                    ts.push(t);
+                    vs.push(v);
+                    ms.push(m);
+                }
+                // One period exactly: the last sample is the first.
+                let (v0, m0) = (vs[0], ms[0]);
+                vs[n] = v0;
+                ms[n] = m0;
+                let omega_p = 2.0 * PI / spec.tp;
+                let kp = wave_number(omega_p, depth, g);
+                let table = StrokeTable::with_slopes(ts, vs, ms);
+                (Base::Periodic { table, period }, None, Some(kp), Some(Target::Sea(sea)), Some((omega_p, omega_p / transfer(kp))))
+            }
+            (Some(WaveKind::Solitary { height }), _) => {
+                if p.kind != PaddleKind::Piston {
+                    return Err(invalid("kind", "a solitary wave is made by a piston (Goring 1978)".to_string()));
+                }
+                if depth == 0.0 {
+                    return Err(invalid("wave", "a solitary wave needs water in front of the paddle; the still-water depth at the paddle is 0".to_string()));
+                }
+                if height > 0.6 * depth {
+                    return Err(invalid("wave.height", format!("a solitary wave of {height} m in {depth} m of water breaks (H/h = {:.3}); the motion is valid up to H/h = 0.6", height / depth)));
+                }
+                let sol = Solitary::new(height, depth, g);
+                let table = sol.table(depth);
+                // Shallow water: the AWAS gain √(g/h) at all frequencies.
+                let omega = sol.kappa * sol.c;
+                (Base::Table(table), Some(2.0 * height / (sol.kappa * depth)), None, Some(Target::Solitary(sol)), Some((omega, (g / depth).sqrt())))
+            }
+            (None, Some(path)) => (Base::Table(read_stroke(&p.name, path, p.kind)?), None, None, None, None),
+            (None, None) => unreachable!("a paddle without wave or stroke is refused above"),
         };
         let base_max = match &base {
             Base::Regular { amplitude, omega } => (*amplitude, amplitude * omega),
-            Base::Table(tab) => tab.bounds(),
+            Base::Table(tab) | Base::Periodic { table: tab, .. } => tab.bounds(),
         };
-        Ok(Self { kind: p.kind, x0: p.x, hinge_z, ramp: p.ramp, base, base_max, stroke, k })
+        let absorption = match (p.absorption, design) {
+            (false, _) => None,
+            (true, Some((omega, gain))) => Some(Absorption {
+                gain,
+                leak: ABSORPTION_LEAK_PERIODS * 2.0 * PI / omega,
+                per_surface: if p.kind == PaddleKind::Flap { 1.0 / arm } else { 1.0 },
+                offset: 0.0,
+                rate: 0.0,
+            }),
+            (true, None) => return Err(invalid("absorption", "needs water in front of the paddle and a wave to aim at".to_string())),
+        };
+        Ok(Self { kind: p.kind, x0: p.x, hinge_z, ramp: p.ramp, base, base_max, stroke, k, target, absorption })
     }
 
     /// Piston or flap.
@@ -418,14 +681,86 @@ impl PaddleMotion {
                 (amplitude * s, amplitude * omega * c)
             }
             Base::Table(tab) => tab.eval(t),
+            Base::Periodic { .. } if t < 0.0 => (0.0, 0.0),
+            Base::Periodic { table, period } => table.eval(t.rem_euclid(*period)),
         }
     }
 
-    /// (X, dX/dt) at time t, ramp included.
+    /// (X, dX/dt) at time t, ramp and the absorption's correction included.
     fn state(&self, t: f64) -> (f64, f64) {
         let (r, dr) = ramp_factor(t, self.ramp);
         let (b, db) = self.base(t);
-        (r * b, dr * b + r * db)
+        let (c, dc) = self.absorption.as_ref().map_or((0.0, 0.0), |a| (a.offset, a.rate));
+        (r * b + c, dr * b + r * db + dc)
+    }
+
+    /// Largest withdrawal of the face behind its rest position (motion variable
+    /// units): the amplitude, but 0 for a solitary wave's piston, which only advances.
+    pub fn max_withdrawal(&self) -> f64 {
+        match self.target {
+            Some(Target::Solitary(_)) => 0.0,
+            _ => self.amplitude(),
+        }
+    }
+
+    /// Whether the face's velocity is corrected by the measured surface (`paddle.P.absorption`).
+    pub fn absorbs(&self) -> bool {
+        self.absorption.is_some()
+    }
+
+    /// Elevation (m) of the progressive wave the paddle aims to make, at its face
+    /// at time t, ramp included; 0 for a stroke file.
+    pub fn target_elevation(&self, t: f64) -> f64 {
+        let (r, _) = ramp_factor(t, self.ramp);
+        match &self.target {
+            None => 0.0,
+            Some(_) if t < 0.0 => 0.0,
+            Some(Target::Regular { half_height, omega }) => r * half_height * (omega * t).cos(),
+            Some(Target::Sea(sea)) => r * sea.elevation(t),
+            Some(Target::Solitary(s)) => s.elevation(t, self.ramp_base(t)),
+        }
+    }
+
+    /// The target motion at t without the absorption's correction.
+    fn ramp_base(&self, t: f64) -> f64 {
+        ramp_factor(t, self.ramp).0 * self.base(t).0
+    }
+
+    /// Horizontal position (m) where the absorption reads the surface: one cell
+    /// (`dx`) ahead of the face at the still-water level `z_still`.
+    pub fn face_x_at(&self, z_still: f64, t: f64, dx: f64) -> f64 {
+        let xd = self.displacement(t);
+        let face = match self.kind {
+            PaddleKind::Piston => self.x0 + xd,
+            PaddleKind::Flap => self.x0 + (z_still - self.hinge_z).max(0.0) * xd.tan(),
+        };
+        face + dx
+    }
+
+    /// One step of the absorption, from `t` to `t + dt`: `eta` is the surface
+    /// elevation (m, above still water) measured at the face at `t`. The face's
+    /// correction moves at u_c = −G (η − η_target(t)) − offset/leak (at the still
+    /// surface) over the step. No-op without absorption.
+    pub fn absorb(&mut self, eta: f64, t: f64, dt: f64) {
+        let target = self.target_elevation(t);
+        if let Some(a) = &mut self.absorption {
+            let reflected = if eta.is_finite() { eta - target } else { 0.0 };
+            a.rate = -a.gain * a.per_surface * reflected - a.offset / a.leak;
+            a.offset += a.rate * dt;
+        }
+    }
+
+    /// The absorption's state (offset, rate) for a checkpoint; None without absorption.
+    pub fn absorption_state(&self) -> Option<(f64, f64)> {
+        self.absorption.as_ref().map(|a| (a.offset, a.rate))
+    }
+
+    /// Restores [`absorption_state`](Self::absorption_state).
+    pub fn set_absorption_state(&mut self, offset: f64, rate: f64) {
+        if let Some(a) = &mut self.absorption {
+            a.offset = offset;
+            a.rate = rate;
+        }
     }
 
     /// Piston: displacement of the face from its rest x (m). Flap: angle from
@@ -480,9 +815,12 @@ impl PaddleMotion {
     /// Upper bound of the wall speed over the whole motion (m/s), for the CFL step.
     /// |dX/dt| ≤ max|base'| + max|base| · π / (2 ramp); a flap's face reaching up to
     /// `z_top` is at most (z_top − hinge_z) / cos θ_max from the hinge.
+    /// With absorption, twice the correction's present rate is added: it
+    /// changes with the surface, slowly over a step.
     pub fn max_speed(&self, z_top: f64) -> f64 {
         let (vmax, rmax) = self.base_max;
-        let rate = rmax + if self.ramp > 0.0 { vmax * 0.5 * PI / self.ramp } else { 0.0 };
+        let correction = self.absorption.as_ref().map_or(0.0, |a| 2.0 * a.rate.abs());
+        let rate = rmax + correction + if self.ramp > 0.0 { vmax * 0.5 * PI / self.ramp } else { 0.0 };
         match self.kind {
             PaddleKind::Piston => rate,
             PaddleKind::Flap => rate * (z_top - self.hinge_z).max(0.0) / vmax.min(0.5 * PI).cos(),
@@ -603,9 +941,10 @@ mod tests {
             kind,
             x: 0.1,
             hinge_z: None,
-            wave: wave.map(|(height, period)| WaveSpec { height, period }),
+            wave: wave.map(|(height, period)| WaveSpec { height: Some(height), period: Some(period), ..Default::default() }),
             stroke,
             ramp,
+            absorption: false,
         }
     }
 
@@ -914,5 +1253,179 @@ mod tests {
         assert_eq!(absorber_rate(&d, 8.0, 0.4, G), 0.0);
         let empty = Absorber { x_min: 1.0, x_max: 1.0, strength: None };
         assert_eq!(absorber_rate(&empty, 1.0, 0.4, G), 0.0);
+    }
+
+    fn sea_paddle(kind: PaddleKind, spec: WaveSpec, ramp: f64) -> Paddle {
+        Paddle { wave: Some(spec), ..paddle(kind, None, None, ramp) }
+    }
+
+    fn jonswap(hs: f64, tp: f64, seed: u64, components: usize, f_min: f64, f_max: f64) -> WaveSpec {
+        WaveSpec {
+            spectrum: Some(crate::scene::SpectrumKind::Jonswap),
+            hs: Some(hs),
+            tp: Some(tp),
+            seed: Some(seed),
+            components: Some(components),
+            f_min: Some(f_min),
+            f_max: Some(f_max),
+            ..Default::default()
+        }
+    }
+
+    /// DFT of samples over one whole period at frequency f: complex amplitude.
+    fn dft(t: &[f64], y: &[f64], f: f64) -> (f64, f64) {
+        let n = t.len() as f64;
+        let (mut re, mut im) = (0.0, 0.0);
+        for (&t, &y) in t.iter().zip(y) {
+            let (s, c) = (2.0 * PI * f * t).sin_cos();
+            re += y * c;
+            im += y * s;
+        }
+        (2.0 * re / n, 2.0 * im / n)
+    }
+
+    /// The paddle's signal holds the target spectrum: over one repeat period the
+    /// DFT of the piston's displacement at each component frequency is aᵢ / (H/S)ᵢ,
+    /// and Hm0 = 4 √m0 of the components is hs. The spectrum's shape is JONSWAP's.
+    #[test]
+    fn sea_signal_carries_the_target_spectrum() {
+        let (hs, tp, depth) = (0.04, 1.0, 0.3);
+        let spec = jonswap(hs, tp, 7, 40, 0.5, 2.0);
+        let pm = PaddleMotion::new(&sea_paddle(PaddleKind::Piston, spec.clone(), 2.0), depth, 0.0, G).unwrap();
+        let sea = Sea::new(&spec.resolve("w").map(|w| match w { WaveKind::Sea(s) => s, _ => unreachable!() }).unwrap());
+        let period = 1.0 / sea.df;
+        assert!((period - 40.0 / 1.5).abs() < 1e-12);
+        let m0: f64 = sea.amplitude.iter().map(|a| 0.5 * a * a).sum();
+        assert!((4.0 * m0.sqrt() / hs - 1.0).abs() < 1e-12, "Hm0 {}", 4.0 * m0.sqrt());
+        // the densest component is the one nearest the peak, and the shape is JONSWAP's
+        let imax = (0..sea.f.len()).max_by(|&a, &b| sea.density[a].total_cmp(&sea.density[b])).unwrap();
+        assert!((sea.f[imax] - 1.0).abs() <= 0.5 * sea.df + 1e-12, "peak at {} Hz", sea.f[imax]);
+        for i in 0..sea.f.len() {
+            let ratio = sea.density[i] / sea.density[imax];
+            let shape = jonswap_shape(sea.f[i], 1.0, 3.3) / jonswap_shape(sea.f[imax], 1.0, 3.3);
+            assert!((ratio - shape).abs() < 1e-12);
+        }
+        // after the ramp, over one repeat period
+        let n = 4096;
+        let t: Vec<f64> = (0..n).map(|j| 2.0 + period * j as f64 / n as f64).collect();
+        let x: Vec<f64> = t.iter().map(|&t| pm.displacement(t)).collect();
+        let mut worst = 0.0f64;
+        let mut m0_paddle = 0.0;
+        for i in 0..sea.f.len() {
+            let omega = 2.0 * PI * sea.f[i];
+            let tf = piston_height_to_stroke(wave_number(omega, depth, G) * depth);
+            let (re, im) = dft(&t, &x, sea.f[i]);
+            let amp = (re * re + im * im).sqrt();
+            worst = worst.max((amp * tf - sea.amplitude[i]).abs() / sea.amplitude.iter().cloned().fold(0.0, f64::max));
+            m0_paddle += 0.5 * (amp * tf).powi(2);
+        }
+        println!("sea: Hm0 of the paddle's signal through Biesel {:.6} m (target {hs}), worst component error {worst:.2e} of the largest", 4.0 * f64::sqrt(m0_paddle));
+        assert!(worst < 1e-4);
+        assert!((4.0 * f64::sqrt(m0_paddle) / hs - 1.0).abs() < 1e-4);
+        check_rate(&pm, &(0..500).map(|i| 0.013 + i as f64 * 0.0917).collect::<Vec<_>>());
+        // nothing moves before the start; the table repeats
+        assert_eq!(pm.displacement(0.0), 0.0);
+        assert!((pm.displacement(3.3) - pm.displacement(3.3 + period)).abs() < 1e-12);
+        let vmax = (0..20000).map(|i| pm.rate(i as f64 * 2e-3).abs()).fold(0.0, f64::max);
+        assert!(vmax <= pm.max_speed(0.5) + 1e-12);
+    }
+
+    #[test]
+    fn sea_is_deterministic_per_seed_and_flap_follows_the_face() {
+        let spec = jonswap(0.05, 1.2, 3, 30, 0.4, 2.0);
+        let a = PaddleMotion::new(&sea_paddle(PaddleKind::Piston, spec.clone(), 1.0), 0.4, 0.0, G).unwrap();
+        let b = PaddleMotion::new(&sea_paddle(PaddleKind::Piston, spec.clone(), 1.0), 0.4, 0.0, G).unwrap();
+        let c = PaddleMotion::new(&sea_paddle(PaddleKind::Piston, WaveSpec { seed: Some(4), ..spec.clone() }, 1.0), 0.4, 0.0, G).unwrap();
+        let times: Vec<f64> = (0..200).map(|i| i as f64 * 0.1).collect();
+        assert!(times.iter().all(|&t| a.displacement(t) == b.displacement(t)));
+        assert!(times.iter().any(|&t| (a.displacement(t) - c.displacement(t)).abs() > 1e-4));
+        // a flap hinged on the floor: its face at the still surface moves by the
+        // components' strokes through the flap's transfer function
+        let f = PaddleMotion::new(&sea_paddle(PaddleKind::Flap, spec.clone(), 1.0), 0.4, 0.0, G).unwrap();
+        check_rate(&f, &times[1..]);
+        let sea = Sea::new(&match spec.resolve("w").unwrap() { WaveKind::Sea(s) => s, _ => unreachable!() });
+        let t = 7.77;
+        let x: f64 = (0..sea.f.len()).map(|i| {
+            let omega = 2.0 * PI * sea.f[i];
+            sea.amplitude[i] / flap_height_to_stroke(wave_number(omega, 0.4, G) * 0.4) * (omega * t + sea.phase[i]).sin()
+        }).sum();
+        assert!((0.4 * f.displacement(t).tan() - x).abs() < 1e-6 * x.abs().max(1e-3), "{} vs {x}", 0.4 * f.displacement(t).tan());
+        // the target elevation is the components' sum
+        assert!((f.target_elevation(t) - sea.elevation(t)).abs() < 1e-15);
+        // a sea without a ramp would start displaced
+        let e = PaddleMotion::new(&sea_paddle(PaddleKind::Piston, spec, 0.0), 0.4, 0.0, G).unwrap_err();
+        assert!(e.to_string().starts_with("paddle.p.ramp: an irregular sea"), "{e}");
+    }
+
+    /// Goring (1978): the face moves at c η / (h + η), its total stroke is
+    /// (H/κh)(1 − tanh(−5))·... ≈ 2H/(κh), and the elevation it aims at peaks at H.
+    #[test]
+    fn solitary_paddle_follows_goring() {
+        let (h, height) = (0.3, 0.03);
+        let spec = WaveSpec { solitary: true, height: Some(height), ..Default::default() };
+        let pm = PaddleMotion::new(&sea_paddle(PaddleKind::Piston, spec.clone(), 0.0), h, 0.0, G).unwrap();
+        let kappa = (0.75 * height / (h * h * h)).sqrt();
+        let c = (G * (h + height)).sqrt();
+        assert_eq!(pm.displacement(0.0), 0.0);
+        let times: Vec<f64> = (1..400).map(|i| i as f64 * 0.01).collect();
+        check_rate(&pm, &times);
+        let mut peak = 0.0f64;
+        for &t in &times {
+            let eta = pm.target_elevation(t);
+            peak = peak.max(eta);
+            let expect = c * eta / (h + eta);
+            assert!((pm.rate(t) - expect).abs() < 1e-6 * c, "t {t}: {} vs {expect}", pm.rate(t));
+        }
+        assert!((peak / height - 1.0).abs() < 1e-3, "peak {peak}");
+        let stroke = pm.displacement(100.0);
+        assert!((stroke / (2.0 * height / (kappa * h)) - 1.0).abs() < 1e-3, "stroke {stroke}");
+        assert_eq!(pm.rate(100.0), 0.0);
+        let flap = PaddleMotion::new(&sea_paddle(PaddleKind::Flap, spec.clone(), 0.0), h, 0.0, G).unwrap_err();
+        assert!(flap.to_string().starts_with("paddle.p.kind"), "{flap}");
+        let e = PaddleMotion::new(&sea_paddle(PaddleKind::Piston, WaveSpec { height: Some(0.2), ..spec }, 0.0), h, 0.0, G).unwrap_err();
+        assert!(e.to_string().starts_with("paddle.p.wave.height: a solitary wave"), "{e}");
+    }
+
+    /// The absorbing paddle's correction: with the surface reading the target
+    /// the face moves as without absorption; a reflected elevation η_R moves
+    /// it back at G η_R, G = ω/(H/S) (→ √(g/h) in shallow water).
+    #[test]
+    fn absorption_corrects_by_the_reflected_elevation() {
+        let mut p = paddle(PaddleKind::Piston, Some((0.05, 1.0)), None, 2.0);
+        let plain = PaddleMotion::new(&p, 0.3, 0.0, G).unwrap();
+        p.absorption = true;
+        let mut pm = PaddleMotion::new(&p, 0.3, 0.0, G).unwrap();
+        assert!(pm.absorbs() && !plain.absorbs());
+        let dt = 0.01;
+        for i in 0..300 {
+            let t = i as f64 * dt;
+            pm.absorb(pm.target_elevation(t), t, dt);
+            assert_eq!(pm.displacement(t + dt), plain.displacement(t + dt));
+        }
+        let omega = 2.0 * PI;
+        let k = wave_number(omega, 0.3, G);
+        let gain = omega / piston_height_to_stroke(k * 0.3);
+        let t = 3.0;
+        pm.absorb(pm.target_elevation(t) + 0.01, t, dt);
+        assert!((pm.rate(t + dt) - plain.rate(t + dt) + gain * 0.01).abs() < 1e-12);
+        assert!((pm.displacement(t + dt) - plain.displacement(t + dt) + gain * 0.01 * dt).abs() < 1e-12);
+        let shallow = (G / 0.3).sqrt();
+        println!("absorption gain at T = 1 s, h = 0.3 m: {gain:.3} 1/s (shallow water: {shallow:.3})");
+        // a piston pushes the whole depth: in intermediate depth less face
+        // velocity per elevation than shallow water's
+        assert!(gain < shallow && gain > 0.7 * shallow);
+        let long = PaddleMotion::new(&Paddle { absorption: true, ..paddle(PaddleKind::Piston, Some((0.01, 30.0)), None, 2.0) }, 0.3, 0.0, G).unwrap();
+        let long_gain = long.absorption.as_ref().unwrap().gain;
+        println!("at T = 30 s: {long_gain:.4} 1/s");
+        assert!((long_gain / shallow - 1.0).abs() < 1e-3);
+        let (offset, rate) = pm.absorption_state().unwrap();
+        let mut q = PaddleMotion::new(&p, 0.3, 0.0, G).unwrap();
+        q.set_absorption_state(offset, rate);
+        assert_eq!(q.displacement(5.0), pm.displacement(5.0));
+        // a stroke file has no target to aim at
+        let mut s = paddle(PaddleKind::Piston, None, Some("/x.csv".into()), 0.0);
+        s.absorption = true;
+        let e = PaddleMotion::new(&s, 0.3, 0.0, G).unwrap_err();
+        assert!(e.to_string().starts_with("paddle.p.absorption"), "{e}");
     }
 }
