@@ -12,7 +12,7 @@ References and tolerances, each in one place:
 - active absorption: a flume closed by a vertical wall, no absorber; the wave
   height at a mid gauge in windows of two periods stays within 5% of its first
   steady value with absorption (`ABSORB_TOLERANCE`), and moves by more than 20%
-  without it. CI runs 20 periods; the issue's 30 periods are marked slow.
+  without it. CI runs 22 periods; the issue's 30 periods are marked slow.
 - solitary wave (cases/solitary_wave.toml): H/h = 0.15; the crest at a gauge five
   depths from the paddle within 3% of H (`SOLITARY_TOLERANCE`); the run-up at the
   end wall against Byatt-Smith's (1971) second order R/h = 2 eps + eps^2/2 and Su &
@@ -45,7 +45,7 @@ def test_jonswap_sea_at_a_gauge_has_the_target_hm0_and_tp(tmp_path: Path) -> Non
 
     out = tmp_path / "sea"
     scene = load_scene(CASES / "irregular_waves.toml")
-    result = run(scene, out_dir=out)
+    result = run(scene, out)
     wave = scene.data["paddle"][0]["wave"]
     repeat = wave["components"] / (wave["f_max"] - wave["f_min"])
     ts = result.timeseries
@@ -83,8 +83,12 @@ def reflective_flume(absorption: bool, t_end: float) -> Scene:
 
 def heights_in_windows(absorption: bool, t_end: float) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
     ts = run(reflective_flume(absorption, t_end)).timeseries
-    starts = np.arange(8.0, t_end - 1.0, 2.0)   # the wall's reflection is back at the gauge by 8 s
-    h = np.array([wave_height(ts["t"], ts["mid.surface"], t_start=a, t_end=a + 2.0) for a in starts])
+    # The full wave (after the 2 s ramp) comes back from the wall to the gauge by
+    # 2 + 4.3 m / c_g = 6 s; what the paddle sends back of the ramp's front has
+    # passed by 10 s: the first steady window.
+    starts = np.arange(10.0, t_end - 1.0, 2.0)
+    h = np.array([wave_height(ts["t"], ts["mid.surface"], t_start=a, t_end=a + 2.0, method="crest_trough", period=1.0)
+                  for a in starts])
     return starts, h, ts
 
 
@@ -105,7 +109,7 @@ def check_absorption(t_end: float) -> None:
 
 
 def test_absorbing_paddle_holds_the_wave_in_a_reflective_flume() -> None:
-    check_absorption(20.0)
+    check_absorption(22.0)
 
 
 @pytest.mark.slow

@@ -510,8 +510,8 @@ impl PaddleMotion {
                 h
             }
         };
-        let arm = z_floor + depth - hinge_z;
         let l = hinge_z - z_floor;
+        let arm = depth - l;
         // Biesel's H/S at kh for this paddle.
         let transfer = |k: f64| match p.kind {
             PaddleKind::Piston => piston_height_to_stroke(k * depth),
@@ -663,12 +663,14 @@ impl PaddleMotion {
         self.hinge_z
     }
 
-    /// Stroke S at the still-water level (m) of a regular wave; None for a stroke file.
+    /// Stroke S at the still-water level (m) of a regular wave, the whole advance
+    /// of a solitary wave's piston; None for a sea or a stroke file.
     pub fn stroke(&self) -> Option<f64> {
         self.stroke
     }
 
-    /// Wave number (rad/m) of a regular wave in the paddle's depth; None for a stroke file.
+    /// Wave number (rad/m) of a regular wave in the paddle's depth (a sea: at its
+    /// peak); None for a solitary wave or a stroke file.
     pub fn wave_number(&self) -> Option<f64> {
         self.k
     }
@@ -690,8 +692,10 @@ impl PaddleMotion {
     fn state(&self, t: f64) -> (f64, f64) {
         let (r, dr) = ramp_factor(t, self.ramp);
         let (b, db) = self.base(t);
-        let (c, dc) = self.absorption.as_ref().map_or((0.0, 0.0), |a| (a.offset, a.rate));
-        (r * b + c, dr * b + r * db + dc)
+        match &self.absorption {
+            None => (r * b, dr * b + r * db),
+            Some(a) => (r * b + a.offset, dr * b + r * db + a.rate),
+        }
     }
 
     /// Largest withdrawal of the face behind its rest position (motion variable
@@ -777,7 +781,8 @@ impl PaddleMotion {
 
     /// Amplitude of the motion variable: for a regular wave S/2 (piston, m) or
     /// atan((S/2)/d) (flap, rad, S at the still-water level, d from hinge to still
-    /// surface); for a stroke file the largest |value| of its interpolant.
+    /// surface); for a sea, a solitary wave or a stroke file the largest |value|
+    /// of its table's interpolant.
     pub fn amplitude(&self) -> f64 {
         self.base_max.0
     }
@@ -819,8 +824,10 @@ impl PaddleMotion {
     /// changes with the surface, slowly over a step.
     pub fn max_speed(&self, z_top: f64) -> f64 {
         let (vmax, rmax) = self.base_max;
-        let correction = self.absorption.as_ref().map_or(0.0, |a| 2.0 * a.rate.abs());
-        let rate = rmax + correction + if self.ramp > 0.0 { vmax * 0.5 * PI / self.ramp } else { 0.0 };
+        let mut rate = rmax + if self.ramp > 0.0 { vmax * 0.5 * PI / self.ramp } else { 0.0 };
+        if let Some(a) = &self.absorption {
+            rate += 2.0 * a.rate.abs();
+        }
         match self.kind {
             PaddleKind::Piston => rate,
             PaddleKind::Flap => rate * (z_top - self.hinge_z).max(0.0) / vmax.min(0.5 * PI).cos(),
