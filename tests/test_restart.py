@@ -41,6 +41,17 @@ FLUME_2D = {
                "checkpoint_keep": 100},
 }
 
+#: An absorbing piston making an irregular sea: the absorption's correction is state.
+ABSORBING_SEA_2D = {
+    "simulation": {"dimension": 2, "dx": 0.05, "t_end": 0.6},
+    "domain": {"min": [0.0, 0.0], "max": [1.6, 0.6]},
+    "fluid": {"region": [{"box": {"min": [0.1, 0.0], "max": [1.6, 0.3]}}]},
+    "paddle": [{"name": "pad", "kind": "piston", "x": 0.1, "absorption": True, "ramp": 0.2,
+                "wave": {"spectrum": "jonswap", "hs": 0.04, "tp": 0.8, "components": 20}}],
+    "gauge": [{"name": "g", "x": 0.8}],
+    "output": {"interval": 0.05, "checkpoint_interval": 0.2, "checkpoint_keep": 100},
+}
+
 #: A sphere dropped into water, 3D.
 DROP_3D = {
     "simulation": {"dimension": 3, "dx": 0.05, "t_end": 0.4},
@@ -77,7 +88,7 @@ def _checkpoints(run_dir: Path) -> list[Path]:
     return sorted((run_dir / "checkpoints").glob("checkpoint_*.bin"))
 
 
-@pytest.mark.parametrize("data", [FLUME_2D, DROP_3D], ids=["flume_2d", "drop_3d"])
+@pytest.mark.parametrize("data", [FLUME_2D, DROP_3D, ABSORBING_SEA_2D], ids=["flume_2d", "drop_3d", "absorbing_sea_2d"])
 def test_a_run_resumed_from_each_of_its_checkpoints_is_bit_identical(tmp_path: Path, data: dict) -> None:
     reference = tmp_path / "unbroken"
     assert run(Scene.from_dict(data), reference, threads=1).ok

@@ -577,7 +577,7 @@ def wave_spectrum(
     --------
     >>> t = np.arange(0, 64, 0.05)
     >>> f, S = wave_spectrum(t, 0.02 * np.cos(2 * np.pi * 0.5 * t), window="boxcar")
-    >>> float(f[np.argmax(S)])
+    >>> round(float(f[np.argmax(S)]), 6)
     0.5
     """
     t = np.asarray(t, dtype=float)
