@@ -67,7 +67,7 @@ position = [0.5, 0.05]
 interval = 0.05
 """
 
-#: A 3D body's columns (three axes, a quaternion).
+#: A 3D body's columns (three axes, a quaternion, roll/pitch/yaw) and a 3D solid's.
 BODY_3D = """\
 [simulation]
 dimension = 3
@@ -80,6 +80,11 @@ max = [0.6, 0.4, 0.6]
 
 [[fluid.region]]
 box = { min = [0.0, 0.0, 0.0], max = [0.6, 0.4, 0.2] }
+
+[[solid]]
+name = "step"
+box = { min = [0.0, 0.0, 0.0], max = [0.1, 0.4, 0.1] }
+moment_about = [0.1, 0.2, 0.0]
 
 [[body]]
 name = "cube"
@@ -115,8 +120,12 @@ def test_every_column_has_a_unit_and_a_meaning(text: str, tmp_path: Path) -> Non
     if dim == 2:
         assert {columns[c]["unit"] for c in ("box.fx", "pad.fx", "block.friction")} == {"N/m"}
         assert columns["box.angle"]["unit"] == "rad" and columns["p1.p"]["unit"] == "Pa"
+        assert columns["box.moment"]["unit"] == "N m/m" and columns["box.omega"]["unit"] == "rad/s"
+        assert columns["bed.fz"]["unit"] == "N/m" and "centroid" in columns["bed.moment"]["description"]
     else:
         assert columns["cube.fy"]["unit"] == "N" and columns["cube.qw"]["unit"] == "1"
+        assert columns["cube.yaw"]["unit"] == "rad" and columns["cube.mz"]["unit"] == "N m"
+        assert columns["step.my"]["unit"] == "N m" and "moment_about" in columns["step.my"]["description"]
 
 
 def test_frames_fields_are_described_and_to_pandas(tmp_path: Path) -> None:

@@ -421,6 +421,10 @@ BAD_NEW = [
     ("solid-mesh-number", flume_3d('mesh = "reef.stl"', "mesh = 3"), "solid.reef.mesh: expected a file path, got 3 (integer)"),
     ("solid-single-table", flume_3d("[[solid]]", "[solid]"),
      "solid: expected an array of tables"),
+    ("solid-moment-about-length", flume('name = "beach"', 'name = "beach"\nmoment_about = [4.0, 0.0, 0.0]'),
+     "solid.beach.moment_about: expected 2 numbers (dimension 2), got 3"),
+    ("solid-moment-about-text", flume('name = "beach"', 'name = "beach"\nmoment_about = [4.0, "heel"]'),
+     "solid.beach.moment_about[1]: expected a number"),
     # paddles
     ("paddle-kind", flume('kind = "flap"', 'kind = "wedge"'), 'paddle.paddle.kind: must be one of "piston", "flap"'),
     ("paddle-missing-kind", flume('kind = "flap"\n', ""), "paddle.paddle.kind: missing required key"),

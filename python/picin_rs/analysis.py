@@ -15,6 +15,7 @@ __all__ = [
     "front_position_dimensionless",
     "validation_dir",
     "load_reference",
+    "load_spheric2",
     "wave_number",
     "wavelength",
     "biesel_stroke",
@@ -153,6 +154,44 @@ def load_reference(name: str) -> dict[str, NDArray[np.float64]]:
     data = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]], dtype=float)
     data = data.reshape(len(lines) - 1, len(header))
     return {h: data[:, i] for i, h in enumerate(header)}
+
+
+#: Columns of ``kleefsman_2005_spheric2.dat`` (0-based) that hold gauges H1 ... H4. The
+#: file's header labels columns 10 to 13 (1-based) "H1" ... "H4", but by the front's
+#: arrival (first height above 2 cm at 0.218, 0.368 and 0.920 s) columns 10, 11, 12 are
+#: H3, H2, H1, and column 13 (0.55 m at t = 0, falling) is H4, the reservoir's
+#: (``data/validation/README.md``).
+_SPHERIC2_HEIGHT_COLUMNS = {"H1": 11, "H2": 10, "H3": 9, "H4": 12}
+
+
+def load_spheric2() -> dict[str, NDArray[np.float64]]:
+    """The measured record of SPHERIC benchmark 2 (Kleefsman et al. 2005), labelled right.
+
+    Reads ``kleefsman_2005_spheric2.dat`` from :func:`validation_dir` as distributed
+    (one header line, space separated, 7,395 rows at about 1 kHz) and names the water
+    heights by gauge, not by the file's header, whose height labels are out of order.
+
+    Returns
+    -------
+    dict of str to ndarray
+        ``t`` (s); ``P1`` ... ``P8`` (Pa, relative to the air; P1-P4 on the box's
+        front face, P5-P8 on its top); ``H1`` ... ``H4`` (m, water height above the
+        floor at x = 0.496, 0.992, 1.488, 2.638 m).
+
+    Examples
+    --------
+    >>> rec = load_spheric2()  # doctest: +SKIP
+    >>> round(float(rec["H4"][0]), 2)  # doctest: +SKIP
+    0.55
+    """
+    path = validation_dir() / "kleefsman_2005_spheric2.dat"
+    data = np.loadtxt(path, skiprows=1, dtype=float)
+    if data.ndim != 2 or data.shape[1] != 13:
+        raise ValueError(f"{path}: expected 13 columns (t, P1-P8, four heights), got shape {data.shape}")
+    out = {"t": data[:, 0]}
+    out.update({f"P{k}": data[:, k] for k in range(1, 9)})
+    out.update({name: data[:, col] for name, col in _SPHERIC2_HEIGHT_COLUMNS.items()})
+    return out
 
 
 # --- Linear waves, wavemakers and wave records ------------------------------------

@@ -78,8 +78,11 @@ class RunResult:
 
 #: Units of a run's columns: ``area`` and the like are per metre of span in 2D (the
 #: x-z plane), so a 2D run's volume is m^2 and its energy J/m.
-_UNITS = {2: {"volume": "m^2", "energy": "J/m", "force": "N/m"},
-          3: {"volume": "m^3", "energy": "J", "force": "N"}}
+_UNITS = {2: {"volume": "m^2", "energy": "J/m", "force": "N/m", "moment": "N m/m"},
+          3: {"volume": "m^3", "energy": "J", "force": "N", "moment": "N m"}}
+
+#: The sense of a 2D moment or angular velocity: that of a body's ``angle``.
+_CCW = "counter-clockwise in the x-z plane (x to the right, z up)"
 
 #: Fields of the frames (``output.frames``): VTK point data of ``particles_*.vtu`` and
 #: cell data of ``grid_*.vtu``, as written by :mod:`picin_rs.frames`.
@@ -153,10 +156,34 @@ def describe_columns(columns: Sequence[str], scene: Scene) -> dict[str, dict[str
             for q in ("qw", "qx", "qy", "qz"):
                 known[f"{n}.{q}"] = ("1", f"orientation quaternion of body {n!r}, component {q[1]}")
         known[f"{n}.friction"] = (u["force"], f"x force of friction on body {n!r} from the solid it rests on")
+        if d == 2:
+            known[f"{n}.omega"] = ("rad/s", f"angular velocity of body {n!r}, positive {_CCW}")
+            known[f"{n}.moment"] = (u["moment"], f"moment of the fluid on body {n!r} about its centre of mass, "
+                                                 f"positive {_CCW}")
+        else:
+            for a in axes:
+                known[f"{n}.w{a}"] = ("rad/s", f"angular velocity of body {n!r} about the world {a} axis")
+                known[f"{n}.m{a}"] = (u["moment"], f"moment of the fluid on body {n!r} about its centre of mass, "
+                                                   f"world {a} component")
+            for angle, about in (("roll", "x''"), ("pitch", "y'"), ("yaw", "z")):
+                known[f"{n}.{angle}"] = ("rad", f"{angle} of body {n!r}: the angle about {about} of the intrinsic "
+                                                "z-y'-x'' (yaw, pitch, roll) rotation from the world axes")
     for p in data.get("paddle", []):
         n = p["name"]
         known[f"{n}.x"] = ("m", f"displacement of paddle {n!r} from its rest position")
         known[f"{n}.fx"] = (u["force"], f"horizontal force of the fluid on paddle {n!r}")
+    for s in data.get("solid", []):
+        n = s["name"]
+        about = "the point solid.moment_about" if "moment_about" in s else "its centroid"
+        for a in axes:
+            known[f"{n}.f{a}"] = (u["force"], f"{a} force of the fluid's pressure on fixed solid {n!r}")
+        if d == 2:
+            known[f"{n}.moment"] = (u["moment"], f"moment of the fluid's pressure on fixed solid {n!r} about "
+                                                 f"{about}, positive {_CCW}")
+        else:
+            for a in axes:
+                known[f"{n}.m{a}"] = (u["moment"], f"moment of the fluid's pressure on fixed solid {n!r} about "
+                                                   f"{about}, world {a} component")
     return {c: {"unit": known[c][0], "description": known[c][1]} for c in columns if c in known}
 
 

@@ -62,7 +62,7 @@ _SECTIONS = ("simulation", "domain", "fluid", "solid", "paddle", "absorber", "bo
 # one-element list an array of tables, None a value.
 _REGION_KEYS: dict[str, Any] = {"box": {"min": None, "max": None}, "polygon": None}
 _SOLID_KEYS: dict[str, Any] = {"name": None, "box": {"min": None, "max": None}, "polygon": None,
-                               "mesh": None}
+                               "mesh": None, "moment_about": None}
 _PADDLE_KEYS: dict[str, Any] = {"name": None, "kind": None, "x": None, "hinge_z": None,
                                 "wave": {"height": None, "period": None}, "stroke": None,
                                 "ramp": None}
@@ -438,13 +438,17 @@ def _solids(raw: Any, d: int, dom: _Domain, base: Path, used: dict[str, str]) ->
         k = f"solid.{name}"
         shape = _one_of(k, t, ("box", "polygon", "mesh"))
         if shape == "box":
-            out.append({"name": name, "box": _box(k + ".box", t["box"], d, dom)})
+            s: dict[str, Any] = {"name": name, "box": _box(k + ".box", t["box"], d, dom)}
         elif shape == "polygon":
-            out.append({"name": name, "polygon": _polygon(k + ".polygon", t["polygon"], d, dom)})
+            s = {"name": name, "polygon": _polygon(k + ".polygon", t["polygon"], d, dom)}
         else:
             if d != 3:
                 _fail(k + ".mesh", "meshes are 3D only (dimension 2): use polygon")
-            out.append({"name": name, "mesh": _file(k + ".mesh", t["mesh"], base)})
+            s = {"name": name, "mesh": _file(k + ".mesh", t["mesh"], base)}
+        if "moment_about" in t:
+            # Any point, in the tank or not (a heel on the floor, a hinge outside).
+            s["moment_about"] = _vector(k + ".moment_about", t["moment_about"], d, f"(dimension {d})")
+        out.append(s)
     return out
 
 

@@ -32,6 +32,7 @@ import numpy as np
 from .analysis import (
     _harmonic_fit,
     load_reference,
+    load_spheric2,
     oscillation_amplitudes,
     standing_wave_force_amplitude,
     wave_height,
@@ -510,10 +511,92 @@ def _caisson() -> ValidationCase:
     )
 
 
+# ----------------------------------------------------------------------------- SPHERIC benchmark 2
+
+#: The measured record's windows (s): the water heights from the release until the
+#: reservoir has drained to about 0.13 m; the pressures' quasi-steady load after the
+#: impact (the spike at 0.42 s depends on sampling and is not held).
+SPHERIC2_T_END = 2.0
+SPHERIC2_HEIGHT_WINDOW = (0.0, 2.0)
+SPHERIC2_PRESSURE_WINDOW = (0.5, 1.5)
+#: The box's front face (x) and top (z), m, and the sensors on them at y = 0.471.
+SPHERIC2_FRONT_X, SPHERIC2_TOP_Z, SPHERIC2_SENSOR_Y = 0.8245, 0.161, 0.471
+SPHERIC2_FRONT = {"P1": 0.021, "P2": 0.061, "P3": 0.101, "P4": 0.141}     # z on the front face
+SPHERIC2_TOP = {"P5": 0.8035, "P6": 0.7635, "P7": 0.7235, "P8": 0.6835}   # x on the top
+
+
+def spheric2_probe_overrides(dx: float) -> list[str]:
+    """``--set`` overrides that put each pressure probe of ``cases/kleefsman_3d.toml``
+    half a cell (``dx / 2``) into the water off its face of the box: a probe on the
+    face itself would read the cut cell that straddles it, part of it box."""
+    out = [f"probe.{n}.position=[{SPHERIC2_FRONT_X + dx / 2!r}, {SPHERIC2_SENSOR_Y}, {z}]"
+           for n, z in SPHERIC2_FRONT.items()]
+    out += [f"probe.{n}.position=[{x}, {SPHERIC2_SENSOR_Y}, {SPHERIC2_TOP_Z + dx / 2!r}]"
+            for n, x in SPHERIC2_TOP.items()]
+    return out
+
+
+def spheric2_height_rms(result: RunResult, gauge: str,
+                        window: tuple[float, float] = SPHERIC2_HEIGHT_WINDOW) -> float:
+    """RMS difference (m) of the water height at gauge ``H1`` ... ``H4`` from the
+    measured record (interpolated to the run's output times) over ``window``."""
+    ts, rec = result.timeseries, load_spheric2()
+    t = ts["t"]
+    if t[-1] < window[1] - 1e-9:
+        raise ValueError(f"the run ends at t = {t[-1]:.3f} s, before the window's end {window[1]} s")
+    m = (t >= window[0]) & (t <= window[1] + 1e-9)
+    diff = ts[f"{gauge}.surface"][m] - np.interp(t[m], rec["t"], rec[gauge])
+    return float(np.sqrt(np.mean(diff**2)))
+
+
+def spheric2_pressure_mean(result: RunResult, probe: str,
+                           window: tuple[float, float] = SPHERIC2_PRESSURE_WINDOW) -> float:
+    """Mean pressure (Pa) at probe ``P1`` ... ``P8`` over ``window``."""
+    ts = result.timeseries
+    t = ts["t"]
+    if t[-1] < window[1] - 1e-9:
+        raise ValueError(f"the run ends at t = {t[-1]:.3f} s, before the window's end {window[1]} s")
+    m = (t >= window[0]) & (t <= window[1] + 1e-9)
+    return float(ts[f"{probe}.p"][m].mean())
+
+
+def spheric2_measured_pressure_mean(probe: str, window: tuple[float, float] = SPHERIC2_PRESSURE_WINDOW) -> float:
+    """Mean measured pressure (Pa) at sensor ``P1`` ... ``P8`` over ``window``."""
+    rec = load_spheric2()
+    m = (rec["t"] >= window[0]) & (rec["t"] <= window[1])
+    return float(rec[probe][m].mean())
+
+
+def _kleefsman() -> ValidationCase:
+    hw, pw = SPHERIC2_HEIGHT_WINDOW, SPHERIC2_PRESSURE_WINDOW
+    pressures = tuple(
+        Quantity(probe, lambda r, p=probe: spheric2_pressure_mean(r, p), spheric2_measured_pressure_mean(probe), True,
+                 f"|p - p_measured| / p_measured, mean pressure at {probe} (dx / 2 off the box's face) over "
+                 f"{pw[0]:g} to {pw[1]:g} s; p_measured = {spheric2_measured_pressure_mean(probe):.0f} Pa "
+                 "(Kleefsman et al. 2005)")
+        for probe in ("P1", "P3"))
+    heights = tuple(
+        Quantity(gauge, lambda r, g=gauge: spheric2_height_rms(r, g), 0.0, False,
+                 f"RMS of h - h_measured (m) at gauge {gauge} over {hw[0]:g} to {hw[1]:g} s (Kleefsman et al. 2005)")
+        for gauge in ("H4", "H2"))
+    return ValidationCase(
+        name="kleefsman",
+        description="SPHERIC benchmark 2, the 3D dam break against a box measured by Kleefsman et al. (2005) "
+                    f"(cases/kleefsman_3d.toml), {SPHERIC2_T_END:g} s: water heights and pressures against the record",
+        scene=lambda: load_scene(cases_dir() / "kleefsman_3d.toml", [f"simulation.t_end={SPHERIC2_T_END}"]),
+        # 3.22 / (16 k): the cells fit the tank (3.22 x 1.00625 x 1.00625 m) exactly.
+        quick=(3.22 / 32, 3.22 / 48, 3.22 / 64),
+        full=(3.22 / 32, 3.22 / 48, 3.22 / 64, 3.22 / 80),
+        overrides=spheric2_probe_overrides,
+        noise_seeds=(),   # two more 3D runs at the finest dx cost more than the study
+        quantities=heights + pressures,
+    )
+
+
 def _registry() -> dict[str, Callable[[], ValidationCase]]:
     return {"still_water": _still_water, "dam_break": _dam_break, "sloshing": _sloshing,
             "floating_box": _floating_box, "friction": _friction, "wavemaker": _wavemaker,
-            "caisson": _caisson}
+            "caisson": _caisson, "kleefsman": _kleefsman}
 
 
 #: Validation cases by name; each value builds its ValidationCase (lazily: reading

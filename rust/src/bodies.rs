@@ -410,6 +410,14 @@ impl<const D: usize> RigidBody<D> {
         }
     }
 
+    /// 3D orientation as `(roll, pitch, yaw)`, rad: the intrinsic z-y'-x''
+    /// (aerospace) sequence, `R = Rz(yaw) Ry(pitch) Rx(roll)`: yaw about the
+    /// world z, then pitch about the turned y, then roll about the twice-turned
+    /// x. Pitch lies in [-pi/2, pi/2], roll and yaw in (-pi, pi].
+    pub fn roll_pitch_yaw(&self) -> (f64, f64, f64) {
+        self.orientation.euler_angles()
+    }
+
     /// 2D rotation angle, rad (counter-clockwise in the x-z plane).
     pub fn angle(&self) -> f64 {
         let q = self.orientation.quaternion();
@@ -599,6 +607,22 @@ mod tests {
         assert!((b.spin - start).norm() > 0.1, "{}", b.spin);
         let e = 0.5 * b.spin.dot(&l);
         assert!((e / energy - 1.0).abs() < 2e-2, "energy {e} vs {energy}");
+    }
+
+    #[test]
+    fn roll_pitch_yaw_undo_the_intrinsic_z_y_x_sequence() {
+        let body: Body = serde_json::from_str(r#"{"name": "s", "sphere": {"radius": 0.1}, "center": [0, 0, 0], "density": 800.0}"#).unwrap();
+        let mut b = RigidBody::<3>::new(&body, &[], 0.01).unwrap();
+        let about = |axis: Vector3<f64>, angle: f64| UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle);
+        let (roll, pitch, yaw) = (0.5, -0.2, 2.8);
+        b.orientation = about(Vector3::z(), yaw) * about(Vector3::y(), pitch) * about(Vector3::x(), roll);
+        let got = b.roll_pitch_yaw();
+        println!("roll, pitch, yaw: {got:?}");
+        assert!((got.0 - roll).abs() < 1e-12 && (got.1 - pitch).abs() < 1e-12 && (got.2 - yaw).abs() < 1e-12, "{got:?}");
+        // Right-handed about +y with z up: a positive pitch turns the body's x axis down.
+        b.orientation = about(Vector3::y(), 0.3);
+        let nose = b.rotation() * Vector::<3>::x();
+        assert!((b.roll_pitch_yaw().1 - 0.3).abs() < 1e-12 && nose[2] < 0.0, "{nose}");
     }
 
     #[test]

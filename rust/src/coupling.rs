@@ -10,7 +10,7 @@ use crate::geometry::{solid_shape, GeometryError, Shape};
 use crate::grid::{FaceField, Grid, Vector};
 use crate::particles::Particles;
 use crate::scene::{Absorber, Coupling, PaddleKind, Scene};
-use crate::solids::{add_kernel_volume, cell_box, close_faces, cut_cells, lattice_kernel_mass, pressure_force, take_slivers, CutCells};
+use crate::solids::{add_kernel_volume, cell_box, close_faces, cut_cells, lattice_kernel_mass, pressure_force, pressure_force_on_fixed, take_slivers, wall_closures, CutCells};
 use crate::waves::{absorber_rate, PaddleMotion, WavesError};
 use rayon::prelude::*;
 
@@ -57,9 +57,17 @@ const SOLID_REFINE: usize = 1;
 const BODY_REFINE: usize = 2;
 
 struct SolidObject<const D: usize> {
+    name: String,
     shape: Shape<D>,
     lo: Vector<D>,
     hi: Vector<D>,
+    /// This solid's own cut, for the fluid's force on it (the grid is
+    /// closed by the cut of the union of all solids), and where it meets
+    /// the tank's walls ([`wall_closures`]).
+    cut: CutCells<D>,
+    closures: Vec<(usize, usize, usize, f64)>,
+    /// Point the fluid's moment on it is taken about.
+    moment_about: Vector<D>,
 }
 
 struct PaddleObject<const D: usize> {
@@ -329,11 +337,18 @@ impl<const D: usize> Structure<D> {
         let mut fixed_open = FaceField::open_tank(grid);
         let mut fixed_solid = vec![0.0; ncells];
         let mut solids = Vec::new();
-        for s in &scene.solid {
-            let s = &reach_through_walls(s, scene, 2.0 * grid.dx);
-            let shape = solid_shape::<D>(s).map_err(|source| CouplingError::Solid { name: s.name.clone(), source })?;
+        for given in &scene.solid {
+            let failed = |source| CouplingError::Solid { name: given.name.clone(), source };
+            // About the centroid of the solid as given, not of its part beyond the walls.
+            let moment_about = match &given.moment_about {
+                Some(p) => Vector::<D>::from_fn(|a, _| p[a]),
+                None => Vector::<D>::from_column_slice(&solid_shape::<D>(given).map_err(failed)?.mass_properties().centroid),
+            };
+            let s = &reach_through_walls(given, scene, 2.0 * grid.dx);
+            let shape = solid_shape::<D>(s).map_err(failed)?;
             let (lo, hi) = shape.aabb();
-            solids.push(SolidObject { shape, lo, hi });
+            let cut = if scene.solid.len() == 1 { CutCells::empty() } else { cut_cells(grid, &lo, &hi, SOLID_REFINE, |x| shape.signed_distance(x)) };
+            solids.push(SolidObject { name: given.name.clone(), shape, lo, hi, cut, closures: Vec::new(), moment_about });
         }
         if let Some(first) = solids.first() {
             // One cut of the union, so solids that overlap close each face once.
@@ -342,6 +357,12 @@ impl<const D: usize> Structure<D> {
             close_faces(&cut, &mut fixed_open);
             for &(c, beta) in &cut.cells {
                 fixed_solid[c] = beta;
+            }
+            if solids.len() == 1 {
+                solids[0].cut = cut;
+            }
+            for s in &mut solids {
+                s.closures = wall_closures(grid, &s.cut);
             }
         }
         let g = scene.gravity();
@@ -897,10 +918,15 @@ impl<const D: usize> Structure<D> {
             // Along a locked axis the fluid's force comes from the pressure
             // integral; the normal force of a body that cannot move into its
             // support is the balance of its weight and that force.
-            let (pressure_force, _) = pressure_force(grid, &self.body_cuts[i], pressure, &b.position);
+            let (pressure_force, pressure_torque) = pressure_force(grid, &self.body_cuts[i], pressure, &b.position);
             for a in 0..D {
                 if !b.free_translation[a] {
                     b.fluid_force[a] = pressure_force[a];
+                }
+            }
+            for a in 0..3 {
+                if !b.free_rotation[a] {
+                    b.fluid_torque[a] = pressure_torque[a];
                 }
             }
             let total = Vector::<D>::from_fn(|a, _| {
@@ -1067,8 +1093,10 @@ impl<const D: usize> Structure<D> {
         }
     }
 
-    /// Body and paddle columns, in `docs/SCENE_FORMAT.md` order.
-    pub fn diagnostics(&self, out: &mut Vec<(String, f64)>) {
+    /// Body, paddle and solid columns, in `docs/SCENE_FORMAT.md` order;
+    /// `pressure` (Pa) is the last solve's, from which the fixed solids'
+    /// loads are integrated.
+    pub fn diagnostics(&self, grid: &Grid<D>, pressure: &[f64], out: &mut Vec<(String, f64)>) {
         let axes: &[&str] = if D == 2 { &["x", "z"] } else { &["x", "y", "z"] };
         for b in &self.bodies {
             for (a, n) in axes.iter().enumerate() {
@@ -1091,10 +1119,46 @@ impl<const D: usize> Structure<D> {
             if b.friction.is_some() {
                 out.push((format!("{}.friction", b.name), b.friction_force));
             }
+            Self::push_turning(&b.name, b.spin.as_slice(), &b.fluid_torque, out);
+            if D == 3 {
+                let (roll, pitch, yaw) = b.roll_pitch_yaw();
+                for (n, v) in [("roll", roll), ("pitch", pitch), ("yaw", yaw)] {
+                    out.push((format!("{}.{n}", b.name), v));
+                }
+            }
         }
         for p in &self.paddles {
             out.push((format!("{}.x", p.name), p.motion.displacement(self.time)));
             out.push((format!("{}.fx", p.name), p.force));
+        }
+        for s in &self.solids {
+            let (force, moment) = pressure_force_on_fixed(grid, &s.cut, &s.closures, pressure, &s.moment_about);
+            for (a, n) in axes.iter().enumerate() {
+                out.push((format!("{}.f{n}", s.name), force[a]));
+            }
+            Self::push_turning(&s.name, &[], &moment, out);
+        }
+    }
+
+    /// The angular velocity `spin` (rad/s; skipped when empty) and the moment
+    /// (N m; per metre in 2D) of an object: in 2D the one component about the
+    /// out-of-plane axis, positive counter-clockwise in the x-z plane as
+    /// `angle` (x to the right, z up: the moment about -y of a right-handed
+    /// x-y-z), `NAME.omega` and `NAME.moment`; in 3D the world-axis vectors
+    /// `NAME.wx ... wz` and `NAME.mx ... mz`.
+    fn push_turning(name: &str, spin: &[f64], moment: &nalgebra::Vector3<f64>, out: &mut Vec<(String, f64)>) {
+        if D == 2 {
+            if !spin.is_empty() {
+                out.push((format!("{name}.omega"), spin[2]));
+            }
+            out.push((format!("{name}.moment"), moment[2]));
+        } else {
+            for (a, n) in ["x", "y", "z"].iter().enumerate().filter(|_| !spin.is_empty()) {
+                out.push((format!("{name}.w{n}"), spin[a]));
+            }
+            for (a, n) in ["x", "y", "z"].iter().enumerate() {
+                out.push((format!("{name}.m{n}"), moment[a]));
+            }
         }
     }
 }

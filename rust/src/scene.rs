@@ -202,6 +202,10 @@ pub struct Solid {
     /// 3D triangle mesh (STL), absolute path (the loader resolves it).
     #[serde(default)]
     pub mesh: Option<String>,
+    /// Point about which the fluid's moment on the solid is reported, world
+    /// coordinates, m; `None`: the centroid of the solid as given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub moment_about: Option<Vec<f64>>,
 }
 
 /// Kind of wave paddle.
@@ -862,6 +866,9 @@ impl Scene {
                     check_path(&format!("{key}.mesh"), m)?;
                 }
                 _ => return Err(invalid(key, "needs exactly one of `box`, `polygon` or `mesh`")),
+            }
+            if let Some(p) = &s.moment_about {
+                finite_vec(&format!("{key}.moment_about"), p, d)?;
             }
         }
         Ok(())

@@ -724,7 +724,7 @@ impl<const D: usize> Simulation<D> {
         let x_max = if self.particles.is_empty() { f64::NAN } else { self.particles.pos.par_iter().map(|x| x[0]).reduce(|| f64::NEG_INFINITY, f64::max) };
         let mut out = vec![("fluid.volume".to_string(), volume), ("fluid.kinetic_energy".to_string(), kinetic), ("fluid.x_max".to_string(), x_max)];
         if let Some(st) = &self.structure {
-            st.diagnostics(&mut out);
+            st.diagnostics(&self.grid, &self.pressure, &mut out);
         }
         let t1 = self.phases.add("diagnostics", t0);
         if self.scene.gauge.is_empty() && self.scene.probe.is_empty() {

@@ -337,6 +337,52 @@ pub fn pressure_force<const D: usize>(grid: &Grid<D>, cut: &CutCells<D>, pressur
     (force, torque)
 }
 
+/// The faces where a fixed solid meets the tank's walls, each with the cell
+/// beside it in the tank and the solid's fraction of that cell: what
+/// [`pressure_force_on_fixed`] closes its load with.
+pub fn wall_closures<const D: usize>(grid: &Grid<D>, cut: &CutCells<D>) -> Vec<(usize, usize, usize, f64)> {
+    let fraction: std::collections::HashMap<usize, f64> = cut.cells.iter().copied().collect();
+    let mut out = Vec::new();
+    for a in 0..D {
+        for &(f, _) in &cut.wall_faces[a] {
+            let mut c = grid.face_coords(a, f);
+            if c[a] == grid.n[a] {
+                c[a] -= 1;
+            }
+            let cell = grid.cell_index(c);
+            if let Some(&beta) = fraction.get(&cell) {
+                out.push((a, f, cell, beta));
+            }
+        }
+    }
+    out
+}
+
+/// Pressure force and torque (about `center`) on a fixed solid: the
+/// [`pressure_force`] of its cut faces, closed at the tank's walls. Liquid
+/// that joins the cut cells of a solid carries the fluid's pressure to where
+/// the solid meets a wall; `pressure_force` skips the wall's faces, so the
+/// pressure's gradient along the solid's cut cells sums to a load that no
+/// water exerts (a wall standing on the floor in still water of depth h:
+/// a lift of `rho g h dx` per metre). Each wall face closes that sum with zero
+/// pressure beyond the wall, weighted by the solid's fraction of the cell
+/// beside it (`closures` from [`wall_closures`]).
+pub fn pressure_force_on_fixed<const D: usize>(grid: &Grid<D>, cut: &CutCells<D>, closures: &[(usize, usize, usize, f64)], pressure: &[f64], center: &Vector<D>) -> (Vector<D>, nalgebra::Vector3<f64>) {
+    let (mut force, mut torque) = pressure_force(grid, cut, pressure, center);
+    let area = grid.dx.powi(D as i32 - 1);
+    for &(a, f, cell, beta) in closures {
+        let c = grid.face_coords(a, f);
+        // Outside is the low side of a face on the low wall, the high side on the high one.
+        let fa = if c[a] == 0 { -beta * pressure[cell] } else { beta * pressure[cell] } * area;
+        force[a] += fa;
+        let r = grid.face_center(a, c) - center;
+        let r3 = nalgebra::Vector3::from_fn(|b, _| if b < D { r[b] } else { 0.0 });
+        let f3 = nalgebra::Vector3::from_fn(|b, _| if b == a { fa } else { 0.0 });
+        torque += r3.cross(&f3);
+    }
+    (force, torque)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -358,6 +404,33 @@ mod tests {
             total += frac * g.dx * g.dx;
         }
         assert!((total - 0.4).abs() < 1e-6, "area under the slope {total}");
+    }
+
+    #[test]
+    fn a_wall_on_the_floor_carries_the_hydrostatic_push_and_no_lift() {
+        // A wall x in [0.5, 0.75] through the floor and lid, water of depth h on
+        // its left; the column of the wall's cells beside the water holds the
+        // water's pressure (joined to the liquid), the rest of the wall none.
+        let (dx, h, rho_g) = (0.125, 0.75, 9810.0);
+        let g = Grid::<2>::new([8, 8], dx, Vector::<2>::zeros());
+        let (lo, hi) = (Vector::<2>::new(0.5, -0.25), Vector::<2>::new(0.75, 1.25));
+        let sdf = |x: &Vector<2>| (0.5 - x[0]).max(x[0] - 0.75).max(-0.25 - x[1]).max(x[1] - 1.25);
+        let cut = cut_cells(&g, &lo, &hi, 1, sdf);
+        let pressure: Vec<f64> = (0..64).map(|i| {
+            let c = g.cell_coords(i);
+            let z = g.cell_center(c)[1];
+            if c[0] <= 4 && z < h { rho_g * (h - z) } else { 0.0 }
+        }).collect();
+        let heel = Vector::<2>::new(0.75, 0.0);
+        let (open, _) = pressure_force(&g, &cut, &pressure, &heel);
+        let (f, m) = pressure_force_on_fixed(&g, &cut, &wall_closures(&g, &cut), &pressure, &heel);
+        // Midpoint rule: exact for the linear pressure, second order for its moment.
+        let push = rho_g * h * h / 2.0;
+        let moment: f64 = (0..6).map(|k| { let z = (k as f64 + 0.5) * dx; -z * rho_g * (h - z) * dx }).sum();
+        println!("wall: fx {} vs {push}, fz {} (unclosed {}), moment {} vs {moment}", f[0], f[1], open[1], m[2]);
+        assert!((f[0] - push).abs() < 1e-9 * push && f[1].abs() < 1e-9 * push, "{f}");
+        assert!((m[2] - moment).abs() < 1e-9 * push, "{} vs {moment}", m[2]);
+        assert!(open[1] > 0.5 * rho_g * h * dx, "without the closure the joined column lifts the wall: {}", open[1]);
     }
 
     #[test]
