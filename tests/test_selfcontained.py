@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 import picin_rs
+import numpy as np
 import pytest
 from picin_rs import cli
 from picin_rs.analysis import load_reference, validation_dir
@@ -42,6 +43,20 @@ def test_reference_files_ship_inside_the_package() -> None:
     assert "Martin" in readme and "Kleefsman" in readme and "SPHERIC" in readme
     rows = (folder / "kleefsman_2005_spheric2.dat").read_text(encoding="utf-8").splitlines()[1:]
     assert len([r for r in rows if r.strip()]) == 7395  # as the README says
+
+
+def test_spheric2_record_is_read_with_its_heights_in_gauge_order() -> None:
+    """The file's header labels the water heights out of order (data/validation/README.md):
+    the front reaches H3, H2, H1 in turn, and H4 is the reservoir, 0.55 m at rest."""
+    from picin_rs.analysis import load_spheric2
+    rec = load_spheric2()
+    arrival = {g: float(rec["t"][np.flatnonzero(rec[g] > 0.02)[0]]) for g in ("H1", "H2", "H3")}
+    print({g: round(v, 3) for g, v in arrival.items()}, "H4 from", rec["H4"][0], "to", rec["H4"][-1])
+    assert list(rec) == ["t", *(f"P{k}" for k in range(1, 9)), "H1", "H2", "H3", "H4"]
+    assert len(rec["t"]) == 7395
+    assert arrival["H3"] < arrival["H2"] < arrival["H1"]
+    assert abs(arrival["H3"] - 0.218) < 1e-3 and abs(arrival["H2"] - 0.368) < 1e-3 and abs(arrival["H1"] - 0.920) < 1e-3
+    assert abs(rec["H4"][0] - 0.55) < 0.01 and rec["H4"][2000] < 0.2
 
 
 def test_reference_loader_needs_no_checkout_and_no_env(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -15,6 +15,7 @@ Examples
 from __future__ import annotations
 
 import shutil
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +27,7 @@ from .outputs import SCENE_FILE, TIMESERIES_FILE, RunResult, read_run
 from .scene import Scene
 
 __all__ = ["snapshot", "body_timeseries", "gauges", "fluid_timeseries", "animation",
-           "plot_run"]
+           "plot_run", "spheric2_comparison"]
 
 #: Figure width, inches.
 WIDTH = 9.0
@@ -319,6 +320,61 @@ def gauges(run_dir: str | Path) -> Any:
     axes[-1].set_xlabel("t (s)")
     axes[0].set_title("gauges and probes")
     return fig
+
+
+def spheric2_comparison(runs: Sequence[tuple[str, RunResult]], out: str | Path, *,
+                        gauges: Sequence[str] = ("H2", "H4"), probes: Sequence[str] = ("P1", "P3", "P5", "P7"),
+                        t_end: float | None = None) -> Path:
+    """Computed against measured for SPHERIC benchmark 2 (Kleefsman et al. 2005), the
+    quantities the benchmark asks for: water heights (m) at H2 and H4 and pressures
+    (kPa) at P1, P3, P5 and P7, one panel each.
+
+    Parameters
+    ----------
+    runs : sequence of (label, RunResult)
+        Runs of ``cases/kleefsman_3d.toml`` (e.g. one per cell size).
+    out : str or Path
+        The PNG to write.
+    gauges, probes : sequence of str
+        Which of H1-H4 and P1-P8 to draw.
+    t_end : float, optional
+        Right end of the time axis, s (default: the longest run's).
+
+    Returns
+    -------
+    Path
+        ``out``.
+
+    Examples
+    --------
+    >>> spheric2_comparison([("dx = 0.05 m", read_run("runs/kl"))], "kl.png")  # doctest: +SKIP
+    """
+    from .analysis import load_spheric2
+
+    plt = _pyplot()
+    rec = load_spheric2()
+    end = t_end if t_end is not None else max(float(r.timeseries["t"][-1]) for _, r in runs)
+    panels = [(g, f"{g}.surface", 1.0, "water height (m)") for g in gauges]
+    panels += [(p, f"{p}.p", 1e-3, "pressure (kPa)") for p in probes]
+    fig, axes = plt.subplots(len(panels), 1, figsize=(WIDTH, 2.2 * len(panels)), sharex=True,
+                             layout="constrained", squeeze=False)
+    keep = rec["t"] <= end
+    for ax, (name, column, scale, unit) in zip(axes[:, 0], panels):
+        ax.plot(rec["t"][keep], rec[name][keep] * scale, color="0.2", lw=0.8, label=f"{name} measured")
+        for label, r in runs:
+            ts = r.timeseries
+            if column in ts:
+                ax.plot(ts["t"], ts[column] * scale, lw=1.2, label=f"{name} {label}")
+        ax.set_ylabel(unit)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize="small", ncol=3)
+    axes[-1, 0].set_xlabel("t (s)")
+    axes[0, 0].set_title("SPHERIC benchmark 2: computed against measured (Kleefsman et al. 2005)")
+    path = Path(out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
 
 
 def fluid_timeseries(run_dir: str | Path) -> Any:

@@ -146,6 +146,9 @@ class ValidationCase:
         Further jitter seeds the finest cell size runs at: the scatter of the values
         between seeds is the noise floor under which the error cannot be told from
         the particles' noise. Empty for a case without particles.
+    picture : callable or None
+        ``picture(runs, path)``, runs as ``(label, RunResult)``: draws the runs against
+        an experiment's record into ``path`` (``out/CASE_vs_experiment.png``).
     """
 
     name: str
@@ -158,6 +161,7 @@ class ValidationCase:
     variants: dict[str, list[str]] = field(default_factory=dict)
     full_variants: tuple[str, ...] = ()
     noise_seeds: tuple[int, ...] = (1, 2)
+    picture: Callable[[Sequence[tuple[str, RunResult]], Path], Any] | None = None
 
 
 @dataclass(frozen=True)
@@ -573,24 +577,37 @@ def _kleefsman() -> ValidationCase:
         Quantity(probe, lambda r, p=probe: spheric2_pressure_mean(r, p), spheric2_measured_pressure_mean(probe), True,
                  f"|p - p_measured| / p_measured, mean pressure at {probe} (dx / 2 off the box's face) over "
                  f"{pw[0]:g} to {pw[1]:g} s; p_measured = {spheric2_measured_pressure_mean(probe):.0f} Pa "
-                 "(Kleefsman et al. 2005)")
+                 "(Kleefsman et al. 2005)",
+                 limit="an experiment, not a limit the solver converges to: the air and the door's lifting "
+                       "are not modelled, and the probe sits dx / 2 off the face, so it moves with dx")
         for probe in ("P1", "P3"))
     heights = tuple(
         Quantity(gauge, lambda r, g=gauge: spheric2_height_rms(r, g), 0.0, False,
-                 f"RMS of h - h_measured (m) at gauge {gauge} over {hw[0]:g} to {hw[1]:g} s (Kleefsman et al. 2005)")
+                 f"RMS of h - h_measured (m) at gauge {gauge} over {hw[0]:g} to {hw[1]:g} s (Kleefsman et al. 2005)",
+                 limit="the column is seeded to the nearest particle layer (dx / 2): 0.537 m at dx = 3.22 / 48, "
+                       "0.553 m at 3.22 / 64, against 0.55 m (the record reads 0.547 m at rest), and H2's error "
+                       "is mostly the timing of the bore back from the far wall at 1.7 to 2 s")
         for gauge in ("H4", "H2"))
     return ValidationCase(
         name="kleefsman",
         description="SPHERIC benchmark 2, the 3D dam break against a box measured by Kleefsman et al. (2005) "
                     f"(cases/kleefsman_3d.toml), {SPHERIC2_T_END:g} s: water heights and pressures against the record",
         scene=lambda: load_scene(cases_dir() / "kleefsman_3d.toml", [f"simulation.t_end={SPHERIC2_T_END}"]),
-        # 3.22 / (16 k): the cells fit the tank (3.22 x 1.00625 x 1.00625 m) exactly.
-        quick=(3.22 / 32, 3.22 / 48, 3.22 / 64),
-        full=(3.22 / 32, 3.22 / 48, 3.22 / 64, 3.22 / 80),
+        # 3.22 / (16 k): the cells fit the tank (3.22 x 1.00625 x 1.00625 m) exactly. The
+        # quick set is a smoke test of half a minute (at 3.22 / 16 the box is under a
+        # cell); the full one takes some 25 minutes on 2 cores, most of it the finest.
+        quick=(3.22 / 16, 3.22 / 32, 3.22 / 48),
+        full=(3.22 / 32, 3.22 / 48, 3.22 / 64, 3.22 / 80, 3.22 / 96),
         overrides=spheric2_probe_overrides,
         noise_seeds=(),   # two more 3D runs at the finest dx cost more than the study
         quantities=heights + pressures,
+        picture=_spheric2_picture,
     )
+
+
+def _spheric2_picture(runs: Sequence[tuple[str, RunResult]], path: Path) -> Path:
+    from .plot import spheric2_comparison
+    return spheric2_comparison(runs, path, t_end=SPHERIC2_T_END)
 
 
 def _registry() -> dict[str, Callable[[], ValidationCase]]:
@@ -627,8 +644,9 @@ def validate(
 
     Writes ``out/error_vs_runtime.csv`` (one row per run and quantity: ``case, dx,
     error, wall_s, ...``, ``error_definition``), ``out/error_vs_runtime.png``
-    (error against wall time and against dx, log-log), ``out/summary.md`` and each
-    run's outputs under ``out/runs/CASE/dx_<dx>/``.
+    (error against wall time and against dx, log-log), ``out/summary.md``, each
+    run's outputs under ``out/runs/CASE/dx_<dx>/``, and for a case measured in a
+    laboratory (``kleefsman``) ``out/CASE_vs_experiment.png``, its runs against the record.
 
     Parameters
     ----------
@@ -718,6 +736,11 @@ def validate(
         k += len(jobs)
         seeded = ran[k:k + len(seed_jobs)]
         k += len(seed_jobs)
+        if plot and case.picture is not None:
+            finished = [(f"dx = {dx:.4g} m", r) for dx, r in runs if r.ok]
+            if finished:
+                path = case.picture(finished, out / f"{label}_vs_experiment.png")
+                _log(log, f"picin validate: {label}: computed against measured -> {path}")
         for q in case.quantities:
             name = f"{label}/{q.name}" if len(case.quantities) > 1 else label
             study = study_from_runs(name, runs, q.measure, q.reference, relative=q.relative,
