@@ -103,3 +103,23 @@ def test_the_plot_shows_computed_against_measured(coarse: RunResult) -> None:
     png = Path(coarse.out).parent / "kleefsman_vs_record.png"
     print(png, png.stat().st_size, "bytes")
     assert png.is_file() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
+
+
+def test_validate_draws_the_case_against_the_record(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """`picin validate --case kleefsman` writes its runs against the record; here the
+    quick cell sizes for 0.3 s, before any window the quantities need (so they are
+    NaN, which the report says)."""
+    import dataclasses
+
+    from picin_rs import validate as v
+
+    case = v.CASES["kleefsman"]()
+    short = dataclasses.replace(case, scene=lambda: load_scene(cases_dir() / "kleefsman_3d.toml",
+                                                               ["simulation.t_end=0.3"]))
+    monkeypatch.setitem(v.CASES, "kleefsman", lambda: short)
+    studies = v.validate(tmp_path / "v", quick=True, cases=["kleefsman"], threads=2)
+    png = tmp_path / "v" / "kleefsman_vs_experiment.png"
+    print([s.case for s in studies], png.stat().st_size, "bytes")
+    assert [s.case for s in studies] == ["kleefsman/H4", "kleefsman/H2", "kleefsman/P1", "kleefsman/P3"]
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert all(not np.isfinite(s.values).any() for s in studies)   # the runs end before the windows

@@ -584,10 +584,12 @@ def _kleefsman() -> ValidationCase:
     heights = tuple(
         Quantity(gauge, lambda r, g=gauge: spheric2_height_rms(r, g), 0.0, False,
                  f"RMS of h - h_measured (m) at gauge {gauge} over {hw[0]:g} to {hw[1]:g} s (Kleefsman et al. 2005)",
-                 limit="the column is seeded to the nearest particle layer (dx / 2): 0.537 m at dx = 3.22 / 48, "
-                       "0.553 m at 3.22 / 64, against 0.55 m (the record reads 0.547 m at rest), and H2's error "
-                       "is mostly the timing of the bore back from the far wall at 1.7 to 2 s")
-        for gauge in ("H4", "H2"))
+                 limit=limit)
+        for gauge, limit in (
+            ("H4", "the column is seeded to the nearest particle layer (dx / 2): 0.537 m at dx = 3.22 / 48, "
+                   "0.553 m at 3.22 / 64, against 0.55 m (the record reads 0.547 m at rest)"),
+            ("H2", "most of it is the bore back from the far wall, which reaches H2 later and higher than "
+                   "measured (1.7 to 2 s), at every dx")))
     return ValidationCase(
         name="kleefsman",
         description="SPHERIC benchmark 2, the 3D dam break against a box measured by Kleefsman et al. (2005) "
