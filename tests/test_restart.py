@@ -23,8 +23,9 @@ from picin_rs import Scene, run  # noqa: E402
 from picin_rs.errors import CheckpointError  # noqa: E402
 from picin_rs.run import resume  # noqa: E402
 
-#: Particles, a piston paddle, a free body (implicit) and one coupled explicitly, an
-#: absorber, a gauge and a probe, frames on: every kind of state a checkpoint carries.
+#: Particles, a piston paddle, a free body (implicit) and one coupled explicitly, a fixed
+#: solid (its load is read from the checkpoint's pressure), an absorber, a gauge and a
+#: probe, frames on: every kind of state a checkpoint carries.
 FLUME_2D = {
     "simulation": {"dimension": 2, "dx": 0.05, "t_end": 0.6},
     "domain": {"min": [0.0, 0.0], "max": [1.6, 0.6]},
@@ -32,6 +33,7 @@ FLUME_2D = {
     "paddle": [{"name": "pad", "kind": "piston", "x": 0.1,
                 "wave": {"height": 0.04, "period": 0.8}, "ramp": 0.2}],
     "absorber": [{"x_min": 1.3, "x_max": 1.6}],
+    "solid": [{"name": "step", "box": {"min": [1.15, 0.0], "max": [1.3, 0.1]}, "moment_about": [1.3, 0.0]}],
     "body": [{"name": "a", "box": {"size": [0.2, 0.1]}, "center": [0.6, 0.3], "density": 500.0},
              {"name": "b", "circle": {"radius": 0.06}, "center": [1.05, 0.35], "density": 700.0,
               "coupling": "explicit"}],

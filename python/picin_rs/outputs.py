@@ -36,7 +36,9 @@ class RunResult:
     timeseries : dict of str to ndarray
         One array per column of ``timeseries.csv``, in column order: ``t`` (s),
         ``dt`` (s), ``step``, ``wall_s`` (s), ``fluid.volume`` (m^2 in 2D, m^3 in 3D),
-        ``fluid.kinetic_energy`` (J, per m in 2D), ``fluid.x_max`` (m), ``G.surface``
+        ``fluid.kinetic_energy`` (J, per m in 2D), ``fluid.x_max`` (m), then each
+        body's, paddle's and solid's columns (positions, velocities, orientation, the
+        fluid's forces and moments: ``summary["columns"]`` describes each), ``G.surface``
         (m) per gauge, ``R.p`` (Pa) per probe.
     summary : dict
         The contents of ``summary.json`` (``steps``, ``wall_s``, ``status``, ``phases``, ...).

@@ -10,7 +10,7 @@ use crate::geometry::{solid_shape, GeometryError, Shape};
 use crate::grid::{FaceField, Grid, Vector};
 use crate::particles::Particles;
 use crate::scene::{Absorber, Coupling, PaddleKind, Scene};
-use crate::solids::{add_kernel_volume, cell_box, close_faces, cut_cells, lattice_kernel_mass, pressure_force, pressure_force_on_fixed, take_slivers, wall_closures, CutCells};
+use crate::solids::{add_kernel_volume, cell_box, close_faces, cut_cells, lattice_kernel_mass, pressure_force, pressure_force_on_fixed, take_slivers, wall_closures, CutCells, WallClosure};
 use crate::waves::{absorber_rate, PaddleMotion, WavesError};
 use rayon::prelude::*;
 
@@ -65,7 +65,7 @@ struct SolidObject<const D: usize> {
     /// closed by the cut of the union of all solids), and where it meets
     /// the tank's walls ([`wall_closures`]).
     cut: CutCells<D>,
-    closures: Vec<(usize, usize, usize, f64)>,
+    closures: Vec<WallClosure>,
     /// Point the fluid's moment on it is taken about.
     moment_about: Vector<D>,
 }

@@ -337,10 +337,22 @@ pub fn pressure_force<const D: usize>(grid: &Grid<D>, cut: &CutCells<D>, pressur
     (force, torque)
 }
 
-/// The faces where a fixed solid meets the tank's walls, each with the cell
-/// beside it in the tank and the solid's fraction of that cell: what
-/// [`pressure_force_on_fixed`] closes its load with.
-pub fn wall_closures<const D: usize>(grid: &Grid<D>, cut: &CutCells<D>) -> Vec<(usize, usize, usize, f64)> {
+/// A face where a fixed solid meets the tank's walls: what
+/// [`pressure_force_on_fixed`] closes the solid's load with.
+#[derive(Clone, Copy, Debug)]
+pub struct WallClosure {
+    /// Axis the face is normal to.
+    pub axis: usize,
+    /// Face index along `axis`.
+    pub face: usize,
+    /// The cell beside it in the tank.
+    pub cell: usize,
+    /// The solid's fraction of that cell.
+    pub fraction: f64,
+}
+
+/// The faces where a fixed solid's cut meets the tank's walls.
+pub fn wall_closures<const D: usize>(grid: &Grid<D>, cut: &CutCells<D>) -> Vec<WallClosure> {
     let fraction: std::collections::HashMap<usize, f64> = cut.cells.iter().copied().collect();
     let mut out = Vec::new();
     for a in 0..D {
@@ -351,7 +363,7 @@ pub fn wall_closures<const D: usize>(grid: &Grid<D>, cut: &CutCells<D>) -> Vec<(
             }
             let cell = grid.cell_index(c);
             if let Some(&beta) = fraction.get(&cell) {
-                out.push((a, f, cell, beta));
+                out.push(WallClosure { axis: a, face: f, cell, fraction: beta });
             }
         }
     }
@@ -367,11 +379,11 @@ pub fn wall_closures<const D: usize>(grid: &Grid<D>, cut: &CutCells<D>) -> Vec<(
 /// a lift of `rho g h dx` per metre). Each wall face closes that sum with zero
 /// pressure beyond the wall, weighted by the solid's fraction of the cell
 /// beside it (`closures` from [`wall_closures`]).
-pub fn pressure_force_on_fixed<const D: usize>(grid: &Grid<D>, cut: &CutCells<D>, closures: &[(usize, usize, usize, f64)], pressure: &[f64], center: &Vector<D>) -> (Vector<D>, nalgebra::Vector3<f64>) {
+pub fn pressure_force_on_fixed<const D: usize>(grid: &Grid<D>, cut: &CutCells<D>, closures: &[WallClosure], pressure: &[f64], center: &Vector<D>) -> (Vector<D>, nalgebra::Vector3<f64>) {
     let (mut force, mut torque) = pressure_force(grid, cut, pressure, center);
     let area = grid.dx.powi(D as i32 - 1);
-    for &(a, f, cell, beta) in closures {
-        let c = grid.face_coords(a, f);
+    for &WallClosure { axis: a, face, cell, fraction: beta } in closures {
+        let c = grid.face_coords(a, face);
         // Outside is the low side of a face on the low wall, the high side on the high one.
         let fa = if c[a] == 0 { -beta * pressure[cell] } else { beta * pressure[cell] } * area;
         force[a] += fa;
