@@ -303,7 +303,9 @@ def test_falls_verdict_tells_the_floor_from_a_rise() -> None:
     # No Richardson reference: the three finest values within twice the floor, or not.
     values = np.array([3.30, 3.350, 3.354, 3.352])
     assert falls_verdict(np.full(4, np.nan), floor, values=values).startswith("converged within the noise")
-    assert falls_verdict(np.full(4, np.nan), NoiseFloor(0.01, (1, 2), 1e-4), values=values) == "n/a"
+    spread = falls_verdict(np.full(4, np.nan), NoiseFloor(0.01, (1, 2), 1e-4), values=values)
+    assert spread.startswith("no: the three finest do not converge monotonically") and spread.endswith("(not traced)")
+    assert falls_verdict(np.full(4, np.nan), NoiseFloor(0.01, (1, 2), 1e-4), "an experiment", values) == "no: an experiment"
 
 
 def test_validate_measures_the_noise_floor_between_seeds(tmp_path: Path) -> None:

@@ -194,7 +194,8 @@ def falls_verdict(errors: np.ndarray, floor: NoiseFloor | None, limit: str = "",
     "not traced". Without errors (a Richardson reference that the three finest
     ``values`` do not give), "converged within the noise" when those values lie
     within twice the floor of one another (each may sit one floor from the mean),
-    relative to the finest.
+    relative to the finest, and "no" with the ``limit`` or "not traced" when they
+    spread wider; "n/a" when there are no three finest values to judge.
 
     Examples
     --------
@@ -212,6 +213,9 @@ def falls_verdict(errors: np.ndarray, floor: NoiseFloor | None, limit: str = "",
             spread = float(np.ptp(v) / abs(v[-1]))
             if spread <= 2 * floor.error:
                 return f"converged within the noise (the three finest within {spread:.1e})"
+            return (f"no: {limit}" if limit else
+                    f"no: the three finest do not converge monotonically (within {spread:.1e} of one "
+                    f"another, above twice the noise floor), so there is no reference to fall to (not traced)")
         return "n/a"
     if bool(np.all(e < ERROR_FLOOR)):
         return "exact"
