@@ -7,13 +7,19 @@ Each build steps the same dam break (that of pressure_solvers.py, at coarser dx)
 2 threads and re-solves its last pressure system with "pcg" and "multigrid", the builds
 taking turns so that a shared machine disturbs both alike.
 """
-import importlib.machinery, importlib.util, sys, json
+import importlib.machinery
+import importlib.util
+import sys
+
 import picin_rs
+
 
 def load(path):
     loader = importlib.machinery.ExtensionFileLoader("picin_rs._core", path)
     spec = importlib.util.spec_from_file_location("picin_rs._core", path, loader=loader)
-    m = importlib.util.module_from_spec(spec); loader.exec_module(m); return m
+    m = importlib.util.module_from_spec(spec)
+    loader.exec_module(m)
+    return m
 
 def scene(dim, dx):
     if dim == 2:
@@ -28,7 +34,9 @@ mods = {name: load(p) for name, p in (a.split("=") for a in sys.argv[1:])}
 for dim, dx in [(2, 0.004), (2, 0.0027), (3, 0.015)]:
     sims = {}
     for name, m in mods.items():
-        s = m.Simulation(scene(dim, dx), 2); s.advance_to(0.05); sims[name] = s
+        s = m.Simulation(scene(dim, dx), 2)
+        s.advance_to(0.05)
+        sims[name] = s
     for kind in ["pcg", "multigrid"]:
         best = {name: (1e9, 0) for name in mods}
         for rep in range(7):

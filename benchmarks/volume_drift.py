@@ -7,8 +7,11 @@ Prints, every EVERY s: the volume change, the most particles in one cell, the
 5/50/95th percentiles of the count in interior liquid cells (all four neighbours
 liquid), how many interior cells are empty and the share holding 8 or more.
 """
-import sys, time, json
+import sys
+import time
+
 import numpy as np
+
 import picin_rs
 from picin_rs._core import Simulation
 

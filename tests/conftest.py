@@ -68,6 +68,16 @@ position = [0.2, 0.2, 0.1]
 """
 
 
+def paddle_flume(wave: dict[str, Any], *, kind: str = "piston", top: float = 0.5) -> picin_rs.Scene:
+    """A short 2D flume, 3 m long, 0.3 m deep, ``top`` m tall, with one paddle
+    ``p`` of ``kind`` making ``wave`` (the paddle's ``wave`` table): for the wave keys' tests."""
+    return picin_rs.Scene.from_dict({
+        "simulation": {"dimension": 2, "dx": 0.05, "t_end": 0.1},
+        "domain": {"min": [0, 0], "max": [3, top]},
+        "fluid": {"region": [{"box": {"min": [0.1, 0], "max": [3, 0.3]}}]},
+        "paddle": [{"name": "p", "kind": kind, "x": 0.1, "ramp": 1.0, "wave": wave}]})
+
+
 @pytest.fixture
 def write_scene(tmp_path: Path):
     """Write TOML text to tmp_path/scene.toml and return the path."""

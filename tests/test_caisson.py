@@ -22,7 +22,6 @@ Each test prints what it measured (`pytest -s`).
 from __future__ import annotations
 
 import functools
-import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -33,7 +32,12 @@ import pytest
 pytest.importorskip("picin_rs._core")
 
 from picin_rs import Scene, load_scene, run  # noqa: E402
-from picin_rs.analysis import reflection_coefficient, sainflou_forces, standing_wave_force_amplitude, wave_height  # noqa: E402
+from picin_rs.analysis import (  # noqa: E402
+    reflection_coefficient,
+    sainflou_forces,
+    standing_wave_force_amplitude,
+    wave_height,
+)
 
 if sys.version_info >= (3, 11):
     import tomllib

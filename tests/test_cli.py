@@ -8,8 +8,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-import picin_rs
 import pytest
+
+import picin_rs
 from conftest import SCENE_2D
 from picin_rs import cli, load_scene
 

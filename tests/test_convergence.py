@@ -16,8 +16,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import picin_rs
 import pytest
+
+import picin_rs
 from picin_rs import PicinError, RunResult, Scene
 from picin_rs.convergence import (
     CSV_COLUMNS,

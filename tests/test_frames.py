@@ -297,6 +297,7 @@ def test_picin_plot_bad_folder_exits_2_with_one_line(
 def test_plot_without_matplotlib_names_the_extra(still_run: Path,
                                                  monkeypatch: pytest.MonkeyPatch) -> None:
     import sys
+
     from picin_rs import plot
     monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib -> ImportError
     with pytest.raises(PicinError, match=r"pip install picin_rs\[plot\]"):

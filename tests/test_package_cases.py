@@ -10,8 +10,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-import picin_rs
 import pytest
+
+import picin_rs
 from picin_rs import load_scene
 from picin_rs.validate import cases_dir
 

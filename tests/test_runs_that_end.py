@@ -11,8 +11,11 @@ import pytest
 
 pytest.importorskip("picin_rs._core")
 
-from picin_rs import SceneError, load_scene  # noqa: E402
-from picin_rs import _core  # noqa: E402
+from picin_rs import (  # noqa: E402
+    SceneError,
+    _core,  # noqa: E402
+    load_scene,
+)
 
 CASES = Path(__file__).resolve().parents[1] / "cases"
 #: The wavemaker flume at a coarse dx: a piston 0.1 m from the back wall, 0.3 m of water

@@ -6,6 +6,7 @@ import json
 from typing import Any
 
 import pytest
+
 from conftest import SCENE_2D, SCENE_3D
 from picin_rs import Scene, SceneError, load_scene
 
@@ -661,3 +662,26 @@ def test_bad_override_of_new_sections_names_it(write_scene, override: str, start
     with pytest.raises(SceneError) as e:
         load_scene(write_scene(FLUME_2D), [override])
     assert str(e.value).startswith(start), str(e.value)
+
+
+def test_the_set_tree_has_the_cores_keys() -> None:
+    """``--set`` walks picin_rs.scene's key tree; the core checks the keys: one list of them."""
+    from picin_rs import _core
+    from picin_rs.scene import _SCHEMA
+
+    for path, keys in _core.scene_keys():
+        node: Any = _SCHEMA
+        for part in path.split(".") if path else []:
+            node = node[part]
+            node = node[0] if isinstance(node, list) else node
+        assert list(node) == keys, path
+
+
+def test_the_core_gives_its_defaults_and_limits() -> None:
+    from picin_rs import scene_defaults, scene_limits
+
+    d = scene_defaults(2)
+    assert d["simulation"]["particles_per_cell"] == 4 and "dx" not in d["simulation"]
+    assert d["domain"] == {"gravity": [0.0, -9.81]}
+    assert d["fluid"] == {"density": 1000.0, "viscosity": 0.0}
+    assert scene_limits()["max_cells"] == 5e7

@@ -42,9 +42,15 @@ import pytest
 
 pytest.importorskip("picin_rs._core")
 
+from conftest import paddle_flume  # noqa: E402
 from picin_rs import load_scene, run  # noqa: E402
-from picin_rs.analysis import (harmonics, second_harmonic_beat_length, second_order_paddle,  # noqa: E402
-                               stokes_second_harmonic, wave_number)
+from picin_rs.analysis import (  # noqa: E402
+    harmonics,
+    second_harmonic_beat_length,
+    second_order_paddle,
+    stokes_second_harmonic,
+    wave_number,
+)
 
 CASES = Path(__file__).resolve().parents[1] / "cases"
 BOUND_TOLERANCE = 0.10
@@ -160,12 +166,7 @@ def test_order_and_bichromatic_keys() -> None:
     from picin_rs.errors import SceneError
 
     def scene(**wave: Any) -> Scene:
-        raw: dict[str, Any] = {
-            "simulation": {"dimension": 2, "dx": 0.05, "t_end": 0.1},
-            "domain": {"min": [0, 0], "max": [3, 0.6]},
-            "fluid": {"region": [{"box": {"min": [0.1, 0], "max": [3, 0.3]}}]},
-            "paddle": [{"name": "p", "kind": "flap", "x": 0.1, "ramp": 1.0, "wave": wave}]}
-        return Scene.from_dict(raw)
+        return paddle_flume(wave, kind="flap", top=0.6)
 
     pair = [{"height": 0.03, "period": 1.5}, {"height": 0.02, "period": 1.2}]
     cases = [

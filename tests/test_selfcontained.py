@@ -13,9 +13,10 @@ import subprocess
 import sys
 from pathlib import Path
 
-import picin_rs
 import numpy as np
 import pytest
+
+import picin_rs
 from picin_rs import cli
 from picin_rs.analysis import load_reference, validation_dir
 

@@ -78,7 +78,7 @@ def test_dam_break_front_runs_ahead_of_martin_moyce_and_converges() -> None:
     lead_range = (0.03, 0.18)   # mean signed lead over the experiment, T >= 1
     max_change = 0.04           # change of the mean lead from a/10 to a/20
     leads = {n: dam_break_front(n)[0] for n in (10, 20)}
-    print(f"\ndam break front lead over Martin & Moyce (T >= 1): "
+    print("\ndam break front lead over Martin & Moyce (T >= 1): "
           + ", ".join(f"a/{n}: {100 * v:+.1f}%" for n, v in leads.items()))
     for lead in leads.values():
         assert lead_range[0] < lead < lead_range[1]

@@ -11,8 +11,13 @@ import math
 import numpy as np
 import pytest
 
-from picin_rs.analysis import (jonswap_spectrum, significant_wave_height_zero_crossing, solitary_runup,
-                               spectral_parameters, wave_spectrum)
+from picin_rs.analysis import (
+    jonswap_spectrum,
+    significant_wave_height_zero_crossing,
+    solitary_runup,
+    spectral_parameters,
+    wave_spectrum,
+)
 
 
 def random_phase_sea(hs: float, tp: float, n: int, f_min: float, f_max: float, seed: int,

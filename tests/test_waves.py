@@ -30,9 +30,15 @@ import pytest
 
 pytest.importorskip("picin_rs._core")
 
+from conftest import paddle_flume  # noqa: E402
 from picin_rs import Scene, load_scene, run  # noqa: E402
-from picin_rs.analysis import (significant_wave_height_zero_crossing, solitary_runup,  # noqa: E402
-                               spectral_parameters, wave_height, wave_spectrum)
+from picin_rs.analysis import (  # noqa: E402
+    significant_wave_height_zero_crossing,
+    solitary_runup,
+    spectral_parameters,
+    wave_height,
+    wave_spectrum,
+)
 
 CASES = Path(__file__).resolve().parents[1] / "cases"
 SEA_TOLERANCE = 0.05
@@ -136,12 +142,7 @@ def test_bad_wave_keys_name_the_key() -> None:
     from picin_rs.errors import SceneError
 
     def scene(**wave: Any) -> Scene:
-        raw: dict[str, Any] = {
-            "simulation": {"dimension": 2, "dx": 0.05, "t_end": 0.1},
-            "domain": {"min": [0, 0], "max": [3, 0.5]},
-            "fluid": {"region": [{"box": {"min": [0.1, 0], "max": [3, 0.3]}}]},
-            "paddle": [{"name": "p", "kind": "piston", "x": 0.1, "ramp": 1.0, "wave": wave}]}
-        return Scene.from_dict(raw)
+        return paddle_flume(wave, kind="piston", top=0.5)
 
     cases = [
         (dict(spectrum="jonswap", hs=0.03), "paddle.p.wave.tp"),

@@ -18,18 +18,18 @@ from typing import Any
 from .errors import CheckpointError, PicinError, SceneError, UnstableError
 from .outputs import RunResult, read_run
 from .run import resume, run
-from .scene import Scene, load_scene
+from .scene import Scene, load_scene, scene_defaults, scene_limits
 from .sweep import sweep
 
 __all__ = [
     "PicinError", "SceneError", "UnstableError", "CheckpointError",
-    "Scene", "load_scene", "run", "resume", "RunResult", "read_run", "sweep", "__version__",
+    "Scene", "load_scene", "scene_defaults", "scene_limits", "run", "resume", "RunResult", "read_run", "sweep", "__version__",
 ]
 
 
 def _version() -> str:
     # The core's version is the one runs record; fall back to the installed metadata
-    # so that scene validation works before the extension is built.
+    # where the extension is not built (the package imports; nothing loads or runs).
     try:
         from ._core import __version__ as v
         return str(v)
@@ -43,7 +43,7 @@ def _version() -> str:
 
 
 def __getattr__(name: str) -> Any:
-    # Lazy, so that `import picin_rs` never loads the compiled core by itself.
+    # Lazy: the version is looked up when asked for.
     if name == "__version__":
         return _version()
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .scene import _core_module as _core
+
 __all__ = [
     "zero_crossing_period",
     "oscillation_amplitudes",
@@ -211,8 +213,9 @@ def load_spheric2() -> dict[str, NDArray[np.float64]]:
 def wave_number(period: ArrayLike, depth: ArrayLike, g: float = 9.81) -> float | NDArray[np.float64]:
     """Wave number k (rad/m) of linear waves, from w^2 = g k tanh(k h), w = 2 pi / T.
 
-    Newton's method on y tanh y = w^2 h / g (y = k h) from Eckart's approximation,
-    to 1e-14 relative, from shallow to deep water (the same as the Rust core).
+    The core's ``waves::wave_number``, as the paddles use it: Newton's method on
+    y tanh y = w^2 h / g (y = k h) from Eckart's approximation, to 1e-14 relative,
+    from shallow to deep water.
 
     Parameters
     ----------
@@ -237,18 +240,8 @@ def wave_number(period: ArrayLike, depth: ArrayLike, g: float = 9.81) -> float |
     h = np.asarray(depth, dtype=float)
     if np.any(~(T > 0)) or np.any(~(h > 0)) or not g > 0:
         raise ValueError(f"period, depth and g must be positive, got {period!r}, {depth!r}, {g!r}")
-    omega = 2.0 * np.pi / T
-    x0 = omega**2 * h / g
-    y = x0 / np.sqrt(np.tanh(x0))
-    for _ in range(100):
-        th = np.tanh(y)
-        with np.errstate(over="ignore"):
-            sech = 1.0 / np.cosh(y)
-        dy = (y * th - x0) / (th + y * sech**2)
-        y = y - dy
-        if np.all(np.abs(dy) <= 1e-14 * y):
-            break
-    k = y / h
+    T, h = np.broadcast_arrays(T, h)
+    k = np.array(_core().wave_numbers((2.0 * np.pi / T).ravel().tolist(), h.ravel().tolist(), g)).reshape(T.shape)
     return float(k) if k.ndim == 0 else k
 
 
@@ -263,11 +256,6 @@ def wavelength(period: ArrayLike, depth: ArrayLike, g: float = 9.81) -> float | 
     return 2.0 * np.pi / wave_number(period, depth, g)
 
 
-def _x_over_sinh(x: NDArray[np.float64]) -> NDArray[np.float64]:
-    with np.errstate(over="ignore", invalid="ignore"):
-        return np.where(x == 0, 1.0, x / np.sinh(np.where(x == 0, 1.0, x)))
-
-
 def biesel_stroke(
     height: ArrayLike, period: ArrayLike, depth: ArrayLike, kind: str = "piston", g: float = 9.81
 ) -> float | NDArray[np.float64]:
@@ -277,7 +265,8 @@ def biesel_stroke(
     - flap hinged at the floor, S at the still-water level:
       H/S = 4 (sinh kh / kh) (kh sinh kh - cosh kh + 1) / (sinh 2kh + 2kh)
 
-    Both are evaluated in forms that neither overflow nor cancel.
+    The core's ``waves::piston_height_to_stroke`` and ``waves::flap_height_to_stroke``,
+    evaluated in forms that neither overflow nor cancel.
 
     Parameters
     ----------
@@ -302,15 +291,10 @@ def biesel_stroke(
     >>> round(biesel_stroke(0.15, 1.3, 0.4), 3)
     0.133
     """
-    y = np.asarray(wave_number(period, depth, g) * np.asarray(depth, dtype=float))
-    if kind == "piston":
-        ratio = 2.0 * np.tanh(y) / (1.0 + _x_over_sinh(2.0 * y))
-    elif kind == "flap":
-        # (cosh kh - 1) / cosh kh = (1 - e^-kh)^2 / (1 + e^-2kh)
-        q = (-np.expm1(-y)) ** 2 / (1.0 + np.exp(-2.0 * y))
-        ratio = 2.0 * (y * np.tanh(y) - q) / (y * (1.0 + _x_over_sinh(2.0 * y)))
-    else:
+    if kind not in ("piston", "flap"):
         raise ValueError(f"kind must be 'piston' or 'flap', got {kind!r}")
+    kh = np.asarray(wave_number(period, depth, g) * np.asarray(depth, dtype=float))
+    ratio = np.array(_core().height_to_stroke(kind, kh.ravel().tolist())).reshape(kh.shape)
     s = np.asarray(height, dtype=float) / ratio
     return float(s) if s.ndim == 0 else s
 
@@ -924,9 +908,7 @@ def second_order_paddle(kind: str, depth: float, components: list[tuple[float, f
     >>> round(s["bound"].real / stokes_second_harmonic(0.1, 1.45, 0.4), 9)
     1.0
     """
-    from picin_rs import _core
-
     out = []
-    for omega, paddle, free, bound in _core.second_order_harmonics(kind, depth, [tuple(c) for c in components], hinge, g):
+    for omega, paddle, free, bound in _core().second_order_harmonics(kind, depth, [tuple(c) for c in components], hinge, g):
         out.append({"omega": omega, "paddle": complex(*paddle), "free": complex(*free), "bound": complex(*bound)})
     return out

@@ -12,8 +12,14 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from .checkpoint import (Checkpoint, CheckpointSchedule, cut_timeseries, drop_later_checkpoints,
-                         latest_checkpoint, write_checkpoint)
+from .checkpoint import (
+    Checkpoint,
+    CheckpointSchedule,
+    cut_timeseries,
+    drop_later_checkpoints,
+    latest_checkpoint,
+    write_checkpoint,
+)
 from .errors import CheckpointError, PicinError, UnstableError
 from .outputs import (
     FRAME_FIELDS,

@@ -3,11 +3,13 @@
 //! exception tree of `picin_rs.errors`. No physics here.
 
 use crate::checkpoint;
-use crate::scene::Scene;
+use crate::scene::{self, Raw, Scene};
 use crate::sim::{AnySimulation, SimError};
 use crate::with_sim;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use pyo3::IntoPyObjectExt;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 fn error(py: Python<'_>, class: &str, message: String) -> PyErr {
@@ -242,6 +244,128 @@ fn check_scene(py: Python<'_>, scene_json: &str) -> PyResult<()> {
     guarded(py, move || Ok(Scene::from_json(&text).map(|_| ())?))
 }
 
+/// A Python value of a scene tree (dicts, lists, numbers, strings) as the core reads it.
+fn raw_of(v: &Bound<'_, PyAny>) -> PyResult<Raw> {
+    if v.is_instance_of::<PyBool>() {
+        return Ok(Raw::Bool(v.extract()?));
+    }
+    if v.is_instance_of::<PyInt>() {
+        if let Ok(i) = v.extract::<i128>() {
+            return Ok(Raw::Int(i));
+        }
+    } else if v.is_instance_of::<PyFloat>() {
+        return Ok(Raw::Float(v.extract()?));
+    } else if v.is_instance_of::<PyString>() {
+        return Ok(Raw::Str(v.extract()?));
+    } else if let Ok(d) = v.cast::<PyDict>() {
+        return d.iter().map(|(k, x)| Ok((k.str()?.to_string(), raw_of(&x)?))).collect::<PyResult<_>>().map(Raw::Table);
+    } else if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
+        return v.try_iter()?.map(|x| raw_of(&x?)).collect::<PyResult<_>>().map(Raw::Array);
+    }
+    Ok(Raw::Other { kind: v.get_type().name()?.to_string(), text: v.repr()?.to_string() })
+}
+
+/// A resolved scene tree as Python dicts and lists, keys in order.
+fn py_of<'py>(py: Python<'py>, v: &Raw) -> PyResult<Bound<'py, PyAny>> {
+    match v {
+        Raw::Bool(b) => b.into_bound_py_any(py),
+        Raw::Int(i) => i.into_bound_py_any(py),
+        Raw::Float(x) => x.into_bound_py_any(py),
+        Raw::Str(s) => s.into_bound_py_any(py),
+        Raw::Array(a) => PyList::new(py, a.iter().map(|x| py_of(py, x)).collect::<PyResult<Vec<_>>>()?)?.into_bound_py_any(py),
+        Raw::Table(t) => {
+            let d = PyDict::new(py);
+            for (k, x) in t {
+                d.set_item(k, py_of(py, x)?)?;
+            }
+            d.into_bound_py_any(py)
+        }
+        Raw::Other { text, .. } => text.into_bound_py_any(py),
+    }
+}
+
+/// Check a scene as written (nested dicts: the TOML tree, `--set` applied) and
+/// return it resolved, every default filled in; raises `SceneError` with one
+/// line that starts with the bad key's dotted path. File paths are returned as
+/// written.
+#[pyfunction]
+fn resolve_scene<'py>(py: Python<'py>, raw: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    let raw = raw_of(raw)?;
+    let resolved = guarded(py, move || Ok(scene::resolve(&raw).map(|(r, _)| r)?))?;
+    py_of(py, &resolved)
+}
+
+/// The defaults of a scene of `dimension` 2 or 3, by section (`scene::defaults`).
+#[pyfunction]
+fn scene_defaults<'py>(py: Python<'py>, dimension: usize) -> PyResult<Bound<'py, PyAny>> {
+    if dimension != 2 && dimension != 3 {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!("dimension must be 2 or 3, got {dimension}")));
+    }
+    let defaults = guarded(py, move || Ok(scene::defaults(dimension)?))?;
+    py_of(py, &defaults)
+}
+
+/// The limits a scene is checked against, by name.
+#[pyfunction]
+fn scene_limits() -> Vec<(&'static str, f64)> {
+    vec![
+        ("max_cells", scene::MAX_CELLS),
+        ("max_cells_per_axis", scene::MAX_CELLS_PER_AXIS as f64),
+        ("max_cfl", scene::MAX_CFL),
+        ("max_rows", scene::MAX_ROWS),
+        ("max_steps", scene::MAX_STEPS),
+        ("max_particles", scene::MAX_PARTICLES),
+        ("max_sea_components", scene::MAX_SEA_COMPONENTS as f64),
+    ]
+}
+
+/// The keys of each scene table, by its path without entry selectors
+/// (`""` the sections, `"body.friction"`, `"paddle.wave"`).
+#[pyfunction]
+fn scene_keys() -> Vec<(&'static str, Vec<&'static str>)> {
+    let tables: [(&str, &[&str]); 14] = [
+        ("", scene::SECTIONS),
+        ("simulation", scene::SIMULATION_KEYS),
+        ("domain", scene::DOMAIN_KEYS),
+        ("fluid", scene::FLUID_KEYS),
+        ("fluid.region", scene::REGION_KEYS),
+        ("solid", scene::SOLID_KEYS),
+        ("paddle", scene::PADDLE_KEYS),
+        ("paddle.wave", scene::WAVE_KEYS),
+        ("absorber", scene::ABSORBER_KEYS),
+        ("body", scene::BODY_KEYS),
+        ("body.friction", scene::FRICTION_KEYS),
+        ("gauge", scene::GAUGE_KEYS),
+        ("probe", scene::PROBE_KEYS),
+        ("output", scene::OUTPUT_KEYS),
+    ];
+    tables.iter().map(|(k, v)| (*k, v.to_vec())).collect()
+}
+
+/// Wave numbers k (rad/m) of the linear dispersion relation w^2 = g k tanh(k h)
+/// for each pair of `omega` (rad/s) and `depth` (m) (`waves::wave_number`).
+#[pyfunction]
+#[pyo3(signature = (omega, depth, g = 9.81))]
+fn wave_numbers(omega: Vec<f64>, depth: Vec<f64>, g: f64) -> PyResult<Vec<f64>> {
+    if omega.len() != depth.len() {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!("omega and depth must be as long, got {} and {}", omega.len(), depth.len())));
+    }
+    Ok(omega.iter().zip(&depth).map(|(&w, &h)| crate::waves::wave_number(w, h, g)).collect())
+}
+
+/// Biesel's wave height over stroke H/S of a `"piston"` or a floor-hinged
+/// `"flap"` at each relative depth `kh` (`waves::piston_height_to_stroke`,
+/// `waves::flap_height_to_stroke`).
+#[pyfunction]
+fn height_to_stroke(kind: &str, kh: Vec<f64>) -> PyResult<Vec<f64>> {
+    let f: fn(f64) -> f64 = match kind {
+        "piston" => crate::waves::piston_height_to_stroke,
+        "flap" => crate::waves::flap_height_to_stroke,
+        _ => return Err(pyo3::exceptions::PyValueError::new_err(format!("kind must be 'piston' or 'flap', got {kind:?}"))),
+    };
+    Ok(kh.into_iter().map(f).collect())
+}
+
 /// Check a checkpoint file (header, length, hash): `(dimension, resolved scene
 /// JSON, metadata)`; raises `CheckpointError` for a damaged or foreign file.
 #[pyfunction]
@@ -302,6 +426,12 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PySimulation>()?;
     m.add_function(wrap_pyfunction!(checkpoint_info, m)?)?;
     m.add_function(wrap_pyfunction!(check_scene, m)?)?;
+    m.add_function(wrap_pyfunction!(resolve_scene, m)?)?;
+    m.add_function(wrap_pyfunction!(scene_defaults, m)?)?;
+    m.add_function(wrap_pyfunction!(scene_limits, m)?)?;
+    m.add_function(wrap_pyfunction!(scene_keys, m)?)?;
+    m.add_function(wrap_pyfunction!(wave_numbers, m)?)?;
+    m.add_function(wrap_pyfunction!(height_to_stroke, m)?)?;
     m.add_function(wrap_pyfunction!(stream_triad, m)?)?;
     m.add_function(wrap_pyfunction!(particle_bytes_per_step, m)?)?;
     m.add_function(wrap_pyfunction!(second_order_harmonics, m)?)?;

@@ -1,9 +1,63 @@
-//! The scene as the core receives it: the resolved scene file
-//! (README.md "Scene keys"; `docs/SCENE_FORMAT.md`), serialised as JSON by the Python loader or built
-//! directly in Rust. The Python side gives users the friendly messages; the
-//! core checks again so that no bad scene can reach the solver from any side.
+//! The scene (README.md "Scene keys"; `docs/SCENE_FORMAT.md`): checked once,
+//! here, key by key ([`resolve`], in `check`), whether it comes from the
+//! Python loader (the TOML tree, `--set` applied), as JSON or built directly
+//! in Rust, and then held as the typed [`Scene`] the solver is built from.
 
 use serde::{Deserialize, Serialize};
+
+mod check;
+
+pub use check::{Raw, ABSORBER_KEYS, BODY_KEYS, DOMAIN_KEYS, FLUID_KEYS, FRICTION_KEYS, GAUGE_KEYS, OUTPUT_KEYS, PADDLE_KEYS, PROBE_KEYS, REGION_KEYS, SECTIONS, SIMULATION_KEYS, SOLID_KEYS, WAVE_KEYS};
+
+/// Largest grid the solver accepts, cells.
+pub const MAX_CELLS: f64 = 5.0e7;
+/// Most cells along one axis.
+pub const MAX_CELLS_PER_AXIS: usize = 4096;
+/// Largest `simulation.cfl`: above it a step carries particles over more than
+/// a cell, which is not validated (a dam break's lowest mean height is 1.04 of
+/// the rest state's at 1 and 2, 0.73 at 5: `cases/stiff/cfl_1.toml`).
+pub const MAX_CFL: f64 = 1.0;
+
+/// Cells along each axis of the domain `lo`..`hi` at cell size `dx`: the
+/// length over `dx`, rounded (half away from zero), as the simulation's grid has it.
+pub fn cells_per_axis(lo: &[f64], hi: &[f64], dx: f64) -> Vec<usize> {
+    lo.iter().zip(hi).map(|(l, h)| ((h - l) / dx).round().max(0.0) as usize).collect()
+}
+
+/// Check a scene as written (the TOML tree, `--set` applied) and fill in
+/// every default: the resolved scene, as it is written out and read back, and
+/// the typed scene the solver is built from.
+pub fn resolve(raw: &Raw) -> Result<(Raw, Scene), SceneError> {
+    let resolved = check::resolve(raw)?;
+    let scene: Scene = serde_json::from_value(resolved.to_json()).map_err(|e| SceneError::Parse(e.to_string()))?;
+    scene.check_waves_and_run_length()?;
+    Ok((resolved, scene))
+}
+
+/// The defaults of a scene of `dimension` 2 or 3: the resolved sections
+/// `simulation` (less its required keys), `domain` (`gravity`), `fluid`
+/// (`density`, `viscosity`) and `output`.
+pub fn defaults(dimension: usize) -> Result<Raw, SceneError> {
+    let d = dimension;
+    let unit = |x: f64| Raw::Array(vec![Raw::Float(x); d]);
+    let minimal = Raw::Table(vec![
+        ("simulation".into(), Raw::Table(vec![("dimension".into(), Raw::Int(d as i128)), ("dx".into(), Raw::Float(0.5)), ("t_end".into(), Raw::Float(1.0))])),
+        ("domain".into(), Raw::Table(vec![("min".into(), unit(0.0)), ("max".into(), unit(1.0))])),
+    ]);
+    let (resolved, _) = resolve(&minimal)?;
+    let Raw::Table(sections) = resolved else { unreachable!("a resolved scene is a table") };
+    let keep = |name: &str, drop: &[&str]| -> (String, Raw) {
+        let table = sections.iter().find(|(k, _)| k == name).map(|(_, v)| v.clone()).unwrap_or(Raw::Table(Vec::new()));
+        let Raw::Table(t) = table else { unreachable!("a section is a table") };
+        (name.to_string(), Raw::Table(t.into_iter().filter(|(k, _)| !drop.contains(&k.as_str())).collect()))
+    };
+    Ok(Raw::Table(vec![
+        keep("simulation", &["dimension", "dx", "t_end"]),
+        keep("domain", &["min", "max"]),
+        keep("fluid", &["region"]),
+        keep("output", &[]),
+    ]))
+}
 
 /// Everything wrong with a scene that the core can detect.
 #[derive(Debug, thiserror::Error)]
@@ -692,16 +746,6 @@ pub struct Scene {
     pub output: OutputSection,
 }
 
-fn finite_vec(key: &str, v: &[f64], len: usize) -> Result<(), SceneError> {
-    if v.len() != len {
-        return Err(invalid(key, format!("expected {len} numbers, got {}", v.len())));
-    }
-    if let Some(x) = v.iter().find(|x| !x.is_finite()) {
-        return Err(invalid(key, format!("{x} is not finite")));
-    }
-    Ok(())
-}
-
 fn positive(key: &str, v: f64) -> Result<(), SceneError> {
     if !(v.is_finite() && v > 0.0) {
         return Err(invalid(key, format!("must be a positive finite number, got {v}")));
@@ -714,149 +758,6 @@ fn non_negative(key: &str, v: f64) -> Result<(), SceneError> {
         return Err(invalid(key, format!("must be finite and >= 0, got {v}")));
     }
     Ok(())
-}
-
-/// Names are CSV column prefixes and `--set` addresses: identifiers, unique in the scene.
-fn check_name<'a>(key: &str, name: &'a str, used: &mut Vec<&'a str>) -> Result<(), SceneError> {
-    let mut chars = name.chars();
-    let ok = chars.next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
-        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_');
-    if !ok {
-        return Err(invalid(key, format!("{name:?} is not an identifier (letters, digits, _; not starting with a digit)")));
-    }
-    if used.contains(&name) {
-        return Err(invalid(key, format!("{name:?} is already the name of another entry")));
-    }
-    used.push(name);
-    Ok(())
-}
-
-/// The tank, for the "inside the domain" checks (with a relative tolerance of 1e-9).
-struct Bounds<'a> {
-    lo: &'a [f64],
-    hi: &'a [f64],
-    eps: f64,
-}
-
-impl Bounds<'_> {
-    fn contains(&self, axis: usize, x: f64) -> bool {
-        self.lo[axis] - self.eps <= x && x <= self.hi[axis] + self.eps
-    }
-
-    fn check(&self, key: &str, p: &[f64]) -> Result<(), SceneError> {
-        if p.iter().enumerate().any(|(a, &x)| !self.contains(a, x)) {
-            return Err(invalid(key, format!("{p:?} lies outside the domain")));
-        }
-        Ok(())
-    }
-
-    fn check_axis(&self, key: &str, axis: usize, x: f64) -> Result<(), SceneError> {
-        if !self.contains(axis, x) {
-            return Err(invalid(key, format!("{x} lies outside the domain along axis {axis}")));
-        }
-        Ok(())
-    }
-}
-
-fn check_box(key: &str, b: &BoxShape, d: usize, dom: &Bounds) -> Result<(), SceneError> {
-    finite_vec(&format!("{key}.min"), &b.min, d)?;
-    finite_vec(&format!("{key}.max"), &b.max, d)?;
-    if (0..d).any(|a| b.max[a] <= b.min[a]) {
-        return Err(invalid(format!("{key}.max"), "must be above box.min on every axis"));
-    }
-    dom.check(&format!("{key}.min"), &b.min)?;
-    dom.check(&format!("{key}.max"), &b.max)
-}
-
-/// Signed (shoelace) area, > 0 counter-clockwise.
-fn polygon_area(p: &[Vec<f64>]) -> f64 {
-    0.5 * (0..p.len()).map(|i| {
-        let (a, b) = (&p[i], &p[(i + 1) % p.len()]);
-        a[0] * b[1] - b[0] * a[1]
-    }).sum::<f64>()
-}
-
-/// Area centroid of a polygon of non-zero area.
-fn polygon_centroid(p: &[Vec<f64>]) -> [f64; 2] {
-    let a6 = 6.0 * polygon_area(p);
-    let (mut cx, mut cz) = (0.0, 0.0);
-    for i in 0..p.len() {
-        let (a, b) = (&p[i], &p[(i + 1) % p.len()]);
-        let w = a[0] * b[1] - b[0] * a[1];
-        cx += (a[0] + b[0]) * w;
-        cz += (a[1] + b[1]) * w;
-    }
-    [cx / a6, cz / a6]
-}
-
-fn check_polygon(key: &str, p: &[Vec<f64>], d: usize, dom: Option<&Bounds>) -> Result<(), SceneError> {
-    if d != 2 {
-        return Err(invalid(key, "polygons are 2D only"));
-    }
-    if p.len() < 3 {
-        return Err(invalid(key, "needs at least 3 vertices"));
-    }
-    for (k, v) in p.iter().enumerate() {
-        finite_vec(&format!("{key}[{k}]"), v, 2)?;
-        if let Some(dom) = dom {
-            dom.check(&format!("{key}[{k}]"), v)?;
-        }
-    }
-    if polygon_area(p) <= 0.0 {
-        return Err(invalid(key, "vertices must go counter-clockwise around a non-zero area"));
-    }
-    Ok(())
-}
-
-fn check_path(key: &str, path: &str) -> Result<(), SceneError> {
-    if path.trim().is_empty() {
-        return Err(invalid(key, "must be a file path, got an empty string"));
-    }
-    Ok(())
-}
-
-/// Rotation matrix (row major, D x D) of a 2D angle or a 3D unit quaternion `[w, x, y, z]`.
-fn rotation(d: usize, angle: f64, q: &[f64]) -> Vec<Vec<f64>> {
-    if d == 2 {
-        let (s, c) = angle.sin_cos();
-        return vec![vec![c, -s], vec![s, c]];
-    }
-    let (w, x, y, z) = (q[0], q[1], q[2], q[3]);
-    vec![
-        vec![1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-        vec![2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
-        vec![2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
-    ]
-}
-
-/// A body's bounding box as offsets from its centre (rotated) and its bounding radius; None for a mesh.
-fn body_extent(b: &Body, d: usize) -> Option<(Vec<f64>, Vec<f64>, f64)> {
-    let q = b.orientation.clone().unwrap_or_else(|| vec![1.0, 0.0, 0.0, 0.0]);
-    let rot = rotation(d, b.angle, &q);
-    if let Some(bx) = &b.box_ {
-        let h: Vec<f64> = bx.size.iter().map(|s| 0.5 * s).collect();
-        let e: Vec<f64> = (0..d).map(|i| (0..d).map(|j| rot[i][j].abs() * h[j]).sum()).collect();
-        let r = h.iter().map(|x| x * x).sum::<f64>().sqrt();
-        return Some((e.iter().map(|x| -x).collect(), e, r));
-    }
-    if let Some(ball) = b.circle.as_ref().or(b.sphere.as_ref()) {
-        return Some((vec![-ball.radius; d], vec![ball.radius; d], ball.radius));
-    }
-    if let Some(p) = &b.polygon {
-        let c = polygon_centroid(p);
-        let (mut lo, mut hi, mut r) = (vec![f64::INFINITY; 2], vec![f64::NEG_INFINITY; 2], 0.0f64);
-        for v in p {
-            let rel = [v[0] - c[0], v[1] - c[1]];
-            r = r.max(rel[0].hypot(rel[1]));
-            for i in 0..2 {
-                let t = rot[i][0] * rel[0] + rot[i][1] * rel[1];
-                lo[i] = lo[i].min(t);
-                hi[i] = hi[i].max(t);
-            }
-        }
-        return Some((lo, hi, r));
-    }
-    None
 }
 
 /// Output rows a run may write: 1e7 rows of ten columns are about 1 GB of CSV,
@@ -888,9 +789,8 @@ fn num(x: f64) -> String {
 impl Scene {
     /// Parse and check a scene given as JSON.
     pub fn from_json(text: &str) -> Result<Scene, SceneError> {
-        let scene: Scene = serde_json::from_str(text).map_err(|e| SceneError::Parse(e.to_string()))?;
-        scene.validate()?;
-        Ok(scene)
+        let json: serde_json::Value = serde_json::from_str(text).map_err(|e| SceneError::Parse(e.to_string()))?;
+        resolve(&Raw::from_json(&json)).map(|(_, scene)| scene)
     }
 
     /// Particles per cell with the dimension's default filled in.
@@ -910,99 +810,40 @@ impl Scene {
         })
     }
 
-    /// Check every value the core relies on.
+    /// Check a typed scene as [`resolve`] checks a scene file: every key,
+    /// as if it had been written out.
     pub fn validate(&self) -> Result<(), SceneError> {
-        let s = &self.simulation;
-        let d = s.dimension;
-        if d != 2 && d != 3 {
-            return Err(invalid("simulation.dimension", format!("must be 2 or 3, got {d}")));
+        let mut json = serde_json::to_value(self).map_err(|e| SceneError::Parse(e.to_string()))?;
+        // The typed scene's zeros stand for keys left out: the dimension's particles per cell, a 3D body's angle.
+        if json["simulation"]["particles_per_cell"] == 0 {
+            json["simulation"].as_object_mut().map(|s| s.remove("particles_per_cell"));
         }
-        positive("simulation.dx", s.dx)?;
-        positive("simulation.t_end", s.t_end)?;
-        positive("simulation.cfl", s.cfl)?;
-        // Above 1 a step carries particles over more than a cell: not validated (a dam
-        // break's lowest mean height is 1.04 of the rest state's at 1 and 2, 0.73 at 5:
-        // cases/stiff/cfl_1.toml).
-        if s.cfl > 1.0 {
-            return Err(invalid("simulation.cfl", format!("must lie in (0, 1], got {}: steps that carry particles over more than one cell are not validated (a dam break at cfl 5 loses 28% of its volume in 4 s); set simulation.cfl <= 1 (default 0.5)", s.cfl)));
-        }
-        if !(0.0..0.5).contains(&s.surface_band) {
-            return Err(invalid("simulation.surface_band", format!("must lie in [0, 0.5) (a volume fraction; 0 = the particles' surface alone), got {}", s.surface_band)));
-        }
-        if !(0.0..=1.0).contains(&s.flip_ratio) {
-            return Err(invalid("simulation.flip_ratio", format!("must lie in [0, 1], got {}", s.flip_ratio)));
-        }
-        let ppc = self.particles_per_cell();
-        let per_axis = (ppc as f64).powf(1.0 / d as f64).round() as usize;
-        if per_axis == 0 || per_axis.pow(d as u32) != ppc || per_axis > 6 {
-            return Err(invalid(
-                "simulation.particles_per_cell",
-                format!("must be k^{d} with k in 1..=6, got {ppc}"),
-            ));
-        }
-        positive("simulation.pressure_tolerance", s.pressure_tolerance)?;
-        finite_vec("domain.min", &self.domain.min, d)?;
-        finite_vec("domain.max", &self.domain.max, d)?;
-        for a in 0..d {
-            let len = self.domain.max[a] - self.domain.min[a];
-            if len <= 0.0 {
-                return Err(invalid("domain.max", "must be above domain.min on every axis"));
-            }
-            if len / s.dx < 2.0 {
-                return Err(invalid("simulation.dx", format!("{} leaves fewer than 2 cells along axis {a}", s.dx)));
-            }
-            if len / s.dx > 4096.0 {
-                return Err(invalid("simulation.dx", format!("{} gives more than 4096 cells along axis {a}", s.dx)));
+        if let Some(bodies) = json["body"].as_array_mut() {
+            for b in bodies.iter_mut().filter(|b| b["angle"] == 0.0) {
+                b.as_object_mut().map(|b| b.remove("angle"));
             }
         }
-        let cells: f64 = (0..d).map(|a| ((self.domain.max[a] - self.domain.min[a]) / s.dx).round()).product();
-        if cells > 5.0e7 {
-            return Err(invalid("simulation.dx", format!("{cells:.3e} cells is more than this solver allows (5e7)")));
-        }
-        finite_vec("domain.gravity", &self.gravity(), d)?;
-        positive("fluid.density", self.fluid.density)?;
-        if !(self.fluid.viscosity.is_finite() && self.fluid.viscosity >= 0.0) {
-            return Err(invalid("fluid.viscosity", format!("must be finite and >= 0, got {}", self.fluid.viscosity)));
-        }
-        let span = (0..d).map(|a| self.domain.max[a] - self.domain.min[a]).fold(0.0, f64::max);
-        let dom = Bounds { lo: &self.domain.min, hi: &self.domain.max, eps: 1e-9 * span };
-        for (i, r) in self.fluid.region.iter().enumerate() {
-            let key = format!("fluid.region[{i}]");
-            match (&r.box_, &r.polygon) {
-                (Some(b), None) => check_box(&format!("{key}.box"), b, d, &dom)?,
-                (None, Some(p)) => check_polygon(&format!("{key}.polygon"), p, d, Some(&dom))?,
-                _ => return Err(invalid(key, "needs exactly one of `box` or `polygon`")),
+        resolve(&Raw::from_json(&json)).map(|_| ())
+    }
+
+    /// What the key-by-key check leaves to the typed scene: which wave keys go
+    /// together ([`WaveSpec::resolve`]), and runs that could not end.
+    fn check_waves_and_run_length(&self) -> Result<(), SceneError> {
+        for p in &self.paddle {
+            let key = format!("paddle.{}", p.name);
+            match (&p.wave, &p.stroke) {
+                (Some(w), _) => {
+                    if let WaveKind::Solitary { .. } = w.resolve(&format!("{key}.wave"))? {
+                        if p.ramp != 0.0 {
+                            return Err(invalid(format!("{key}.ramp"), format!("a solitary wave starts from rest by itself; leave the ramp at 0, got {}", p.ramp)));
+                        }
+                    }
+                }
+                (None, _) if p.absorption => {
+                    return Err(invalid(format!("{key}.absorption"), "needs a `wave`: the target elevation at the paddle comes from it, and a stroke file has none"));
+                }
+                (None, _) => {}
             }
-        }
-        let mut used: Vec<&str> = Vec::new();
-        self.validate_solids(d, &dom, &mut used)?;
-        self.validate_paddles(d, &dom, &mut used)?;
-        self.validate_absorbers(&dom)?;
-        self.validate_bodies(d, &dom, &mut used)?;
-        for (i, g) in self.gauge.iter().enumerate() {
-            check_name(&format!("gauge[{i}].name"), &g.name, &mut used)?;
-        }
-        for (i, p) in self.probe.iter().enumerate() {
-            check_name(&format!("probe[{i}].name"), &p.name, &mut used)?;
-        }
-        for g in &self.gauge {
-            let key = format!("gauge.{}", g.name);
-            match (d, g.x, &g.position) {
-                (2, Some(x), None) => finite_vec(&format!("{key}.x"), &[x], 1)?,
-                (3, None, Some(p)) => finite_vec(&format!("{key}.position"), p, 2)?,
-                (2, _, _) => return Err(invalid(key, "a 2D gauge needs `x` only")),
-                _ => return Err(invalid(key, "a 3D gauge needs `position = [x, y]` only")),
-            }
-        }
-        for p in &self.probe {
-            finite_vec(&format!("probe.{}.position", p.name), &p.position, d)?;
-        }
-        positive("output.interval", self.output.interval)?;
-        if let Some(c) = self.output.checkpoint_interval {
-            positive("output.checkpoint_interval", c)?;
-        }
-        if self.output.checkpoint_keep == 0 {
-            return Err(invalid("output.checkpoint_keep", "must be >= 1 (the newest checkpoint is the one a resumed run needs)"));
         }
         self.validate_run_length()
     }
@@ -1082,205 +923,6 @@ impl Scene {
         }
         0.0
     }
-
-    fn validate_solids<'a>(&'a self, d: usize, dom: &Bounds, used: &mut Vec<&'a str>) -> Result<(), SceneError> {
-        for (i, s) in self.solid.iter().enumerate() {
-            check_name(&format!("solid[{i}].name"), &s.name, used)?;
-            let key = format!("solid.{}", s.name);
-            match (&s.box_, &s.polygon, &s.mesh) {
-                (Some(b), None, None) => check_box(&format!("{key}.box"), b, d, dom)?,
-                (None, Some(p), None) => check_polygon(&format!("{key}.polygon"), p, d, Some(dom))?,
-                (None, None, Some(m)) => {
-                    if d != 3 {
-                        return Err(invalid(format!("{key}.mesh"), "meshes are 3D only"));
-                    }
-                    check_path(&format!("{key}.mesh"), m)?;
-                }
-                _ => return Err(invalid(key, "needs exactly one of `box`, `polygon` or `mesh`")),
-            }
-            if let Some(p) = &s.moment_about {
-                finite_vec(&format!("{key}.moment_about"), p, d)?;
-            }
-        }
-        Ok(())
-    }
-
-    fn validate_paddles<'a>(&'a self, d: usize, dom: &Bounds, used: &mut Vec<&'a str>) -> Result<(), SceneError> {
-        if self.paddle.len() > 1 {
-            return Err(invalid("paddle", format!("at most one paddle is supported, got {}", self.paddle.len())));
-        }
-        for (i, p) in self.paddle.iter().enumerate() {
-            check_name(&format!("paddle[{i}].name"), &p.name, used)?;
-            let key = format!("paddle.{}", p.name);
-            finite_vec(&format!("{key}.x"), &[p.x], 1)?;
-            dom.check_axis(&format!("{key}.x"), 0, p.x)?;
-            for (j, r) in self.fluid.region.iter().enumerate() {
-                let x0 = match (&r.box_, &r.polygon) {
-                    (Some(b), _) => b.min[0],
-                    (_, Some(poly)) => poly.iter().map(|v| v[0]).fold(f64::INFINITY, f64::min),
-                    _ => continue,
-                };
-                if p.x > x0 + dom.eps {
-                    return Err(invalid(
-                        format!("{key}.x"),
-                        format!("{} is right of the start of fluid.region[{j}] (x = {x0}): the water must be on the paddle's +x side", p.x),
-                    ));
-                }
-            }
-            match (p.kind, p.hinge_z) {
-                (PaddleKind::Flap, Some(h)) => {
-                    finite_vec(&format!("{key}.hinge_z"), &[h], 1)?;
-                    dom.check_axis(&format!("{key}.hinge_z"), d - 1, h)?;
-                }
-                (PaddleKind::Piston, Some(_)) => {
-                    return Err(invalid(format!("{key}.hinge_z"), "only a flap paddle has a hinge"));
-                }
-                (_, None) => {}
-            }
-            match (&p.wave, &p.stroke) {
-                (Some(w), None) => {
-                    if let WaveKind::Solitary { .. } = w.resolve(&format!("{key}.wave"))? {
-                        if p.ramp != 0.0 {
-                            return Err(invalid(format!("{key}.ramp"), format!("a solitary wave starts from rest by itself; leave the ramp at 0, got {}", p.ramp)));
-                        }
-                    }
-                }
-                (None, Some(path)) => {
-                    check_path(&format!("{key}.stroke"), path)?;
-                    if p.absorption {
-                        return Err(invalid(format!("{key}.absorption"), "needs a `wave`: the target elevation at the paddle comes from it, and a stroke file has none"));
-                    }
-                }
-                _ => return Err(invalid(key, "needs exactly one of `wave` or `stroke`")),
-            }
-            non_negative(&format!("{key}.ramp"), p.ramp)?;
-        }
-        Ok(())
-    }
-
-    fn validate_absorbers(&self, dom: &Bounds) -> Result<(), SceneError> {
-        for (i, a) in self.absorber.iter().enumerate() {
-            let key = format!("absorber[{i}]");
-            finite_vec(&format!("{key}.x_min"), &[a.x_min], 1)?;
-            finite_vec(&format!("{key}.x_max"), &[a.x_max], 1)?;
-            dom.check_axis(&format!("{key}.x_min"), 0, a.x_min)?;
-            dom.check_axis(&format!("{key}.x_max"), 0, a.x_max)?;
-            if a.x_max <= a.x_min {
-                return Err(invalid(format!("{key}.x_max"), format!("must be above x_min ({}), got {}", a.x_min, a.x_max)));
-            }
-            if let Some(s) = a.strength {
-                positive(&format!("{key}.strength"), s)?;
-            }
-        }
-        Ok(())
-    }
-
-    fn validate_bodies<'a>(&'a self, d: usize, dom: &Bounds, used: &mut Vec<&'a str>) -> Result<(), SceneError> {
-        let mut spheres: Vec<(&str, &[f64], f64)> = Vec::new();
-        for (i, b) in self.body.iter().enumerate() {
-            check_name(&format!("body[{i}].name"), &b.name, used)?;
-            let key = format!("body.{}", b.name);
-            let k = |sub: &str| format!("{key}.{sub}");
-            let shapes = [b.box_.is_some(), b.circle.is_some(), b.sphere.is_some(), b.polygon.is_some(), b.mesh.is_some()];
-            if shapes.iter().filter(|&&x| x).count() != 1 {
-                return Err(invalid(key, "needs exactly one of `box`, `circle`, `sphere`, `polygon` or `mesh`"));
-            }
-            if let Some(bx) = &b.box_ {
-                finite_vec(&k("box.size"), &bx.size, d)?;
-                for (j, &s) in bx.size.iter().enumerate() {
-                    positive(&k(&format!("box.size[{j}]")), s)?;
-                }
-            }
-            if let Some(c) = &b.circle {
-                if d != 2 {
-                    return Err(invalid(k("circle"), "circles are 2D only: use sphere"));
-                }
-                positive(&k("circle.radius"), c.radius)?;
-            }
-            if let Some(s) = &b.sphere {
-                if d != 3 {
-                    return Err(invalid(k("sphere"), "spheres are 3D only: use circle"));
-                }
-                positive(&k("sphere.radius"), s.radius)?;
-            }
-            if let Some(p) = &b.polygon {
-                check_polygon(&k("polygon"), p, d, None)?;
-            }
-            if let Some(m) = &b.mesh {
-                if d != 3 {
-                    return Err(invalid(k("mesh"), "meshes are 3D only"));
-                }
-                check_path(&k("mesh"), m)?;
-            }
-            finite_vec(&k("center"), &b.center, d)?;
-            match (b.density, b.mass) {
-                (Some(rho), None) => positive(&k("density"), rho)?,
-                (None, Some(m)) => positive(&k("mass"), m)?,
-                _ => return Err(invalid(key, "needs exactly one of `density` or `mass`")),
-            }
-            if let Some(v) = &b.velocity {
-                finite_vec(&k("velocity"), v, d)?;
-            }
-            if let Some(w) = &b.angular_velocity {
-                finite_vec(&k("angular_velocity"), w, if d == 2 { 1 } else { 3 })?;
-            }
-            if !b.angle.is_finite() {
-                return Err(invalid(k("angle"), format!("{} is not finite", b.angle)));
-            }
-            if d == 3 && b.angle != 0.0 {
-                return Err(invalid(k("angle"), "not used in 3D: a 3D body takes orientation"));
-            }
-            if let Some(q) = &b.orientation {
-                if d != 3 {
-                    return Err(invalid(k("orientation"), "not used in 2D: a 2D body takes angle"));
-                }
-                finite_vec(&k("orientation"), q, 4)?;
-                let norm = q.iter().map(|x| x * x).sum::<f64>().sqrt();
-                if (norm - 1.0).abs() > 1e-6 {
-                    return Err(invalid(k("orientation"), format!("must be a unit quaternion [w, x, y, z], got length {norm}")));
-                }
-            }
-            if let Some(dofs) = &b.dofs {
-                let allowed: &[&str] = if d == 2 { &["x", "z", "rot"] } else { &["x", "y", "z", "rx", "ry", "rz"] };
-                for (j, f) in dofs.iter().enumerate() {
-                    if !allowed.contains(&f.as_str()) {
-                        return Err(invalid(k(&format!("dofs[{j}]")), format!("must be one of {allowed:?}, got {f:?}")));
-                    }
-                    if dofs[..j].contains(f) {
-                        return Err(invalid(k(&format!("dofs[{j}]")), format!("{f:?} is listed twice")));
-                    }
-                }
-            }
-            if let Some(f) = &b.friction {
-                if !self.solid.iter().any(|s| s.name == f.against) {
-                    return Err(invalid(k("friction.against"), format!("no solid named {:?}", f.against)));
-                }
-                non_negative(&k("friction.static"), f.static_)?;
-                non_negative(&k("friction.dynamic"), f.dynamic)?;
-                if f.dynamic > f.static_ {
-                    return Err(invalid(k("friction.dynamic"), format!("must be <= static ({}), got {}", f.static_, f.dynamic)));
-                }
-                positive(&k("friction.threshold_velocity"), f.threshold_velocity)?;
-            }
-            if let Some(force) = &b.force {
-                finite_vec(&k("force"), force, d)?;
-            }
-            if let Some((lo, hi, r)) = body_extent(b, d) {
-                let outside = (0..d).any(|a| !dom.contains(a, b.center[a] + lo[a]) || !dom.contains(a, b.center[a] + hi[a]));
-                if outside {
-                    return Err(invalid(k("center"), "the body reaches outside the domain"));
-                }
-                for &(other, c, ro) in &spheres {
-                    let gap = (0..d).map(|a| (c[a] - b.center[a]).powi(2)).sum::<f64>().sqrt();
-                    if gap < ro + r - dom.eps {
-                        return Err(invalid(key, format!("overlaps body {other:?} (bounding radii {ro} + {r} m, centres {gap} m apart)")));
-                    }
-                }
-                spheres.push((&b.name, &b.center, r));
-            }
-        }
-        Ok(())
-    }
 }
 
 #[cfg(test)]
@@ -1301,6 +943,34 @@ mod tests {
         assert_eq!(s.gravity(), vec![0.0, -9.81]);
         assert_eq!(s.simulation.transfer, Transfer::Flip);
         assert_eq!(s.output.interval, 0.02);
+    }
+
+    #[test]
+    fn a_resolved_scene_resolves_to_itself() {
+        for json in [minimal(), full_2d(), full_3d()] {
+            let raw = Raw::from_json(&serde_json::from_str(&json).unwrap());
+            let (once, scene) = resolve(&raw).unwrap();
+            let (twice, _) = resolve(&once).unwrap();
+            assert_eq!(once, twice);
+            // The typed scene checks as the file did.
+            scene.validate().unwrap();
+        }
+    }
+
+    #[test]
+    fn defaults_are_those_of_a_minimal_scene() {
+        let d = defaults(3).unwrap();
+        let sim = d.get("simulation").unwrap();
+        assert_eq!(sim.get("particles_per_cell"), Some(&Raw::Int(8)));
+        assert_eq!(sim.get("dx"), None);
+        let g = d.get("domain").unwrap().get("gravity").unwrap();
+        assert_eq!(g, &Raw::Array(vec![Raw::Float(0.0), Raw::Float(0.0), Raw::Float(-9.81)]));
+        assert_eq!(d.get("output").unwrap().get("interval"), Some(&Raw::Float(0.02)));
+    }
+
+    #[test]
+    fn cells_are_rounded_as_the_grid_rounds_them() {
+        assert_eq!(cells_per_axis(&[0.0, 0.0], &[1.0, 0.25], 0.1), vec![10, 3]);
     }
 
     #[test]
@@ -1370,26 +1040,26 @@ mod tests {
     fn bad_new_sections_name_their_key() {
         let cases: &[(&str, &str, &str)] = &[
             ("\"density\": 1440.0", "\"density\": -1.0", "body.caisson.density"),
-            ("\"density\": 1440.0", "\"density\": 1440.0, \"mass\": 3.0", "body.caisson: needs exactly one of `density` or `mass`"),
+            ("\"density\": 1440.0", "\"density\": 1440.0, \"mass\": 3.0", "body.caisson: needs exactly one of density or mass, got both"),
             ("\"threshold_velocity\": 0.001", "\"threshold_velocity\": 0.0", "body.caisson.friction.threshold_velocity"),
             ("\"dynamic\": 0.5", "\"dynamic\": 0.7", "body.caisson.friction.dynamic: must be <="),
-            ("\"against\": \"foundation\"", "\"against\": \"rock\"", "body.caisson.friction.against: no solid named \"rock\""),
+            ("\"against\": \"foundation\"", "\"against\": \"rock\"", "body.caisson.friction.against: no [[solid]] named \"rock\""),
             ("\"dofs\": [\"x\"]", "\"dofs\": [\"x\", \"y\"]", "body.caisson.dofs[1]"),
             ("\"dofs\": [\"x\"]", "\"dofs\": [\"x\", \"x\"]", "body.caisson.dofs[1]: \"x\" is listed twice"),
             ("\"angular_velocity\": [0]", "\"angular_velocity\": [0, 0, 0]", "body.caisson.angular_velocity"),
-            ("\"center\": [3, 0.6]", "\"center\": [6.6, 0.6]", "body.log: overlaps body \"caisson\""),
-            ("\"center\": [3, 0.6]", "\"center\": [3, 0.95]", "body.log.center: the body reaches outside"),
+            ("\"center\": [3, 0.6]", "\"center\": [6.6, 0.6]", "body.log: overlaps body 'caisson'"),
+            ("\"center\": [3, 0.6]", "\"center\": [3, 0.95]", "body.log.center: the body about [3.0, 0.95] spans"),
             ("\"circle\": {\"radius\": 0.1}", "\"sphere\": {\"radius\": 0.1}", "body.log.sphere: spheres are 3D only"),
             ("\"name\": \"log\"", "\"name\": \"g1\"", "gauge[0].name: \"g1\" is already"),
             ("\"name\": \"log\"", "\"name\": \"foundation\"", "body[1].name: \"foundation\" is already"),
-            ("\"height\": 0.15", "\"height\": -0.01", "paddle.paddle.wave.height: must be finite and >= 0"),
+            ("\"height\": 0.15", "\"height\": -0.01", "paddle.paddle.wave.height: must be >= 0, got -0.01"),
             ("\"ramp\": 2.6", "\"ramp\": -1.0", "paddle.paddle.ramp"),
-            ("\"ramp\": 2.6", "\"ramp\": 2.6, \"stroke\": \"/a.csv\"", "paddle.paddle: needs exactly one of `wave` or `stroke`"),
+            ("\"ramp\": 2.6", "\"ramp\": 2.6, \"stroke\": \"/a.csv\"", "paddle.paddle: needs exactly one of wave or stroke, got both"),
             ("\"x\": 0.1,", "\"x\": 0.3,", "paddle.paddle.x: 0.3 is right of the start of fluid.region[0]"),
             ("\"hinge_z\": 0.0", "\"hinge_z\": 1.5", "paddle.paddle.hinge_z"),
-            ("\"kind\": \"flap\"", "\"kind\": \"piston\"", "paddle.paddle.hinge_z: only a flap"),
-            ("\"x_max\": 10.0", "\"x_max\": 8.0", "absorber[0].x_max: must be above x_min"),
-            ("\"x_max\": 10.0", "\"x_max\": 11.0", "absorber[0].x_max: 11 lies outside"),
+            ("\"kind\": \"flap\"", "\"kind\": \"piston\"", "paddle.paddle.hinge_z: only a kind = \"flap\""),
+            ("\"x_max\": 10.0", "\"x_max\": 8.0", "absorber[0].x_max: must be > x_min"),
+            ("\"x_max\": 10.0", "\"x_max\": 11.0", "absorber[0].x_max: 11.0 lies outside"),
             ("\"x_max\": 10.0}", "\"x_max\": 10.0, \"strength\": 0.0}", "absorber[0].strength"),
             ("[[8, 0], [10, 0], [10, 0.5]]", "[[8, 0], [10, 0.5], [10, 0]]", "solid.beach.polygon: vertices must go counter-clockwise"),
             ("\"max\": [7, 0.2]", "\"max\": [7, 1.2]", "solid.foundation.box.max"),
@@ -1401,12 +1071,12 @@ mod tests {
             assert!(e.starts_with(start), "{start} -> {e}");
         }
         let cases3: &[(&str, &str, &str)] = &[
-            ("\"/data/reef.stl\"", "\"\"", "solid.reef.mesh: must be a file path"),
+            ("\"/data/reef.stl\"", "\"\"", "solid.reef.mesh: expected a file path"),
             ("\"/data/stroke.csv\"", "\" \"", "paddle.pad.stroke"),
-            ("0.7071067811865476, 0, 0, 0.7071067811865476", "1, 0, 0, 1", "body.ball.orientation: must be a unit quaternion"),
+            ("0.7071067811865476, 0, 0, 0.7071067811865476", "0, 0, 0, 0", "body.ball.orientation: must be a non-zero quaternion"),
             ("\"mass\": 4.0", "\"mass\": 4.0, \"angle\": 0.5", "body.crate.angle: not used in 3D"),
             ("\"dofs\": [\"x\", \"z\", \"ry\"]", "\"dofs\": [\"rot\"]", "body.ball.dofs[0]"),
-            ("\"center\": [3, 0.5, 0.6]", "\"center\": [2.2, 0.5, 0.6]", "body.crate: overlaps body \"ball\""),
+            ("\"center\": [3, 0.5, 0.6]", "\"center\": [2.2, 0.5, 0.6]", "body.crate: overlaps body 'ball'"),
         ];
         for (old, new, start) in cases3 {
             assert!(full_3d().contains(old), "{old}");
