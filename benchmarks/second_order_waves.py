@@ -22,12 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from picin_rs import load_scene, run
-from picin_rs.analysis import (
-    harmonics,
-    second_order_paddle,
-    stokes_second_harmonic,
-    wave_number,
-)
+from picin_rs.analysis import harmonics, second_order_paddle, stokes_second_harmonic, wave_number
 
 CASE = Path(__file__).resolve().parents[1] / "cases" / "second_order_waves.toml"
 DEPTH = 0.4

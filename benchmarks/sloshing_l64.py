@@ -15,11 +15,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from picin_rs.analysis import (  # noqa: E402
-    oscillation_amplitudes,
-    viscous_standing_wave,
-    zero_crossing_period,
-)
+from picin_rs.analysis import oscillation_amplitudes, viscous_standing_wave, zero_crossing_period  # noqa: E402
 from test_quiet import A64, H64, L64, G, first_mode_l64, third_order_period  # noqa: E402
 
 

@@ -32,12 +32,7 @@ import pytest
 pytest.importorskip("picin_rs._core")
 
 from picin_rs import Scene, load_scene, run  # noqa: E402
-from picin_rs.analysis import (  # noqa: E402
-    reflection_coefficient,
-    sainflou_forces,
-    standing_wave_force_amplitude,
-    wave_height,
-)
+from picin_rs.analysis import reflection_coefficient, sainflou_forces, standing_wave_force_amplitude, wave_height  # noqa: E402
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -20,11 +20,7 @@ import pytest
 pytest.importorskip("picin_rs._core")
 
 from picin_rs import Scene, load_scene, run  # noqa: E402
-from picin_rs.analysis import (  # noqa: E402
-    oscillation_amplitudes,
-    viscous_standing_wave,
-    zero_crossing_period,
-)
+from picin_rs.analysis import oscillation_amplitudes, viscous_standing_wave, zero_crossing_period  # noqa: E402
 
 CASES = Path(__file__).resolve().parents[1] / "cases"
 G = 9.81

@@ -10,15 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import SCENE_2D
-from picin_rs import (
-    PicinError,
-    RunResult,
-    Scene,
-    SceneError,
-    UnstableError,
-    read_run,
-    run,
-)
+from picin_rs import PicinError, RunResult, Scene, SceneError, UnstableError, read_run, run
 from picin_rs.analysis import (
     front_position_dimensionless,
     load_reference,

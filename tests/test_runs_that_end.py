@@ -11,11 +11,7 @@ import pytest
 
 pytest.importorskip("picin_rs._core")
 
-from picin_rs import (  # noqa: E402
-    SceneError,
-    _core,  # noqa: E402
-    load_scene,
-)
+from picin_rs import SceneError, _core, load_scene  # noqa: E402
 
 CASES = Path(__file__).resolve().parents[1] / "cases"
 #: The wavemaker flume at a coarse dx: a piston 0.1 m from the back wall, 0.3 m of water
@@ -24,9 +20,9 @@ FLUME = ["simulation.dx=0.05"]
 
 
 def verdict(case: str, overrides: list[str]) -> str:
-    """'ok', or the core's one-line refusal of the scene."""
-    scene = load_scene(CASES / case, overrides)
+    """'ok', or the core's one-line refusal of the scene (it checks as it loads)."""
     try:
+        scene = load_scene(CASES / case, overrides)
         _core.check_scene(scene.to_json())
         # Paddles are checked where the core builds them (they need the still-water depth).
         if scene.data.get("paddle"):

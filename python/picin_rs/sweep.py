@@ -40,14 +40,7 @@ from typing import Any, TextIO
 import numpy as np
 
 from .errors import PicinError
-from .executor import (
-    ClientLike,
-    finished_run,
-    map_jobs,
-    open_client,
-    threads_for_run,
-    usable_cores,
-)
+from .executor import ClientLike, finished_run, map_jobs, open_client, threads_for_run, usable_cores
 from .outputs import SUMMARY_FILE, read_run
 from .run import run
 from .scene import Scene, _parse_value, _toml_value, load_scene
