@@ -776,7 +776,8 @@ def jonswap_spectrum(
     Pierson-Moskowitz. The reference the paddle's sea is measured against.
 
     S(f) = A f^-5 exp(-1.25 (fp/f)^4) gamma^r, r = exp(-(f - fp)^2 / (2 sigma^2 fp^2)),
-    sigma = 0.07 (f <= fp) or 0.09, fp = 1/tp (Hasselmann et al. 1973), with A set
+    sigma = 0.07 (f <= fp) or 0.09, fp = 1/tp (Hasselmann et al. 1973; the core's
+    ``waves::jonswap_shape``), with A set
     so that m0 = hs^2 / 16 over [f_min, f_max]: by the rule sum S df over the
     paddle's component frequencies when ``df`` is given (as the paddle scales
     them, `rust/src/waves/wavemaker.rs`, ``Sea``), else by quadrature. Zero outside the band.
@@ -785,14 +786,9 @@ def jonswap_spectrum(
     fp = 1.0 / tp
 
     def shape(x: NDArray[np.float64]) -> NDArray[np.float64]:
+        # The core's ``waves::jonswap_shape``, the paddle's own.
         x = np.asarray(x, dtype=float)
-        out = np.zeros_like(x)
-        pos = x > 0
-        xp = x[pos]
-        sigma = np.where(xp <= fp, 0.07, 0.09)
-        r = np.exp(-((xp - fp) ** 2) / (2 * sigma**2 * fp**2))
-        out[pos] = xp**-5.0 * np.exp(-1.25 * (fp / xp) ** 4) * gamma**r
-        return out
+        return np.array(_core().jonswap_shape(x.ravel().tolist(), fp, gamma)).reshape(x.shape)
 
     hi = min(f_max, 20.0 * fp)
     if df is not None:

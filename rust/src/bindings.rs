@@ -366,6 +366,13 @@ fn height_to_stroke(kind: &str, kh: Vec<f64>) -> PyResult<Vec<f64>> {
     Ok(kh.into_iter().map(f).collect())
 }
 
+/// The JONSWAP spectral shape (without its scale) at each frequency `f` (Hz) of
+/// peak `fp` (Hz) and peak enhancement `gamma` (`waves::jonswap_shape`).
+#[pyfunction]
+fn jonswap_shape(f: Vec<f64>, fp: f64, gamma: f64) -> Vec<f64> {
+    f.into_iter().map(|x| crate::waves::jonswap_shape(x, fp, gamma)).collect()
+}
+
 /// Check a checkpoint file (header, length, hash): `(dimension, resolved scene
 /// JSON, metadata)`; raises `CheckpointError` for a damaged or foreign file.
 #[pyfunction]
@@ -432,6 +439,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scene_keys, m)?)?;
     m.add_function(wrap_pyfunction!(wave_numbers, m)?)?;
     m.add_function(wrap_pyfunction!(height_to_stroke, m)?)?;
+    m.add_function(wrap_pyfunction!(jonswap_shape, m)?)?;
     m.add_function(wrap_pyfunction!(stream_triad, m)?)?;
     m.add_function(wrap_pyfunction!(particle_bytes_per_step, m)?)?;
     m.add_function(wrap_pyfunction!(second_order_harmonics, m)?)?;
