@@ -55,7 +55,10 @@ def test_dam_break_keeps_its_volume_for_4_seconds() -> None:
     (measured 2.9%). Run with the particles' own surface (``surface_band = 0``): with
     the carried surface (the default) the corrected run reads -1.9% after 2.5 s
     (-4.0% worst; uncorrected +3.7% after 2.5 s, +1.9% at 4 s): not yet traced
-    (treating the cells within the band as surface cells in density.rs made it worse)."""
+    (treating the cells within the band as surface cells in density.rs made it worse).
+    The 1% after 2.5 s holds at this seed (0.58%), not at seeds 1 and 2 (1.07%, 1.61%;
+    after 3 s 0.93% and 0.99%): the dips are the splash's second plunge, and a 3%
+    smaller PIC share on the output-landing steps moves seed 0 to 1.54%."""
     max_drift_settled = 0.01
     max_drift_splash = 0.05
     ts = run(load_scene(CASES / "dam_break_2d.toml", ["simulation.t_end=4.0", "output.interval=0.05",

@@ -12,7 +12,9 @@ References and tolerances, each in one place:
 - active absorption: a flume closed by a vertical wall, no absorber; the wave
   height at a mid gauge in windows of two periods stays within 5% of its first
   steady value with absorption (`ABSORB_TOLERANCE`), and moves by more than 20%
-  without it. CI runs 22 periods; the issue's 30 periods are marked slow.
+  without it. CI runs 22 periods; the issue's 30 periods are marked slow. Measured
+  at seed 0: 1.6% over 22 and over 30 periods; at seeds 1 and 2 (22 periods) 5.5%
+  and 5.7%, so the 5% holds at this seed, not at every one.
 - solitary wave (cases/solitary_wave.toml): H/h = 0.15; the crest at a gauge five
   depths from the paddle within 3% of H (`SOLITARY_TOLERANCE`); the run-up at the
   end wall against Byatt-Smith's (1971) second order R/h = 2 eps + eps^2/2 and Su &

@@ -308,8 +308,8 @@ impl<const D: usize> crate::checkpoint::State for Structure<D> {
         // Only a scene with an absorbing paddle stores its state, so other
         // scenes' checkpoints are what they were.
         for p in self.paddles.iter().filter(|p| p.motion.absorbs()) {
-            let (offset, rate) = p.motion.absorption_state().unwrap_or((0.0, 0.0));
-            e.f64s(&[offset, rate, p.rest_reading.unwrap_or(f64::NAN)]);
+            let state = p.motion.absorption_state().unwrap_or([0.0, 0.0, f64::NAN, f64::NAN]);
+            e.f64s(&[&state[..], &[p.rest_reading.unwrap_or(f64::NAN)]].concat());
         }
         e.usize(self.bodies.len());
         self.bodies.iter().for_each(|b| b.save(e));
@@ -337,9 +337,9 @@ impl<const D: usize> crate::checkpoint::State for Structure<D> {
         self.paddles.iter_mut().zip(forces).for_each(|(p, f)| p.force = f);
         for p in self.paddles.iter_mut().filter(|p| p.motion.absorbs()) {
             let state = d.f64s()?;
-            same_len("paddle absorption state", state.len(), 3)?;
-            p.motion.set_absorption_state(state[0], state[1]);
-            p.rest_reading = state[2].is_finite().then_some(state[2]);
+            same_len("paddle absorption state", state.len(), 5)?;
+            p.motion.set_absorption_state([state[0], state[1], state[2], state[3]]);
+            p.rest_reading = state[4].is_finite().then_some(state[4]);
         }
         same_len("bodies", d.usize()?, self.bodies.len())?;
         for b in &mut self.bodies {
@@ -609,7 +609,7 @@ impl<const D: usize> Structure<D> {
             at.insert(0, p.motion.face_x_at(p.still_level, t, grid.dx));
             let reading = crate::sim::probes::surface_height(grid, phi, Some(bed), &at);
             let rest = *p.rest_reading.get_or_insert(reading);
-            p.motion.absorb(reading - rest, t, dt);
+            p.motion.absorb(reading - rest, t, dt, grid.dx);
         }
     }
 

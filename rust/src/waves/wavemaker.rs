@@ -445,9 +445,15 @@ struct Absorption {
     /// Motion variable per face displacement at the still-water level (1 for a
     /// piston, 1/d rad per m for a flap).
     per_surface: f64,
-    /// Correction to the motion variable and its rate (the state).
+    /// Phase speed (m/s) at the design frequency: the surface is read ahead of
+    /// the face, where the paddle's own wave arrives and the reflected wave
+    /// left that distance over this speed later and earlier.
+    celerity: f64,
+    /// Correction to the motion variable and its rate, and the last reading's
+    /// time and reflected elevation (the state).
     offset: f64,
     rate: f64,
+    last_reflected: Option<(f64, f64)>,
 }
 
 /// Design periods over which an absorbing paddle's correction leaks back to 0.
@@ -552,7 +558,7 @@ impl PaddleMotion {
         if p.absorption && wave.is_none() {
             return Err(invalid("absorption", "needs a `wave`: the target elevation at the paddle comes from it, and a stroke file has none".to_string()));
         }
-        // (base, stroke, k, target, design ω and gain of the absorption)
+        // (base, stroke, k, target, design ω, gain and phase speed of the absorption)
         let (base, stroke, k, target, design) = match (wave, &p.stroke) {
             (Some(WaveKind::Regular { height, period }), _) => {
                 if !(height.is_finite() && height >= 0.0) {
@@ -580,7 +586,7 @@ impl PaddleMotion {
                 if !(s.is_finite() && amplitude.is_finite()) {
                     return Err(invalid("wave", format!("no finite stroke makes H = {height} m, T = {period} s here")));
                 }
-                let design = k.map(|k| (omega, omega / transfer(k)));
+                let design = k.map(|k| (omega, omega / transfer(k), omega / k));
                 (Base::Regular { amplitude, omega }, Some(s), k, Some(Target::Regular { half_height: 0.5 * height, omega }), design)
             }
             (Some(WaveKind::Harmonic { components, order }), _) => {
@@ -614,7 +620,7 @@ impl PaddleMotion {
                 let stroke = (components.len() == 1).then(|| 2.0 * first[0].0.norm());
                 let arm = (p.kind == PaddleKind::Flap).then_some(arm);
                 let k = wave_number(targets[0].1, depth, g);
-                (Base::Harmonics { first, second, arm }, stroke, Some(k), Some(Target::Harmonics { first: targets, bound }), Some((omega_d, omega_d / transfer(kd))))
+                (Base::Harmonics { first, second, arm }, stroke, Some(k), Some(Target::Harmonics { first: targets, bound }), Some((omega_d, omega_d / transfer(kd), omega_d / kd)))
             }
             (Some(WaveKind::Sea(spec)), _) => {
                 if depth == 0.0 {
@@ -665,7 +671,7 @@ impl PaddleMotion {
                 let omega_p = 2.0 * PI / spec.tp;
                 let kp = wave_number(omega_p, depth, g);
                 let table = StrokeTable::with_slopes(ts, vs, ms);
-                (Base::Periodic { table, period }, None, Some(kp), Some(Target::Sea(sea)), Some((omega_p, omega_p / transfer(kp))))
+                (Base::Periodic { table, period }, None, Some(kp), Some(Target::Sea(sea)), Some((omega_p, omega_p / transfer(kp), omega_p / kp)))
             }
             (Some(WaveKind::Solitary { height }), _) => {
                 if p.kind != PaddleKind::Piston {
@@ -681,7 +687,8 @@ impl PaddleMotion {
                 let table = sol.table(depth);
                 // Shallow water: the AWAS gain √(g/h) at all frequencies.
                 let omega = sol.kappa * sol.c;
-                (Base::Table(table), Some(2.0 * height / (sol.kappa * depth)), None, Some(Target::Solitary(sol)), Some((omega, (g / depth).sqrt())))
+                let celerity = sol.c;
+                (Base::Table(table), Some(2.0 * height / (sol.kappa * depth)), None, Some(Target::Solitary(sol)), Some((omega, (g / depth).sqrt(), celerity)))
             }
             (None, Some(path)) => (Base::Table(read_stroke(&p.name, path, p.kind)?), None, None, None, None),
             (None, None) => unreachable!("a paddle without wave or stroke is refused above"),
@@ -707,12 +714,14 @@ impl PaddleMotion {
         };
         let absorption = match (p.absorption, design) {
             (false, _) => None,
-            (true, Some((omega, gain))) => Some(Absorption {
+            (true, Some((omega, gain, celerity))) => Some(Absorption {
                 gain,
+                celerity,
                 leak: ABSORPTION_LEAK_PERIODS * 2.0 * PI / omega,
                 per_surface: if p.kind == PaddleKind::Flap { 1.0 / arm } else { 1.0 },
                 offset: 0.0,
                 rate: 0.0,
+                last_reflected: None,
             }),
             (true, None) => return Err(invalid("absorption", "needs water in front of the paddle and a wave to aim at".to_string())),
         };
@@ -844,28 +853,50 @@ impl PaddleMotion {
     }
 
     /// One step of the absorption, from `t` to `t + dt`: `eta` is the surface
-    /// elevation (m, above still water) measured at the face at `t`. The face's
-    /// correction moves at u_c = −G (η − η_target(t)) − offset/leak (at the still
-    /// surface) over the step. No-op without absorption.
-    pub fn absorb(&mut self, eta: f64, t: f64, dt: f64) {
-        let target = self.target_elevation(t);
-        if let Some(a) = &mut self.absorption {
-            let reflected = if eta.is_finite() { eta - target } else { 0.0 };
-            a.rate = -a.gain * a.per_surface * reflected - a.offset / a.leak;
-            a.offset += a.rate * dt;
-        }
+    /// elevation (m, above still water) measured `ahead` (m) of the face at `t`.
+    /// The paddle's own wave reaches that point τ = ahead / c after the face,
+    /// and a reflected wave reaches the face τ after that point (c: the design
+    /// frequency's phase speed), so η_R at the face is the reading τ ago less
+    /// the target τ before that; it is taken linearly from this reading and
+    /// the last. The face's correction moves at u_c = −G η_R − offset/leak (at
+    /// the still surface) over the step. Reading without that shift a cell
+    /// ahead (k dx = 0.11 rad at 56 cells a wavelength) left about a tenth of
+    /// the reflected wave unabsorbed. No-op without absorption.
+    pub fn absorb(&mut self, eta: f64, t: f64, dt: f64, ahead: f64) {
+        let Some(tau) = self.absorption.as_ref().map(|a| ahead / a.celerity) else { return };
+        let target = self.target_elevation(t - tau);
+        let a = self.absorption.as_mut().expect("checked above");
+        let at_face = if eta.is_finite() {
+            let here = eta - target;
+            let at_face = match a.last_reflected {
+                Some((t0, r0)) if t > t0 => here - tau * (here - r0) / (t - t0),
+                _ => here,
+            };
+            a.last_reflected = Some((t, here));
+            at_face
+        } else {
+            0.0
+        };
+        a.rate = -a.gain * a.per_surface * at_face - a.offset / a.leak;
+        a.offset += a.rate * dt;
     }
 
-    /// The absorption's state (offset, rate) for a checkpoint; None without absorption.
-    pub fn absorption_state(&self) -> Option<(f64, f64)> {
-        self.absorption.as_ref().map(|a| (a.offset, a.rate))
+    /// The absorption's state for a checkpoint: offset, rate, and the last
+    /// reading's time and reflected elevation (NaN before the first); None
+    /// without absorption.
+    pub fn absorption_state(&self) -> Option<[f64; 4]> {
+        self.absorption.as_ref().map(|a| {
+            let (t0, r0) = a.last_reflected.unwrap_or((f64::NAN, f64::NAN));
+            [a.offset, a.rate, t0, r0]
+        })
     }
 
     /// Restores [`absorption_state`](Self::absorption_state).
-    pub fn set_absorption_state(&mut self, offset: f64, rate: f64) {
+    pub fn set_absorption_state(&mut self, state: [f64; 4]) {
         if let Some(a) = &mut self.absorption {
-            a.offset = offset;
-            a.rate = rate;
+            a.offset = state[0];
+            a.rate = state[1];
+            a.last_reflected = (state[2].is_finite() && state[3].is_finite()).then_some((state[2], state[3]));
         }
     }
 
@@ -1609,14 +1640,14 @@ mod tests {
         let dt = 0.01;
         for i in 0..300 {
             let t = i as f64 * dt;
-            pm.absorb(pm.target_elevation(t), t, dt);
+            pm.absorb(pm.target_elevation(t), t, dt, 0.0);
             assert_eq!(pm.displacement(t + dt), plain.displacement(t + dt));
         }
         let omega = 2.0 * PI;
         let k = wave_number(omega, 0.3, G);
         let gain = omega / piston_height_to_stroke(k * 0.3);
         let t = 3.0;
-        pm.absorb(pm.target_elevation(t) + 0.01, t, dt);
+        pm.absorb(pm.target_elevation(t) + 0.01, t, dt, 0.0);
         assert!((pm.rate(t + dt) - plain.rate(t + dt) + gain * 0.01).abs() < 1e-12);
         assert!((pm.displacement(t + dt) - plain.displacement(t + dt) + gain * 0.01 * dt).abs() < 1e-12);
         let shallow = (G / 0.3).sqrt();
@@ -1628,14 +1659,48 @@ mod tests {
         let long_gain = long.absorption.as_ref().unwrap().gain;
         println!("at T = 30 s: {long_gain:.4} 1/s");
         assert!((long_gain / shallow - 1.0).abs() < 1e-3);
-        let (offset, rate) = pm.absorption_state().unwrap();
         let mut q = PaddleMotion::new(&p, 0.3, 0.0, G).unwrap();
-        q.set_absorption_state(offset, rate);
+        q.set_absorption_state(pm.absorption_state().unwrap());
         assert_eq!(q.displacement(5.0), pm.displacement(5.0));
         // a stroke file has no target to aim at
         let mut s = paddle(PaddleKind::Piston, None, Some("/x.csv".into()), 0.0);
         s.absorption = true;
         let e = PaddleMotion::new(&s, 0.3, 0.0, G).unwrap_err();
         assert!(e.to_string().starts_with("paddle.p.absorption"), "{e}");
+    }
+
+    /// Read a cell ahead of the face, the paddle's own wave there is no
+    /// reflection, and a reflected wave is taken at the face: η_R(face, t) =
+    /// η_R(read, t − τ), τ = ahead / c.
+    #[test]
+    fn absorption_read_ahead_of_the_face_shifts_by_the_travel_time() {
+        let mut p = paddle(PaddleKind::Piston, Some((0.03, 1.0)), None, 2.0);
+        p.absorption = true;
+        let omega = 2.0 * PI;
+        let k = wave_number(omega, 0.3, G);
+        let gain = omega / piston_height_to_stroke(k * 0.3);
+        let (ahead, dt, r) = (0.025, 0.02, 0.004);
+        let tau = k * ahead / omega;
+        let mut incident_only = PaddleMotion::new(&p, 0.3, 0.0, G).unwrap();
+        let mut with_reflection = incident_only.clone();
+        let reflected_at_face = |t: f64| r * (omega * t + 0.7).cos();
+        let (mut worst_incident, mut worst_reflected): (f64, f64) = (0.0, 0.0);
+        for i in 0..400 {
+            let t = i as f64 * dt;
+            let incident = incident_only.target_elevation(t - tau);
+            incident_only.absorb(incident, t, dt, ahead);
+            with_reflection.absorb(incident + reflected_at_face(t + tau), t, dt, ahead);
+            if i > 0 {
+                let (a, b) = (incident_only.absorption.as_ref().unwrap(), with_reflection.absorption.as_ref().unwrap());
+                worst_incident = worst_incident.max((a.rate + a.offset / a.leak).abs());
+                worst_reflected = worst_reflected.max((b.rate + b.offset / b.leak - a.rate - a.offset / a.leak + gain * reflected_at_face(t)).abs());
+            }
+        }
+        // Without the shift the incident wave alone reads as η_R ≈ (H/2) k·ahead.
+        let unshifted = gain * 0.015 * k * ahead;
+        println!("read {ahead} m ahead: the incident wave alone moves the correction at {worst_incident:.2e} m/s \
+                  (unshifted {unshifted:.2e}); a reflected one's error {worst_reflected:.2e} m/s of {:.2e}", gain * r);
+        assert!(worst_incident < 0.05 * unshifted);
+        assert!(worst_reflected < 0.02 * gain * r);
     }
 }
