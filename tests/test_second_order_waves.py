@@ -1,6 +1,6 @@
-"""Second-order wave generation (issue 15 item 2): a piston's second-order motion
-(Schaffer 1996) cancels the free second harmonic that first-order generation
-sends down the flume.
+"""Second-order wave generation (issue 15 item 2): a piston's or a flap's
+second-order motion (Schaffer 1996) cancels the free second harmonic that
+first-order generation sends down the flume.
 
 Reference and tolerances, each in one place:
 - cases/second_order_waves.toml: kh = 1.0, H/L = 0.04 (T = 1.45 s, h = 0.4 m,
@@ -28,6 +28,10 @@ Reference and tolerances, each in one place:
   show: order 1's beat length within 15%, and order 2's free part under half of
   order 1's (0.37 against 0.87 mm): the grid damps the free second harmonic at
   20 cells per its wavelength, and order 2 misses the 10% band there (0.87..1.18).
+- Both tests run the case's piston and a flap hinged on the bed (the same wave,
+  the flap's own first- and second-order strokes). Measured for the flap at dx =
+  0.02 m: order 2 0.910..1.099 of Stokes, modulation depth 0.094 against order 1's
+  0.598, free part 0.35 mm against 4.31 mm, order 1's beat length +5.6%.
 The figure docs/img/second_order_waves.png is drawn by
 benchmarks/second_order_waves.py from the same runs.
 """
@@ -52,9 +56,10 @@ BEAT_TOLERANCE = 0.15
 QUICK_DX = 0.04
 
 
-def second_harmonics(order: int, dx: float | None = None) -> dict[str, Any]:
-    """Run the case with the given order (and cell size); per gauge x, complex Z1, Z2 over the window."""
-    overrides = [f"paddle.paddle.wave.order={order}"] + ([f"simulation.dx={dx}"] if dx else [])
+def second_harmonics(order: int, dx: float | None = None, kind: str = "piston") -> dict[str, Any]:
+    """Run the case with the given order (and cell size, and paddle: the case's piston, or a
+    flap hinged on the bed); per gauge x, complex Z1, Z2 over the window."""
+    overrides = [f"paddle.paddle.wave.order={order}", f"paddle.paddle.kind={kind}"] + ([f"simulation.dx={dx}"] if dx else [])
     scene = load_scene(CASES / "second_order_waves.toml", overrides)
     wave = scene.data["paddle"][0]["wave"]
     period, height = wave["period"], wave["height"]
@@ -89,18 +94,18 @@ def fit_beat(x: np.ndarray, r: np.ndarray, dk0: float) -> tuple[float, complex, 
     return best[1], best[2], best[3], best[0]
 
 
-def measure(dx: float | None = None) -> dict[str, Any]:
+def measure(dx: float | None = None, kind: str = "piston") -> dict[str, Any]:
     """Both orders at cell size dx (None: the case's); prints every gauge and the fits."""
-    two = second_harmonics(2, dx)
-    one = second_harmonics(1, dx)
+    two = second_harmonics(2, dx, kind)
+    one = second_harmonics(1, dx, kind)
     period, height, depth, k, k2 = (two[n] for n in ("period", "height", "depth", "k", "k2"))
     a2_target = stokes_second_harmonic(height, period, depth)
     beat = second_harmonic_beat_length(period, depth)
-    theory = second_order_paddle("piston", depth, [(height, period)])[0]
+    theory = second_order_paddle(kind, depth, [(height, period)])[0]
     free = abs(theory["free"])
     # order 1 by the same theory: bound + free, the evanescent modes decayed at the gauges
     beat_theory = np.abs(1 + theory["free"] / theory["bound"] * np.exp(-1j * (k2 - 2 * k) * (two["x"] - two["paddle_x"])))
-    print(f"\ndx = {two['dx']} m (L2/dx = {2 * np.pi / k2 / two['dx']:.0f}): kh = {k * depth:.3f}, H/L = "
+    print(f"\n{kind}, dx = {two['dx']} m (L2/dx = {2 * np.pi / k2 / two['dx']:.0f}): kh = {k * depth:.3f}, H/L = "
           f"{height * k / (2 * np.pi):.4f}; Stokes a2 = {a2_target * 1e3:.2f} mm for a = H/2; free second harmonic "
           f"of order 1 (theory) {free * 1e3:.2f} mm; beat length {beat:.3f} m; window {two['t0']:.2f}..{two['t1']:.2f} s")
     print("   x (m)   order 2: a1 (mm)  a2 (mm)  Stokes(a1)  a2/Stokes | order 1: a1 (mm)  a2 (mm)  a2/Stokes(a1)  theory")
@@ -133,9 +138,11 @@ def measure(dx: float | None = None) -> dict[str, Any]:
 
 
 @pytest.mark.slow
-def test_second_order_generation_gives_stokes_second_harmonic() -> None:
-    """The issue's test at the case's cell size (two runs of a few minutes each)."""
-    m = measure()
+@pytest.mark.parametrize("kind", ["piston", "flap"])
+def test_second_order_generation_gives_stokes_second_harmonic(kind: str) -> None:
+    """The issue's test at the case's cell size (two runs of a few minutes each), for the
+    case's piston and for a flap hinged on the bed."""
+    m = measure(kind=kind)
     assert np.all(np.abs(m["ratios"]["two"] - 1) < BOUND_TOLERANCE)
     # order 1 beats: its modulation depth several times order 2's, and the free
     # part of order 2 a small fraction of order 1's
@@ -144,11 +151,13 @@ def test_second_order_generation_gives_stokes_second_harmonic() -> None:
     assert abs(m["one"]["beat"] / m["beat"] - 1) < BEAT_TOLERANCE
 
 
-def test_first_order_generation_beats_and_second_order_does_not() -> None:
+@pytest.mark.parametrize("kind", ["piston", "flap"])
+def test_first_order_generation_beats_and_second_order_does_not(kind: str) -> None:
     """At a coarser cell (dx = 0.04 m, L2/dx = 20), two runs of about a minute each:
     order 1's second harmonic beats with the beat length of theory, and the free
-    part that order 2 leaves is less than half of order 1's."""
-    m = measure(QUICK_DX)
+    part that order 2 leaves is less than half of order 1's. Flap: beat length
+    -7.1%, free part 0.63 against 1.56 mm."""
+    m = measure(QUICK_DX, kind)
     assert abs(m["one"]["beat"] / m["beat"] - 1) < BEAT_TOLERANCE
     assert m["two"]["free"] < 0.5 * m["one"]["free"]
 

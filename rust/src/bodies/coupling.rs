@@ -336,7 +336,11 @@ impl<const D: usize> crate::checkpoint::State for Structure<D> {
         same_len("paddles", forces.len(), self.paddles.len())?;
         self.paddles.iter_mut().zip(forces).for_each(|(p, f)| p.force = f);
         for p in self.paddles.iter_mut().filter(|p| p.motion.absorbs()) {
-            let state = d.f64s()?;
+            let mut state = d.f64s()?;
+            if state.len() == 3 {
+                // written before the state kept its last reading: none yet
+                state.splice(2..2, [f64::NAN, f64::NAN]);
+            }
             same_len("paddle absorption state", state.len(), 5)?;
             p.motion.set_absorption_state([state[0], state[1], state[2], state[3]]);
             p.rest_reading = state[4].is_finite().then_some(state[4]);
