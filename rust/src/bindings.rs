@@ -200,7 +200,7 @@ impl PySimulation {
         let kind: crate::scene::PressureSolverKind = serde_json::from_str(&format!("\"{solver}\""))
             .map_err(|_| pyo3::exceptions::PyValueError::new_err(format!("unknown pressure solver {solver:?}")))?;
         let inner = &mut self.inner;
-        guarded(py, move || with_sim!(inner, s => s.time_pressure_solve(kind)))
+        guarded(py, move || with_sim!(inner, s => s.time_pressure_solve(kind.into())))
     }
 
     /// The last pressure system: (indptr, indices, data, rhs), full symmetric CSC.

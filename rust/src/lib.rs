@@ -2,13 +2,15 @@
 //! Dimakopoulos) for incompressible free-surface flow, as a Rust core.
 //!
 //! One source serves 2D and 3D: every type is generic over `const D: usize`
-//! (2 or 3). A step is assembled from the scene in [`sim::Simulation`]; the
-//! physics lives in the modules below and the PyO3 bindings (feature `python`)
-//! only translate.
+//! (2 or 3). The scene (`scene`, its format and validation) is turned into
+//! what the physics reads by the build layer (`build`) alone; a step is
+//! assembled from that plan in [`sim::Simulation`]; the physics lives in the
+//! other modules and the PyO3 bindings (feature `python`) only translate.
 #![warn(missing_docs)]
 
 pub mod bench;
 pub mod bodies;
+pub mod build;
 pub mod checkpoint;
 pub mod fluid;
 pub mod geometry;

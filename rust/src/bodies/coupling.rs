@@ -3,14 +3,14 @@
 //! 5, 8, 11). Built only when the scene has one of them, so a plain tank
 //! never touches this code.
 
-use crate::bodies::{rigid_basis, rigid_fit, BodyError, RigidBody};
+use crate::bodies::{rigid_basis, rigid_fit, BodyError, Coupling, RigidBody};
 use crate::math::dim::to3;
 use crate::solve::pressure::{PressureSystem, NOT_UNKNOWN};
 use nalgebra::{DMatrix, DVector};
 use crate::geometry::{solid_shape, GeometryError, Shape};
 use crate::grid::{FaceField, Grid, Vector};
 use crate::fluid::particles::Particles;
-use crate::scene::{Absorber, Coupling, PaddleKind, Scene};
+use crate::scene::{Absorber, PaddleKind, Scene};
 use crate::solids::{add_kernel_volume, cell_box, close_faces, cut_cells, lattice_kernel_mass, pressure_force, pressure_force_on_fixed, take_slivers, wall_closures, CutCells, WallClosure};
 use crate::waves::{absorber_rate, PaddleMotion, WavesError};
 use rayon::prelude::*;

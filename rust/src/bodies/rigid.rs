@@ -16,7 +16,7 @@
 use crate::geometry::{body_shape, GeometryError, Shape};
 use crate::grid::{FaceField, Grid, Vector};
 use crate::math::dim::{from3, rotation_axes, spin_from, to3};
-use crate::scene::{Body, Coupling};
+use crate::scene::Body;
 use crate::solids::CutCells;
 use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, UnitQuaternion, Vector3};
 
@@ -44,6 +44,16 @@ impl FrictionLaw {
             self.dynamic_coefficient
         }
     }
+}
+
+/// How a body's motion is coupled to the pressure solve.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Coupling {
+    /// The rigid motion coupled into the pressure system (Batty, Bertails &
+    /// Bridson 2007): SPD, stable for any density.
+    Implicit,
+    /// The paper's explicit correction: solve as fluid, scale the impulse by rho_f / rho_s.
+    Explicit,
 }
 
 /// One rigid body and its state.
@@ -232,7 +242,7 @@ impl<const D: usize> RigidBody<D> {
             free_rotation,
             friction,
             external_force: vec_or_zero(&body.force),
-            coupling: body.coupling,
+            coupling: body.coupling.into(),
             stuck: false,
             start_velocity: Vector::<D>::zeros(),
             start_spin: Vector3::zeros(),

@@ -115,7 +115,7 @@ mod tests {
     use crate::fluid::particles::SortScratch;
     use crate::solve::pressure::assemble;
     use crate::solve::PressureSolver;
-    use crate::scene::PressureSolverKind;
+    use crate::solve::PressureSolverKind;
     use crate::fluid::transfer::volume_fraction;
 
     /// Water in the lower 5/8 of a 16 x 16 tank, 4 particles per cell, with

@@ -7,8 +7,18 @@
 
 use crate::grid::{FaceField, Grid, Vector};
 use crate::fluid::particles::Particles;
-use crate::scene::Transfer;
 use rayon::prelude::*;
+
+/// How particle velocities reach the grid and back.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Transfer {
+    /// FLIP/PIC blend with a FLIP fraction (Brackbill & Ruppel 1986).
+    Flip,
+    /// Plain PIC (Harlow 1955).
+    Pic,
+    /// Affine PIC (Jiang et al. 2015).
+    Apic,
+}
 
 /// Call `visit(range)` for each run of particles whose cells lie in the box
 /// `lo..=hi` (inclusive cell coordinates): one contiguous run per row of cells

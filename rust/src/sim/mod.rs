@@ -1,6 +1,8 @@
-//! The run: the time step assembled from the scene (`simulation`), what a
-//! frame records (`snapshot`) and the gauges and probes (`probes`).
+//! The run: what it reads, made once from the scene by `crate::build`
+//! (`plan`), the time step assembled from it (`simulation`), what a frame
+//! records (`snapshot`) and the gauges and probes (`probes`).
 
+pub mod plan;
 pub mod probes;
 mod simulation;
 pub mod snapshot;

@@ -1,17 +1,21 @@
-//! The time step (`docs/design.md`, steps 1 to 12), assembled from the scene:
-//! work the scene does not need (viscosity, probes) is never done.
+//! The time step (`docs/design.md`, steps 1 to 12), assembled from the run's
+//! plan ([`RunPlan`], made once from the scene by [`crate::build`]): work the
+//! plan does not need (viscosity, probes) is never done.
 
-use crate::checkpoint::{first_difference, CheckpointError, Decoder, Encoder, State};
+use crate::checkpoint::{CheckpointError, Decoder, Encoder, State};
 use crate::bodies::coupling::{CouplingError, Structure};
+use crate::bodies::Coupling;
 use crate::fluid::density::{density_excess, displacement, shift_particles};
 use crate::fluid::extrapolate::{close_fringe_divergence, extrapolate};
 use crate::grid::{deterministic_sum, FaceField, Grid, Vector};
 use crate::fluid::levelset::{advect_level_set, cell_liquid_fraction, correct_carried_level_set, fill_enclosed_voids, level_set, redistance_near_surface, REDISTANCE_LAYERS};
 use crate::fluid::particles::{Particles, SortScratch, JITTER};
 use crate::solve::pressure::{apply_gradient, assemble, divergence_rhs, PressureError, PressureSystem};
-use crate::solve::PressureSolver;
+use crate::solve::{PressureSolver, PressureSolverKind};
 use crate::sim::probes::{pressure_at, surface_height};
-use crate::scene::{PicShare, Region, Scene, SceneError, SurfaceBacktrace, Transfer};
+use crate::geometry::Shape;
+use crate::sim::plan::{PicShare, RunPlan, SurfaceBacktrace};
+use crate::fluid::transfer::Transfer;
 use crate::fluid::transfer::{advect, flip_ratio_for_step, grid_to_particles, particles_to_grid, volume_fraction};
 use crate::fluid::viscosity::{diffuse, ViscosityError};
 use rayon::prelude::*;
@@ -20,9 +24,9 @@ use std::time::Instant;
 /// Why a simulation could not be built or could not go on.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
-    /// The scene is invalid.
-    #[error(transparent)]
-    Scene(#[from] SceneError),
+    /// The scene is invalid: the key path and what is wrong with it.
+    #[error("{0}")]
+    Scene(String),
     /// The run became unstable; the state is as at the failing step.
     #[error("unstable at t = {time:.6} s (step {step}): {reason}")]
     Unstable {
@@ -60,9 +64,18 @@ impl Phases {
     }
 }
 
+/// What the build layer gives [`Simulation::from_plan`]: the structure
+/// (`None` for a plain tank) and each fixed solid's shape as the scene gives it.
+pub type BuiltStructure<const D: usize> = (Option<Structure<D>>, Vec<(String, Shape<D>)>);
+
 /// A running simulation in `D` dimensions.
 pub struct Simulation<const D: usize> {
-    scene: Scene,
+    plan: RunPlan<D>,
+    /// The resolved scene as JSON, stored in checkpoints.
+    scene_json: String,
+    /// Each fixed solid's shape as the scene gives it (before the structure
+    /// extends solids that touch a wall through it), for its outline.
+    solids_as_given: Vec<(String, Shape<D>)>,
     grid: Grid<D>,
     gravity: Vector<D>,
     particles: Particles<D>,
@@ -121,64 +134,40 @@ pub struct Simulation<const D: usize> {
 /// dx = 0.01 m, where the same sloshing gains 7% (BENCHMARKS.md "Long runs").
 const SPEED_HOLD: f64 = 0.99;
 
-fn region_contains<const D: usize>(region: &Region, x: &Vector<D>) -> bool {
-    if let Some(b) = &region.box_ {
-        return (0..D).all(|a| x[a] >= b.min[a] && x[a] <= b.max[a]);
-    }
-    if let Some(poly) = &region.polygon {
-        // Even-odd rule.
-        let mut inside = false;
-        let n = poly.len();
-        for i in 0..n {
-            let (p, q) = (&poly[i], &poly[(i + n - 1) % n]);
-            if (p[1] > x[1]) != (q[1] > x[1]) && x[0] < (q[0] - p[0]) * (x[1] - p[1]) / (q[1] - p[1]) + p[0] {
-                inside = !inside;
-            }
-        }
-        return inside;
-    }
-    false
-}
-
-/// The scene's fluid regions seeded with `particles_per_cell` particles per
+/// The plan's fluid regions seeded with `particles_per_cell` particles per
 /// cell, jittered by `jitter` of the sub-cell spacing (0: the lattice itself),
 /// outside every solid and body.
-fn seed_fluid<const D: usize>(scene: &Scene, grid: &Grid<D>, structure: Option<&Structure<D>>, jitter: f64) -> Particles<D> {
-    let s = &scene.simulation;
-    let per_axis = (scene.particles_per_cell() as f64).powf(1.0 / D as f64).round() as usize;
-    let regions = &scene.fluid.region;
-    Particles::seed_jittered(grid, per_axis, s.seed, s.transfer == Transfer::Apic, jitter, |x| regions.iter().any(|r| region_contains(r, x)) && !structure.is_some_and(|st| st.occupied_at(x)))
+fn seed_fluid<const D: usize>(plan: &RunPlan<D>, grid: &Grid<D>, structure: Option<&Structure<D>>, jitter: f64) -> Particles<D> {
+    let s = &plan.step;
+    let per_axis = (s.particles_per_cell as f64).powf(1.0 / D as f64).round() as usize;
+    let regions = &plan.regions;
+    Particles::seed_jittered(grid, per_axis, s.seed, s.transfer == Transfer::Apic, jitter, |x| regions.iter().any(|r| r.contains(x)) && !structure.is_some_and(|st| st.occupied_at(x)))
 }
 
 impl<const D: usize> Simulation<D> {
-    /// Build the simulation: seed the particles and compute the initial
-    /// grid state. `threads = 0` uses every core.
-    pub fn new(scene: &Scene, threads: usize) -> Result<Self, SimError> {
-        scene.validate()?;
-        if scene.simulation.dimension != D {
-            return Err(SceneError::Invalid { key: "simulation.dimension".into(), problem: format!("expected {D}") }.into());
-        }
+    /// Build the simulation of `plan`: the structure from `build_structure`
+    /// (on the simulation's threads, given the grid; with each fixed solid's
+    /// shape as given), then seed the particles and compute the initial grid
+    /// state. `threads = 0` uses every core; `scene_json` is what checkpoints
+    /// store. [`crate::build`] makes both from a scene.
+    pub fn from_plan(plan: RunPlan<D>, threads: usize, scene_json: String, build_structure: impl FnOnce(&Grid<D>) -> Result<BuiltStructure<D>, SimError> + Send) -> Result<Self, SimError> {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|_| SimError::Threads(threads))?;
-        let s = &scene.simulation;
-        let lo = Vector::<D>::from_fn(|a, _| scene.domain.min[a]);
-        let n: [usize; D] = std::array::from_fn(|a| ((scene.domain.max[a] - scene.domain.min[a]) / s.dx).round().max(2.0) as usize);
-        let grid = Grid::new(n, s.dx, lo);
-        let ppc = scene.particles_per_cell();
-        let regions = &scene.fluid.region;
-        let structure = pool.install(|| Structure::new(scene, &grid))?;
+        let s = &plan.step;
+        let grid = Grid::new(plan.cells, plan.dx, plan.origin);
+        let ppc = s.particles_per_cell;
+        let (structure, solids_as_given) = pool.install(|| build_structure(&grid))?;
         let has_moving_bodies = structure.as_ref().is_some_and(|st| st.has_moving_bodies());
-        let particles = pool.install(|| seed_fluid(scene, &grid, structure.as_ref(), JITTER));
+        let particles = pool.install(|| seed_fluid(&plan, &grid, structure.as_ref(), JITTER));
         // No region at all is a dry scene (bodies, solids and paddles only: no
         // particle, no pressure unknown, every cell air). Regions that are given
         // but seed nothing are most likely a mistake (a region thinner than the
         // particle spacing, or all inside a solid).
-        if particles.is_empty() && !regions.is_empty() {
-            return Err(SceneError::Invalid { key: "fluid.region".into(), problem: "the regions contain no particle at this dx (leave out every [[fluid.region]] for a scene without water)".into() }.into());
+        if particles.is_empty() && !plan.regions.is_empty() {
+            return Err(SimError::Scene("fluid.region: the regions contain no particle at this dx (leave out every [[fluid.region]] for a scene without water)".into()));
         }
-        let g = scene.gravity();
         let ncells = grid.num_cells();
         let mut sim = Simulation {
-            gravity: Vector::<D>::from_fn(|a, _| g[a]),
+            gravity: plan.gravity,
             particles,
             particles_per_cell: ppc,
             cell_start: Vec::new(),
@@ -211,7 +200,9 @@ impl<const D: usize> Simulation<D> {
             phases: Phases::default(),
             pool,
             structure,
-            scene: scene.clone(),
+            plan,
+            scene_json,
+            solids_as_given,
             grid,
         };
         sim.pool_install(|sim| sim.initial_state())?;
@@ -235,7 +226,7 @@ impl<const D: usize> Simulation<D> {
             st.begin_step(&self.grid, 0.0, 0.0, &mut self.particles);
             st.predict_without_moving(&self.grid, dt);
         }
-        if self.scene.simulation.surface_band > 0.0 {
+        if self.plan.step.surface_band > 0.0 {
             self.seeded_surface();
         }
         self.transfer_to_grid(dt, false);
@@ -253,7 +244,7 @@ impl<const D: usize> Simulation<D> {
     /// The level set of the seeding lattice (the sub-cell centres that the
     /// regions contain, without jitter): the surface as the scene draws it.
     fn seeded_surface(&mut self) {
-        let mut lattice = seed_fluid(&self.scene, &self.grid, self.structure.as_ref(), 0.0);
+        let mut lattice = seed_fluid(&self.plan, &self.grid, self.structure.as_ref(), 0.0);
         let mut start = Vec::new();
         lattice.sort_by_cell(&self.grid, &mut start, &mut SortScratch::default());
         let mut fraction = vec![0.0; self.grid.num_cells()];
@@ -280,9 +271,14 @@ impl<const D: usize> Simulation<D> {
         &self.grid
     }
 
-    /// The resolved scene.
-    pub fn scene(&self) -> &Scene {
-        &self.scene
+    /// The plan the run reads.
+    pub fn plan(&self) -> &RunPlan<D> {
+        &self.plan
+    }
+
+    /// Each fixed solid's name and shape as the scene gives it.
+    pub fn solids_as_given(&self) -> &[(String, Shape<D>)] {
+        &self.solids_as_given
     }
 
     /// Solids, paddles, absorbers and bodies; `None` for a plain tank.
@@ -323,9 +319,9 @@ impl<const D: usize> Simulation<D> {
     /// Solve the last pressure system again with `kind`, for benchmarks:
     /// `(label, seconds, iterations)`; Cholesky is timed with and without its
     /// symbolic analysis.
-    pub fn time_pressure_solve(&mut self, kind: crate::scene::PressureSolverKind) -> Result<Vec<(String, f64, usize)>, SimError> {
+    pub fn time_pressure_solve(&mut self, kind: PressureSolverKind) -> Result<Vec<(String, f64, usize)>, SimError> {
         let (sys, rhs) = (&self.system, &self.rhs);
-        let tolerance = self.scene.simulation.pressure_tolerance;
+        let tolerance = self.plan.step.pressure_tolerance;
         let mut solver = PressureSolver::new(kind, tolerance);
         let mut timed = |label: &str| -> Result<(String, f64, usize), SimError> {
             let t = Instant::now();
@@ -334,7 +330,7 @@ impl<const D: usize> Simulation<D> {
         };
         let name = format!("{kind:?}").to_lowercase();
         let mut out = vec![timed(&name)?];
-        if kind == crate::scene::PressureSolverKind::Cholesky {
+        if kind == PressureSolverKind::Cholesky {
             out.push(timed("cholesky (numeric only)")?);
         }
         Ok(out)
@@ -361,7 +357,7 @@ impl<const D: usize> Simulation<D> {
     /// `u_max` is the held speed (see [`SPEED_HOLD`]), so the step shrinks at
     /// once when the flow speeds up and grows back by at most about 1% a step.
     fn stable_dt(&self) -> f64 {
-        self.cfl_step().min(self.scene.output.interval)
+        self.cfl_step().min(self.plan.step.output_interval)
     }
 
     /// The CFL step without the output interval's cap.
@@ -369,7 +365,7 @@ impl<const D: usize> Simulation<D> {
         let dx = self.grid.dx;
         let walls = self.structure.as_ref().map_or(0.0, |st| st.max_speed(&self.grid));
         let speed = self.held_speed.max(walls) + (self.gravity.norm() * dx).sqrt();
-        self.scene.simulation.cfl * dx / speed.max(1e-12)
+        self.plan.step.cfl * dx / speed.max(1e-12)
     }
 
     /// Step until `t_end`, landing exactly on it.
@@ -431,7 +427,7 @@ impl<const D: usize> Simulation<D> {
         if let Some(st) = &self.structure {
             st.write_body_velocities(&self.grid, &self.weight, &mut self.velocity);
         }
-        if self.scene.simulation.transfer == Transfer::Flip {
+        if self.plan.step.transfer == Transfer::Flip {
             self.velocity_before_forces.comp.clone_from(&self.velocity.comp);
         }
         let t1 = if timed { self.phases.add("p2g", t0) } else { t0 };
@@ -459,7 +455,7 @@ impl<const D: usize> Simulation<D> {
         if let Some(st) = &self.structure {
             st.normalise_fraction(&self.grid, &mut self.fraction);
         }
-        let band = self.scene.simulation.surface_band;
+        let band = self.plan.step.surface_band;
         if band > 0.0 {
             let structure = self.structure.as_ref();
             // Not in cells mostly inside a solid (they hold the liquid's extension, not a
@@ -480,7 +476,7 @@ impl<const D: usize> Simulation<D> {
             }
         }
         let open = self.structure.as_ref().map_or(&self.open, |st| &st.open);
-        if self.scene.simulation.surface_band > 0.0 {
+        if self.plan.step.surface_band > 0.0 {
             // Carried with the liquid's level set extended into the solids, so that
             // the backtrace next to a wall reads the water's surface, not an air
             // value from inside the wall; the voids filled below are noise of this
@@ -534,7 +530,7 @@ impl<const D: usize> Simulation<D> {
         if let (Some(cb), Some(st)) = (&coupled, &mut self.structure) {
             st.take_coupled_motion(cb, &q, dt);
         }
-        let to_pascal = self.scene.fluid.density * self.grid.dx / dt;
+        let to_pascal = self.plan.step.fluid_density * self.grid.dx / dt;
         self.pressure.par_iter_mut().zip(self.system.row_of_cell.par_iter()).for_each(|(p, &row)| {
             *p = if row == crate::solve::pressure::NOT_UNKNOWN { 0.0 } else { q[row as usize] * to_pascal };
         });
@@ -612,8 +608,8 @@ impl<const D: usize> Simulation<D> {
 
     fn extrapolate_velocity(&mut self) {
         let mut known = self.known_faces();
-        let layers = self.scene.simulation.cfl.ceil() as usize + 2;
-        if self.structure.is_some() && self.scene.simulation.transfer == Transfer::Flip {
+        let layers = self.plan.step.cfl.ceil() as usize + 2;
+        if self.structure.is_some() && self.plan.step.transfer == Transfer::Flip {
             // FLIP's change on a closed face is then its open neighbours' change.
             let mut known_old = known.clone();
             extrapolate(&self.grid, &mut self.velocity_before_forces, &mut known_old, &self.weight, layers);
@@ -630,11 +626,11 @@ impl<const D: usize> Simulation<D> {
     }
 
     fn step_here(&mut self, dt: f64) -> Result<(), SimError> {
-        let sim = &self.scene.simulation;
+        let sim = &self.plan.step;
         let flip_ratio = if sim.pic_share == PicShare::PerCflStep { flip_ratio_for_step(sim.flip_ratio, dt, self.cfl_step()) } else { sim.flip_ratio };
         let mut t0 = Instant::now();
-        if self.scene.simulation.surface_band > 0.0 {
-            advect_level_set(&self.grid, &self.velocity, &self.surface, dt, self.scene.simulation.surface_backtrace == SurfaceBacktrace::Cubic, &mut self.surface_advected);
+        if self.plan.step.surface_band > 0.0 {
+            advect_level_set(&self.grid, &self.velocity, &self.surface, dt, self.plan.step.surface_backtrace == SurfaceBacktrace::Cubic, &mut self.surface_advected);
             t0 = self.phases.add("levelset", t0);
         }
         advect(&self.grid, &mut self.particles, &self.velocity, &self.velocity_at_particles, dt);
@@ -645,23 +641,23 @@ impl<const D: usize> Simulation<D> {
             self.phases.add("structures", t0);
         }
         self.transfer_to_grid(dt, true);
-        if self.scene.fluid.viscosity > 0.0 {
+        if self.plan.step.viscosity > 0.0 {
             let t = Instant::now();
             let dx = self.grid.dx;
             let volume: Vec<f64> = self.phi.par_iter().map(|&phi| cell_liquid_fraction(phi, dx)).collect();
-            diffuse(&self.grid, &mut self.velocity, &volume, self.scene.fluid.viscosity, dt).map_err(|e: ViscosityError| self.unstable(e.to_string()))?;
+            diffuse(&self.grid, &mut self.velocity, &volume, self.plan.step.viscosity, dt).map_err(|e: ViscosityError| self.unstable(e.to_string()))?;
             self.phases.add("viscosity", t);
         }
         let t = Instant::now();
         self.project_with_structures(dt)?;
         let mut t = self.phases.add("pressure", t);
-        if self.scene.simulation.volume_correction {
+        if self.plan.step.volume_correction {
             self.correct_volume()?;
             t = self.phases.add("volume", t);
         }
         self.extrapolate_velocity();
         let t = self.phases.add("extrapolate", t);
-        grid_to_particles(&self.grid, &mut self.particles, &self.velocity, &self.velocity_before_forces, self.scene.simulation.transfer, flip_ratio, &mut self.velocity_at_particles);
+        grid_to_particles(&self.grid, &mut self.particles, &self.velocity, &self.velocity_before_forces, self.plan.step.transfer, flip_ratio, &mut self.velocity_at_particles);
         let t = self.phases.add("g2p", t);
         if let Some(st) = &self.structure {
             st.damp(&mut self.particles, dt);
@@ -676,7 +672,8 @@ impl<const D: usize> Simulation<D> {
     /// What to change after a blow-up: the step, and an explicitly coupled body (the
     /// staggered scheme's added-mass instability grows for light bodies) if there is one.
     fn remedy(&self) -> String {
-        match self.scene.body.iter().find(|b| b.coupling == crate::scene::Coupling::Explicit) {
+        let bodies = self.structure.as_ref().map_or(&[][..], |st| &st.bodies[..]);
+        match bodies.iter().find(|b| b.coupling == Coupling::Explicit) {
             Some(b) => format!("reduce simulation.cfl, or set body.{}.coupling = \"implicit\" (explicit coupling is unstable for light bodies)", b.name),
             None => "reduce simulation.cfl".to_string(),
         }
@@ -691,7 +688,7 @@ impl<const D: usize> Simulation<D> {
             return Err(self.unstable(format!("a particle velocity is not finite; {} or simulation.dx", self.remedy())));
         }
         let height = self.grid.upper()[D - 1] - self.grid.origin[D - 1];
-        let free_fall = (2.0 * self.gravity.norm() * height).sqrt() + height / self.scene.simulation.t_end;
+        let free_fall = (2.0 * self.gravity.norm() * height).sqrt() + height / self.plan.step.t_end;
         if speed > 50.0 * free_fall.max(1.0) {
             return Err(self.unstable(format!(
                 "particle speed {speed:.3e} m/s is over 50 times the free-fall speed of the tank; {}",
@@ -699,11 +696,11 @@ impl<const D: usize> Simulation<D> {
             )));
         }
         let cfl = speed * dt / self.grid.dx;
-        let limit = 4.0 * self.scene.simulation.cfl.max(1.0);
+        let limit = 4.0 * self.plan.step.cfl.max(1.0);
         if cfl > limit {
             return Err(self.unstable(format!(
                 "the step moved particles {cfl:.1} cells (stopping above {limit}: far past simulation.cfl = {}); {}",
-                self.scene.simulation.cfl,
+                self.plan.step.cfl,
                 self.remedy()
             )));
         }
@@ -737,7 +734,7 @@ impl<const D: usize> Simulation<D> {
         let dx = self.grid.dx;
         let cell_volume = dx.powi(D as i32);
         let volume = deterministic_sum(self.phi.len(), |i| self.liquid_fraction_of_cell(i)) * cell_volume;
-        let particle_mass = self.scene.fluid.density * cell_volume / self.particles_per_cell as f64;
+        let particle_mass = self.plan.step.fluid_density * cell_volume / self.particles_per_cell as f64;
         let vel = &self.particles.vel;
         let kinetic = 0.5 * particle_mass * deterministic_sum(vel.len(), |p| vel[p].norm_squared());
         // A dry scene has no front: NaN.
@@ -747,17 +744,15 @@ impl<const D: usize> Simulation<D> {
             st.diagnostics(&self.grid, &self.pressure, &mut out);
         }
         let t1 = self.phases.add("diagnostics", t0);
-        if self.scene.gauge.is_empty() && self.scene.probe.is_empty() {
+        if self.plan.gauges.is_empty() && self.plan.probes.is_empty() {
             return out;
         }
-        for g in &self.scene.gauge {
-            let at: Vec<f64> = g.x.map(|x| vec![x]).or_else(|| g.position.clone()).unwrap_or_default();
+        for g in &self.plan.gauges {
             let bed = self.structure.as_ref().map(|st| st.fixed_solid());
-            out.push((format!("{}.surface", g.name), surface_height(&self.grid, &self.phi, bed, &at)));
+            out.push((format!("{}.surface", g.name), surface_height(&self.grid, &self.phi, bed, &g.at)));
         }
-        for p in &self.scene.probe {
-            let x = Vector::<D>::from_fn(|a, _| p.position[a]);
-            out.push((format!("{}.p", p.name), pressure_at(&self.grid, &self.pressure, &x)));
+        for p in &self.plan.probes {
+            out.push((format!("{}.p", p.name), pressure_at(&self.grid, &self.pressure, &p.position)));
         }
         self.phases.add("probes", t1);
         out
@@ -774,7 +769,7 @@ impl<const D: usize> Simulation<D> {
     /// caller's, e.g. how many output rows were written) stored beside it.
     pub fn checkpoint(&self, meta: &str) -> Vec<u8> {
         let mut e = Encoder::default();
-        e.str(&serde_json::to_string(&self.scene).expect("a scene serialises"));
+        e.str(&self.scene_json);
         e.str(meta);
         e.f64(self.time);
         e.u64(self.steps);
@@ -797,16 +792,10 @@ impl<const D: usize> Simulation<D> {
         e.finish(D)
     }
 
-    /// Build the simulation of `scene` and continue it from a checkpoint
-    /// file's bytes; returns the caller's metadata too. Refused unless the
-    /// checkpoint was written by a run of this very scene.
-    pub fn restore(scene: &Scene, threads: usize, file: &[u8]) -> Result<(Self, String), SimError> {
-        let (dimension, mut d) = Decoder::open(file)?;
-        if dimension != D {
-            return Err(CheckpointError::SceneMismatch(format!("the checkpoint is of a {dimension}D run, the scene is {D}D")).into());
-        }
-        let meta = check_scene(&mut d, scene)?;
-        let mut sim = Simulation::new(scene, threads)?;
+    /// Continue from the state of a checkpoint, read by `d` past its scene
+    /// and metadata ([`crate::build`]'s `restore` checks the scene).
+    pub fn load_state(&mut self, d: &mut Decoder<'_>) -> Result<(), SimError> {
+        let sim = self;
         sim.time = d.f64()?;
         sim.steps = d.u64()?;
         sim.last_dt = d.f64()?;
@@ -814,10 +803,10 @@ impl<const D: usize> Simulation<D> {
         sim.held_speed = d.f64()?;
         let (has_depth, depth) = (d.bool()?, d.f64()?);
         sim.seeded_depth = has_depth.then_some(depth);
-        sim.particles.load(&mut d)?;
+        sim.particles.load(d)?;
         sim.velocity_at_particles = d.matrices()?;
         crate::checkpoint::same_len("velocities at the particles", sim.velocity_at_particles.len(), sim.particles.len())?;
-        sim.velocity.load(&mut d)?;
+        sim.velocity.load(d)?;
         d.f64s_into("carried surface", &mut sim.surface)?;
         d.f64s_into("level set", &mut sim.phi)?;
         let liquid = d.bools()?;
@@ -826,26 +815,15 @@ impl<const D: usize> Simulation<D> {
         d.f64s_into("pressure", &mut sim.pressure)?;
         let has_structure = d.bool()?;
         match (&mut sim.structure, has_structure) {
-            (Some(st), true) => st.load(&mut d)?,
+            (Some(st), true) => st.load(d)?,
             (None, false) => {}
             _ => return Err(CheckpointError::SceneMismatch("solids, paddles or bodies differ".into()).into()),
         }
         if !d.at_end() {
             return Err(CheckpointError::Format("bytes left over after the state (written by another layout?)".into()).into());
         }
-        Ok((sim, meta))
+        Ok(())
     }
-}
-
-/// Read the stored scene and metadata; the scene must be `scene`, key for key.
-fn check_scene(d: &mut Decoder<'_>, scene: &Scene) -> Result<String, CheckpointError> {
-    let stored: serde_json::Value = serde_json::from_str(&d.str()?).map_err(|e| CheckpointError::Format(format!("stored scene: {e}")))?;
-    let here = serde_json::to_value(scene).expect("a scene serialises");
-    if let Some(key) = first_difference(&stored, &here) {
-        let key = if key.is_empty() { "the whole scene".to_string() } else { key };
-        return Err(CheckpointError::SceneMismatch(format!("{key} differs")));
-    }
-    d.str()
 }
 
 /// The dimension, resolved scene (JSON) and metadata of a checkpoint file,
@@ -875,31 +853,6 @@ macro_rules! with_sim {
 }
 
 impl AnySimulation {
-    /// Build from a scene of either dimension.
-    pub fn new(scene: &Scene, threads: usize) -> Result<Self, SimError> {
-        scene.validate()?;
-        Ok(match scene.simulation.dimension {
-            2 => AnySimulation::Two(Box::new(Simulation::new(scene, threads)?)),
-            _ => AnySimulation::Three(Box::new(Simulation::new(scene, threads)?)),
-        })
-    }
-
-    /// Build from a scene of either dimension and continue from a checkpoint
-    /// file's bytes ([`Simulation::restore`]).
-    pub fn restore(scene: &Scene, threads: usize, file: &[u8]) -> Result<(Self, String), SimError> {
-        scene.validate()?;
-        Ok(match scene.simulation.dimension {
-            2 => {
-                let (s, meta) = Simulation::restore(scene, threads, file)?;
-                (AnySimulation::Two(Box::new(s)), meta)
-            }
-            _ => {
-                let (s, meta) = Simulation::restore(scene, threads, file)?;
-                (AnySimulation::Three(Box::new(s)), meta)
-            }
-        })
-    }
-
     /// The state as the bytes of a checkpoint file ([`Simulation::checkpoint`]).
     pub fn checkpoint(&self, meta: &str) -> Vec<u8> {
         match self {
@@ -920,6 +873,8 @@ impl AnySimulation {
 #[cfg(test)]
 mod tests {
     use super::*;
+    // The step's tests build whole runs from scene files, through the build layer.
+    use crate::scene::Scene;
 
     /// A 0.2 x 0.4 m column in a 1 x 0.5 m tank at dx = 0.05; `extra` is spliced into `simulation`.
     fn column(extra: &str) -> Simulation<2> {

@@ -3,7 +3,6 @@
 //! world coordinates. Read-only views of a [`Simulation`]; nothing here
 //! changes the state.
 
-use crate::geometry::solid_shape;
 use crate::grid::{Grid, Vector};
 use crate::solve::pressure::NOT_UNKNOWN;
 use crate::sim::{SimError, Simulation};
@@ -161,15 +160,14 @@ impl<const D: usize> Simulation<D> {
     /// Each fixed solid's outline, as the scene gives it (before the solver
     /// extends solids that touch a wall through it).
     pub fn solid_outlines(&self) -> Result<Vec<Outline<D>>, SimError> {
-        self.scene()
-            .solid
+        Ok(self
+            .solids_as_given()
             .iter()
-            .map(|s| {
-                let shape = solid_shape::<D>(s).map_err(|source| crate::bodies::coupling::CouplingError::Solid { name: s.name.clone(), source })?;
+            .map(|(name, shape)| {
                 let (vertices, triangles) = shape.outline(BALL_SEGMENTS);
-                Ok(Outline { name: s.name.clone(), vertices, triangles })
+                Outline { name: name.clone(), vertices, triangles }
             })
-            .collect()
+            .collect())
     }
 }
 

@@ -2,7 +2,7 @@
 //! (`pressure`: assembly, right-hand side, gradient) and its solvers: the one
 //! PCG loop with its `LinearOperator` and `Preconditioner` traits and MIC(0)
 //! (`pcg`), the multigrid V-cycle that preconditions it (`multigrid`), faer's
-//! sparse Cholesky (`cholesky`), and the scene's choice among them (`solver`).
+//! sparse Cholesky (`cholesky`), and the choice among them (`solver`).
 //!
 //! Dependencies run one way: `pressure` <- `pcg` <- `multigrid` <- `solver`.
 
@@ -12,4 +12,4 @@ pub mod pcg;
 pub mod pressure;
 mod solver;
 
-pub use solver::{PressureSolver, AUTO_CHOLESKY_LIMIT};
+pub use solver::{PressureSolver, PressureSolverKind, AUTO_CHOLESKY_LIMIT};

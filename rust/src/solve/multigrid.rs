@@ -742,7 +742,7 @@ mod tests {
     use crate::solve::pressure::tests::disc;
     use crate::solve::pressure::assemble;
     use crate::solve::PressureSolver;
-    use crate::scene::PressureSolverKind;
+    use crate::solve::PressureSolverKind;
 
     /// A liquid ball (3D) of radius `r` centred in the unit cube.
     fn ball(n: usize, r: f64) -> (Grid<3>, Vec<bool>, Vec<f64>) {

@@ -255,7 +255,7 @@ pub fn apply_gradient<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, q: &
 pub(crate) mod tests {
     use super::*;
     use crate::grid::Vector;
-    use crate::scene::PressureSolverKind;
+    use crate::solve::PressureSolverKind;
     use crate::solve::pcg::dot;
     use crate::solve::PressureSolver;
 

@@ -1,4 +1,4 @@
-//! The pressure solver a scene asks for (`simulation.pressure_solver`):
+//! The pressure solver the plan names (the scene's `simulation.pressure_solver`):
 //! Cholesky, MIC(0)-PCG, multigrid-PCG, or `auto`, which picks by size.
 
 use super::cholesky::Cholesky;
@@ -6,9 +6,21 @@ use super::multigrid::Multigrid;
 use super::pcg::{dot, pcg_mic0};
 use super::pressure::{PressureError, PressureSystem};
 use crate::grid::Grid;
-use crate::scene::PressureSolverKind;
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
+
+/// Which linear solver the pressure projection uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PressureSolverKind {
+    /// Sparse Cholesky up to [`AUTO_CHOLESKY_LIMIT`] unknowns, multigrid-preconditioned CG above.
+    Auto,
+    /// faer's supernodal sparse Cholesky.
+    Cholesky,
+    /// Conjugate gradients preconditioned by modified incomplete Cholesky.
+    Pcg,
+    /// Conjugate gradients preconditioned by a multigrid V-cycle.
+    Multigrid,
+}
 
 /// A linear solver for the pressure system that keeps what it can reuse.
 pub struct PressureSolver {
