@@ -289,6 +289,19 @@ pub fn deterministic_sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
     partial.iter().sum()
 }
 
+impl<const D: usize> crate::checkpoint::State for FaceField<D> {
+    fn save(&self, e: &mut crate::checkpoint::Encoder) {
+        self.comp.iter().for_each(|c| e.f64s(c));
+    }
+
+    fn load(&mut self, d: &mut crate::checkpoint::Decoder<'_>) -> Result<(), crate::checkpoint::CheckpointError> {
+        for (a, c) in self.comp.iter_mut().enumerate() {
+            d.f64s_into(&format!("face field, axis {a}"), c)?;
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -341,18 +354,5 @@ mod tests {
     fn deterministic_sum_matches_serial() {
         let s = deterministic_sum(10_001, |i| i as f64);
         assert_eq!(s, 10_000.0 * 10_001.0 / 2.0);
-    }
-}
-
-impl<const D: usize> crate::checkpoint::State for FaceField<D> {
-    fn save(&self, e: &mut crate::checkpoint::Encoder) {
-        self.comp.iter().for_each(|c| e.f64s(c));
-    }
-
-    fn load(&mut self, d: &mut crate::checkpoint::Decoder<'_>) -> Result<(), crate::checkpoint::CheckpointError> {
-        for (a, c) in self.comp.iter_mut().enumerate() {
-            d.f64s_into(&format!("face field, axis {a}"), c)?;
-        }
-        Ok(())
     }
 }

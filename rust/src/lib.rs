@@ -7,6 +7,8 @@
 //! assembled from that plan in [`sim::Simulation`]; the physics lives in the
 //! other modules and the PyO3 bindings (feature `python`) only translate.
 #![warn(missing_docs)]
+// An axis index names a component of several fields at once (`for a in 0..D`).
+#![allow(clippy::needless_range_loop)]
 
 pub mod bench;
 pub mod bodies;

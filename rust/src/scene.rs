@@ -5,6 +5,9 @@
 
 use serde::{Deserialize, Serialize};
 
+// What a paddle's `wave` resolves to is the wavemaker's own.
+pub use crate::waves::{SeaSpec, WaveKind};
+
 /// Everything wrong with a scene that the core can detect.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
@@ -317,55 +320,6 @@ pub struct RegularComponent {
     pub period: f64,
 }
 
-/// An irregular sea, defaults filled in.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SeaSpec {
-    /// Spectrum shape.
-    pub kind: SpectrumKind,
-    /// Significant wave height Hm0, m.
-    pub hs: f64,
-    /// Peak period, s.
-    pub tp: f64,
-    /// Peak enhancement factor (1 for Pierson-Moskowitz).
-    pub gamma: f64,
-    /// Seed of the random phases.
-    pub seed: u64,
-    /// Number of frequency components.
-    pub components: usize,
-    /// Frequency band, Hz.
-    pub f_min: f64,
-    /// Frequency band, Hz.
-    pub f_max: f64,
-}
-
-/// Which wave a [`WaveSpec`] asks for.
-#[derive(Clone, Debug, PartialEq)]
-pub enum WaveKind {
-    /// Regular linear wave of height H (m) and period T (s).
-    Regular {
-        /// m
-        height: f64,
-        /// s
-        period: f64,
-    },
-    /// Irregular sea.
-    Sea(SeaSpec),
-    /// Solitary wave of crest height H (m).
-    Solitary {
-        /// m
-        height: f64,
-    },
-    /// Regular components (height m, period s) by wavemaker theory of `order` 1
-    /// or 2: a bichromatic wave (two), or one regular wave of order 2 (a regular
-    /// wave of order 1 is [`WaveKind::Regular`]).
-    Harmonic {
-        /// (height, period) of each first-order component.
-        components: Vec<(f64, f64)>,
-        /// 1 or 2.
-        order: u32,
-    },
-}
-
 /// Most components an irregular sea may have: each costs a sine per table sample.
 pub const MAX_SEA_COMPONENTS: usize = 4096;
 
@@ -423,6 +377,10 @@ impl WaveSpec {
             if f_max <= f_min {
                 return Err(invalid(k("f_max"), format!("must be above f_min ({f_min} Hz), got {f_max}")));
             }
+            let kind = match kind {
+                SpectrumKind::Jonswap => crate::waves::Spectrum::Jonswap,
+                SpectrumKind::PiersonMoskowitz => crate::waves::Spectrum::PiersonMoskowitz,
+            };
             return Ok(WaveKind::Sea(SeaSpec { kind, hs, tp, gamma, seed: self.seed.unwrap_or(0), components, f_min, f_max }));
         }
         refuse("a regular wave (an irregular sea needs `spectrum`)", &sea_keys)?;

@@ -1,18 +1,18 @@
 //! Everything in the tank besides water: fixed solids, paddles, absorbers and
 //! rigid bodies, and what they do to each step (`docs/design.md`, steps 4,
-//! 5, 8, 11). Built only when the scene has one of them, so a plain tank
+//! 5, 8, 11), built from a [`StructureSpec`] (made from the scene by
+//! `crate::build`). Built only when there is one of them, so a plain tank
 //! never touches this code.
 
 use crate::bodies::{rigid_basis, rigid_fit, BodyError, Coupling, RigidBody};
 use crate::math::dim::to3;
 use crate::solve::pressure::{PressureSystem, NOT_UNKNOWN};
 use nalgebra::{DMatrix, DVector};
-use crate::geometry::{solid_shape, GeometryError, Shape};
+use crate::geometry::{GeometryError, Shape};
 use crate::grid::{FaceField, Grid, Vector};
 use crate::fluid::particles::Particles;
-use crate::scene::{Absorber, PaddleKind, Scene};
 use crate::solids::{add_kernel_volume, cell_box, close_faces, cut_cells, lattice_kernel_mass, pressure_force, pressure_force_on_fixed, take_slivers, wall_closures, CutCells, WallClosure};
-use crate::waves::{absorber_rate, PaddleMotion, WavesError};
+use crate::waves::{absorber_rate, Absorber, PaddleDrive, PaddleKind, PaddleMotion, PaddleSpec, WaveKind, WavesError};
 use rayon::prelude::*;
 
 /// Why the structures of a scene could not be built.
@@ -137,51 +137,39 @@ pub struct Structure<const D: usize> {
     per_axis: usize,
 }
 
-/// Still-water depth above the floor at `x`, from the initial regions.
-fn still_depth(scene: &Scene, x: f64) -> f64 {
-    let d = scene.simulation.dimension;
-    let floor = scene.domain.min[d - 1];
-    let mut top = floor;
-    for r in &scene.fluid.region {
-        if let Some(b) = &r.box_ {
-            if b.min[0] <= x && x <= b.max[0] {
-                top = top.max(b.max[d - 1]);
-            }
-        }
-        if let Some(p) = &r.polygon {
-            let (lo, hi) = p.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v[0]), h.max(v[0])));
-            if lo <= x && x <= hi {
-                top = top.max(p.iter().map(|v| v[1]).fold(f64::NEG_INFINITY, f64::max));
-            }
-        }
-    }
-    top - floor
+/// A fixed solid as the physics builds it.
+pub struct SolidSpec<const D: usize> {
+    /// Name (column prefix, `body.friction.against`).
+    pub name: String,
+    /// Its shape, extended through the tank walls it touches so that the
+    /// nearest surface of a point inside is never the wall itself.
+    pub shape: Shape<D>,
+    /// Point the fluid's moment on it is taken about.
+    pub moment_about: Vector<D>,
 }
 
-/// A solid that touches a tank wall, extended through it: the nearest
-/// surface of a point inside is then never the wall itself, so particles are
-/// pushed back into the tank, not out of it.
-fn reach_through_walls(solid: &crate::scene::Solid, scene: &Scene, by: f64) -> crate::scene::Solid {
-    let (lo, hi) = (&scene.domain.min, &scene.domain.max);
-    let eps = 1e-9 * (1.0 + by);
-    let push = |v: &mut Vec<f64>| {
-        for a in 0..v.len() {
-            if v[a] <= lo[a] + eps {
-                v[a] = lo[a] - by;
-            } else if v[a] >= hi[a] - eps {
-                v[a] = hi[a] + by;
-            }
-        }
-    };
-    let mut s = solid.clone();
-    if let Some(b) = &mut s.box_ {
-        push(&mut b.min);
-        push(&mut b.max);
-    }
-    if let Some(p) = &mut s.polygon {
-        p.iter_mut().for_each(push);
-    }
-    s
+/// Everything in the tank besides water, ready to build a [`Structure`].
+pub struct StructureSpec<const D: usize> {
+    /// Fixed solids.
+    pub solids: Vec<SolidSpec<D>>,
+    /// Paddles, each with the still-water depth at its face, m.
+    pub paddles: Vec<(PaddleSpec, f64)>,
+    /// Absorbing zones, each with the still-water depth in it, m.
+    pub absorbers: Vec<(Absorber, f64)>,
+    /// Rigid bodies at their initial state.
+    pub bodies: Vec<RigidBody<D>>,
+    /// The tank's corners as the scene gives them, m.
+    pub tank_min: Vector<D>,
+    /// The tank's corners as the scene gives them, m.
+    pub tank_max: Vector<D>,
+    /// Gravity, m/s^2.
+    pub gravity: Vector<D>,
+    /// Simulated time, s (a paddle's speed limit follows the run's health check).
+    pub t_end: f64,
+    /// Fluid density, kg/m^3.
+    pub fluid_density: f64,
+    /// Particles per cell along each axis (the seeding lattice).
+    pub per_axis: usize,
 }
 
 /// A paddle whose motion the tank cannot hold is refused before it runs
@@ -195,9 +183,9 @@ fn reach_through_walls(solid: &crate::scene::Solid, scene: &Scene, by: f64) -> c
 /// fastest wall, so such a paddle would take steps without end or stop the
 /// run. A regular wave's Biesel stroke grows without bound as the wave
 /// lengthens (`H / S -> k h` for a piston), which is where these bite.
-fn check_paddle_fits<const D: usize>(scene: &Scene, grid: &Grid<D>, p: &crate::scene::Paddle, motion: &PaddleMotion, depth: f64) -> Result<(), CouplingError> {
-    let (x_lo, x_hi) = (scene.domain.min[0], scene.domain.max[0]);
-    let (floor, top) = (scene.domain.min[D - 1], scene.domain.max[D - 1]);
+fn check_paddle_fits<const D: usize>(spec: &StructureSpec<D>, grid: &Grid<D>, p: &PaddleSpec, motion: &PaddleMotion, depth: f64) -> Result<(), CouplingError> {
+    let (x_lo, x_hi) = (spec.tank_min[0], spec.tank_max[0]);
+    let (floor, top) = (spec.tank_min[D - 1], spec.tank_max[D - 1]);
     let height = top - floor;
     let a = motion.amplitude();
     let at_surface = match p.kind {
@@ -207,13 +195,12 @@ fn check_paddle_fits<const D: usize>(scene: &Scene, grid: &Grid<D>, p: &crate::s
             if a >= 0.5 * std::f64::consts::PI { f64::INFINITY } else { a.tan() * arm }
         }
     };
-    let key = if p.wave.is_some() { "wave" } else { "stroke" };
-    let why = match p.wave.as_ref().map(|w| w.resolve(&format!("paddle.{}.wave", p.name))) {
-        Some(Ok(crate::scene::WaveKind::Regular { height, period })) => format!(" (H = {height} m, T = {period} s: Biesel's stroke S = {:.4e} m)", motion.stroke().unwrap_or(0.0)),
-        Some(Ok(crate::scene::WaveKind::Sea(s))) => format!(" (a sea of hs = {} m, tp = {} s)", s.hs, s.tp),
-        Some(Ok(crate::scene::WaveKind::Solitary { height })) => format!(" (a solitary wave of H = {height} m: Goring's stroke {:.4e} m)", motion.stroke().unwrap_or(0.0)),
-        Some(Ok(crate::scene::WaveKind::Harmonic { components, order })) => format!(" (components {components:?} as (H m, T s), order {order})"),
-        _ => String::new(),
+    let (key, why) = match &p.drive {
+        PaddleDrive::Wave(WaveKind::Regular { height, period }) => ("wave", format!(" (H = {height} m, T = {period} s: Biesel's stroke S = {:.4e} m)", motion.stroke().unwrap_or(0.0))),
+        PaddleDrive::Wave(WaveKind::Sea(s)) => ("wave", format!(" (a sea of hs = {} m, tp = {} s)", s.hs, s.tp)),
+        PaddleDrive::Wave(WaveKind::Solitary { height }) => ("wave", format!(" (a solitary wave of H = {height} m: Goring's stroke {:.4e} m)", motion.stroke().unwrap_or(0.0))),
+        PaddleDrive::Wave(WaveKind::Harmonic { components, order }) => ("wave", format!(" (components {components:?} as (H m, T s), order {order})")),
+        PaddleDrive::Stroke(_) => ("stroke", String::new()),
     };
     let room = (x_hi - p.x) * (1.0 - depth / height);
     if at_surface > room {
@@ -229,8 +216,8 @@ fn check_paddle_fits<const D: usize>(scene: &Scene, grid: &Grid<D>, p: &crate::s
             problem: format!("the piston withdraws {a:.4e} m{why}, behind the tank's back wall {:.4e} m behind it; move paddle.{}.x forward or make the stroke smaller", p.x - x_lo, p.name),
         });
     }
-    let g = scene.gravity().iter().map(|x| x * x).sum::<f64>().sqrt();
-    let free_fall = (2.0 * g * height).sqrt() + height / scene.simulation.t_end;
+    let g = spec.gravity.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let free_fall = (2.0 * g * height).sqrt() + height / spec.t_end;
     let limit = 50.0 * free_fall.max(1.0);
     let speed = motion.max_speed(grid.upper()[D - 1]);
     if speed > limit {
@@ -350,28 +337,20 @@ impl<const D: usize> crate::checkpoint::State for Structure<D> {
 }
 
 impl<const D: usize> Structure<D> {
-    /// Build from the scene; `None` when the scene has no solid, paddle,
-    /// absorber or body.
-    pub fn new(scene: &Scene, grid: &Grid<D>) -> Result<Option<Self>, CouplingError> {
-        if scene.solid.is_empty() && scene.paddle.is_empty() && scene.absorber.is_empty() && scene.body.is_empty() {
+    /// Build from `spec`; `None` when it has no solid, paddle, absorber or body.
+    pub fn new(mut spec: StructureSpec<D>, grid: &Grid<D>) -> Result<Option<Self>, CouplingError> {
+        if spec.solids.is_empty() && spec.paddles.is_empty() && spec.absorbers.is_empty() && spec.bodies.is_empty() {
             return Ok(None);
         }
         let ncells = grid.num_cells();
         let mut fixed_open = FaceField::open_tank(grid);
         let mut fixed_solid = vec![0.0; ncells];
+        let one_solid = spec.solids.len() == 1;
         let mut solids = Vec::new();
-        for given in &scene.solid {
-            let failed = |source| CouplingError::Solid { name: given.name.clone(), source };
-            // About the centroid of the solid as given, not of its part beyond the walls.
-            let moment_about = match &given.moment_about {
-                Some(p) => Vector::<D>::from_fn(|a, _| p[a]),
-                None => Vector::<D>::from_column_slice(&solid_shape::<D>(given).map_err(failed)?.mass_properties().centroid),
-            };
-            let s = &reach_through_walls(given, scene, 2.0 * grid.dx);
-            let shape = solid_shape::<D>(s).map_err(failed)?;
+        for SolidSpec { name, shape, moment_about } in std::mem::take(&mut spec.solids) {
             let (lo, hi) = shape.aabb();
-            let cut = if scene.solid.len() == 1 { CutCells::empty() } else { cut_cells(grid, &lo, &hi, SOLID_REFINE, |x| shape.signed_distance(x)) };
-            solids.push(SolidObject { name: given.name.clone(), shape, lo, hi, cut, closures: Vec::new(), moment_about });
+            let cut = if one_solid { CutCells::empty() } else { cut_cells(grid, &lo, &hi, SOLID_REFINE, |x| shape.signed_distance(x)) };
+            solids.push(SolidObject { name, shape, lo, hi, cut, closures: Vec::new(), moment_about });
         }
         if let Some(first) = solids.first() {
             // One cut of the union, so solids that overlap close each face once.
@@ -388,21 +367,18 @@ impl<const D: usize> Structure<D> {
                 s.closures = wall_closures(grid, &s.cut);
             }
         }
-        let g = scene.gravity();
-        let gravity = Vector::<D>::from_fn(|a, _| g[a]);
-        let floor = scene.domain.min[D - 1];
+        let gravity = spec.gravity;
+        let floor = spec.tank_min[D - 1];
         let mut paddles = Vec::new();
-        for p in &scene.paddle {
-            let depth = still_depth(scene, p.x + grid.dx);
+        for (p, depth) in &spec.paddles {
+            let depth = *depth;
             let motion = PaddleMotion::new(p, depth, floor, gravity.norm()).map_err(|source| CouplingError::Paddle { name: p.name.clone(), source })?;
-            check_paddle_fits(scene, grid, p, &motion, depth)?;
+            check_paddle_fits(&spec, grid, p, &motion, depth)?;
             paddles.push(PaddleObject { name: p.name.clone(), motion, kind: p.kind, x: p.x, hinge_z: p.hinge_z.unwrap_or(floor), cut: CutCells::empty(), force: 0.0, still_level: floor + depth, rest_reading: None });
         }
-        let absorbers = scene.absorber.iter().map(|a| (a.clone(), still_depth(scene, 0.5 * (a.x_min + a.x_max)).max(grid.dx))).collect();
-        let solid_names: Vec<String> = scene.solid.iter().map(|s| s.name.clone()).collect();
-        let bodies = scene.body.iter().map(|b| RigidBody::new(b, &solid_names, grid.dx)).collect::<Result<Vec<_>, _>>()?;
+        let per_axis = spec.per_axis;
+        let StructureSpec { absorbers, bodies, fluid_density, .. } = spec;
         let mut kernel_mass = vec![0.0; ncells];
-        let per_axis = (scene.particles_per_cell() as f64).powf(1.0 / D as f64).round() as usize;
         lattice_kernel_mass(grid, per_axis, &fixed_solid, [0; D], std::array::from_fn(|a| grid.n[a] - 1), |x| solids.iter().any(|s| s.shape.signed_distance(x) < 0.0), &mut kernel_mass);
         let nb = bodies.len();
         Ok(Some(Structure {
@@ -421,7 +397,7 @@ impl<const D: usize> Structure<D> {
             absorbers,
             bodies,
             body_cuts: vec![CutCells::empty(); nb],
-            fluid_density: scene.fluid.density,
+            fluid_density,
             gravity,
             time: 0.0,
             bodies_as_walls: false,

@@ -13,10 +13,9 @@
 //! Rotations are unit quaternions in both dimensions: a 2D body turns about
 //! the third axis, so 2D and 3D share every formula.
 
-use crate::geometry::{body_shape, GeometryError, Shape};
+use crate::geometry::{GeometryError, Shape};
 use crate::grid::{FaceField, Grid, Vector};
 use crate::math::dim::{from3, rotation_axes, spin_from, to3};
-use crate::scene::Body;
 use crate::solids::CutCells;
 use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, UnitQuaternion, Vector3};
 
@@ -54,6 +53,63 @@ pub enum Coupling {
     Implicit,
     /// The paper's explicit correction: solve as fluid, scale the impulse by rho_f / rho_s.
     Explicit,
+}
+
+/// A rigid body as the physics builds it: shape, mass and initial state.
+#[derive(Clone, Debug)]
+pub struct BodySpec<const D: usize> {
+    /// Column-name prefix.
+    pub name: String,
+    /// Shape in the centroid frame.
+    pub shape: Shape<D>,
+    /// Mass, kg (per m in 2D).
+    pub mass: f64,
+    /// Density, kg/m^3.
+    pub density: f64,
+    /// Initial centroid.
+    pub position: Vector<D>,
+    /// Initial orientation (2D: about the y axis normal to the x-z plane).
+    pub orientation: UnitQuaternion<f64>,
+    /// Initial velocity.
+    pub velocity: Vector<D>,
+    /// Initial angular velocity (2D: its third component).
+    pub spin: Vector3<f64>,
+    /// Free translations, by axis.
+    pub free_translation: [bool; D],
+    /// Free rotations, about x, y, z.
+    pub free_rotation: [bool; 3],
+    /// Coulomb friction against a fixed solid.
+    pub friction: Option<FrictionLaw>,
+    /// Constant external force on the centroid besides gravity and the fluid, N.
+    pub external_force: Vector<D>,
+    /// Coupling scheme.
+    pub coupling: Coupling,
+}
+
+impl<const D: usize> BodySpec<D> {
+    /// A body of `shape` and `density` at rest at `position`, free in every
+    /// degree of freedom, implicitly coupled.
+    pub fn at_rest(name: &str, shape: Shape<D>, density: f64, position: Vector<D>) -> Self {
+        let mut free_rotation = [false; 3];
+        for &axis in rotation_axes::<D>() {
+            free_rotation[axis] = true;
+        }
+        BodySpec {
+            name: name.into(),
+            mass: density * shape.mass_properties().volume,
+            shape,
+            density,
+            position,
+            orientation: UnitQuaternion::identity(),
+            velocity: Vector::<D>::zeros(),
+            spin: Vector3::zeros(),
+            free_translation: [true; D],
+            free_rotation,
+            friction: None,
+            external_force: Vector::<D>::zeros(),
+            coupling: Coupling::Implicit,
+        }
+    }
 }
 
 /// One rigid body and its state.
@@ -166,65 +222,11 @@ impl<const D: usize> crate::checkpoint::State for RigidBody<D> {
 }
 
 impl<const D: usize> RigidBody<D> {
-    /// Build from the scene; `solids` are the names of the scene's solids,
-    /// `dx` sets the spacing of the contact sample points.
-    pub fn new(body: &Body, solids: &[String], dx: f64) -> Result<Self, BodyError> {
-        let name = body.name.clone();
-        let invalid = |key: &str, problem: String| BodyError::Invalid { name: name.clone(), key: key.into(), problem };
-        let shape = body_shape::<D>(body).map_err(|source| BodyError::Shape { name: name.clone(), source })?;
+    /// Build from `spec`; `dx` sets the spacing of the contact sample points.
+    pub fn new(spec: BodySpec<D>, dx: f64) -> Self {
+        let BodySpec { name, shape, mass, density, position, orientation, velocity, spin, free_translation, free_rotation, friction, external_force, coupling } = spec;
         let props = shape.mass_properties();
         let volume = props.volume;
-        let (mass, density) = match (body.density, body.mass) {
-            (Some(rho), None) => (rho * volume, rho),
-            (None, Some(m)) => (m, m / volume),
-            _ => return Err(invalid("density", "give exactly one of density or mass".into())),
-        };
-        if !(mass.is_finite() && mass > 0.0) {
-            return Err(invalid("density", format!("gives a mass of {mass}")));
-        }
-        let vec_or_zero = |v: &Option<Vec<f64>>| Vector::<D>::from_fn(|a, _| v.as_ref().map_or(0.0, |v| v[a]));
-        let orientation = if D == 2 {
-            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), body.angle)
-        } else {
-            match &body.orientation {
-                Some(q) => UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3])),
-                None => UnitQuaternion::identity(),
-            }
-        };
-        let spin = match &body.angular_velocity {
-            Some(w) => spin_from::<D>(w),
-            None => Vector3::zeros(),
-        };
-        let (mut free_translation, mut free_rotation) = ([true; D], [false; 3]);
-        for &axis in rotation_axes::<D>() {
-            free_rotation[axis] = true;
-        }
-        if let Some(dofs) = &body.dofs {
-            free_translation = [false; D];
-            free_rotation = [false; 3];
-            for d in dofs {
-                match (D, d.as_str()) {
-                    (_, "x") => free_translation[0] = true,
-                    (2, "z") => free_translation[1] = true,
-                    (2, "rot") => free_rotation[2] = true,
-                    (3, "y") => free_translation[1] = true,
-                    (3, "z") => free_translation[2] = true,
-                    (3, "rx") => free_rotation[0] = true,
-                    (3, "ry") => free_rotation[1] = true,
-                    (3, "rz") => free_rotation[2] = true,
-                    _ => return Err(invalid("dofs", format!("unknown degree of freedom {d:?}"))),
-                }
-            }
-        }
-        let friction = match &body.friction {
-            Some(f) => Some(FrictionLaw {
-                solid: solids.iter().position(|s| *s == f.against).ok_or_else(|| invalid("friction.against", format!("no solid named {:?}", f.against)))?,
-                static_coefficient: f.static_,
-                dynamic_coefficient: f.dynamic,
-                threshold_velocity: f.threshold_velocity,
-            }),
-            None => None,
-        };
         let surface = shape.surface_points(0.5 * dx);
         let radius = surface.iter().map(|p| p.norm()).fold(0.0, f64::max);
         let mut rb = RigidBody {
@@ -234,15 +236,15 @@ impl<const D: usize> RigidBody<D> {
             mass,
             density,
             inertia: props.inertia * density,
-            position: Vector::<D>::from_fn(|a, _| body.center[a]),
+            position,
             orientation,
-            velocity: vec_or_zero(&body.velocity),
+            velocity,
             spin,
             free_translation,
             free_rotation,
             friction,
-            external_force: vec_or_zero(&body.force),
-            coupling: body.coupling.into(),
+            external_force,
+            coupling,
             stuck: false,
             start_velocity: Vector::<D>::zeros(),
             start_spin: Vector3::zeros(),
@@ -254,7 +256,7 @@ impl<const D: usize> RigidBody<D> {
             radius,
         };
         rb.apply_locks();
-        Ok(rb)
+        rb
     }
 
     /// No degree of freedom is free: the body is a fixed structure that
@@ -280,7 +282,7 @@ impl<const D: usize> RigidBody<D> {
     pub fn generalised_mass(&self, coords: &[usize]) -> DMatrix<f64> {
         let inertia = self.world_inertia();
         DMatrix::from_fn(coords.len(), coords.len(), |i, j| match (coords[i], coords[j]) {
-            (a, b) if a < D && b < D => if a == b { self.mass } else { 0.0 },
+            (a, b) if a < D && a == b => self.mass,
             (a, b) if a >= D && b >= D => inertia[(a - D, b - D)],
             _ => 0.0,
         })
@@ -524,14 +526,19 @@ mod tests {
     use super::*;
     use crate::solids::cut_cells;
 
-    fn body_json(extra: &str) -> Body {
-        serde_json::from_str(&format!(r#"{{"name": "b", "box": {{"size": [0.4, 0.2]}}, "center": [0.5, 0.5], "density": 500.0 {extra}}}"#)).unwrap()
+    /// A 0.4 x 0.2 m box of density 500 at (0.5, 0.5), at rest.
+    fn box_2d() -> BodySpec<2> {
+        BodySpec::at_rest("b", Shape::cuboid(Vector::<2>::new(0.2, 0.1)), 500.0, Vector::<2>::new(0.5, 0.5))
+    }
+
+    fn ball_3d(radius: f64, center: f64) -> BodySpec<3> {
+        BodySpec::at_rest("s", Shape::ball(radius), 800.0, Vector::<3>::repeat(center))
     }
 
     #[test]
     fn rigid_projection_keeps_a_rigid_field() {
         let g = Grid::<2>::new([40, 40], 0.025, Vector::<2>::zeros());
-        let mut b = RigidBody::<2>::new(&body_json(r#", "angle": 0.3"#), &[], g.dx).unwrap();
+        let mut b = RigidBody::<2>::new(BodySpec { orientation: UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.3), ..box_2d() }, g.dx);
         b.velocity = Vector::<2>::new(0.3, -0.2);
         b.spin = Vector3::new(0.0, 0.0, 1.7);
         let (lo, hi) = b.bounds();
@@ -551,8 +558,7 @@ mod tests {
     #[test]
     fn rigid_projection_keeps_a_rigid_field_in_3d() {
         let g = Grid::<3>::new([16, 16, 16], 0.0625, Vector::<3>::zeros());
-        let body: Body = serde_json::from_str(r#"{"name": "s", "sphere": {"radius": 0.25}, "center": [0.5, 0.5, 0.5], "density": 800.0}"#).unwrap();
-        let mut b = RigidBody::<3>::new(&body, &[], g.dx).unwrap();
+        let mut b = RigidBody::<3>::new(ball_3d(0.25, 0.5), g.dx);
         b.velocity = Vector::<3>::new(0.1, -0.4, 0.2);
         b.spin = Vector3::new(0.5, -1.0, 2.0);
         let (lo, hi) = b.bounds();
@@ -569,8 +575,7 @@ mod tests {
 
     #[test]
     fn quaternion_integration_turns_at_the_spin_rate() {
-        let body: Body = serde_json::from_str(r#"{"name": "s", "sphere": {"radius": 0.1}, "center": [0, 0, 0], "density": 800.0}"#).unwrap();
-        let mut b = RigidBody::<3>::new(&body, &[], 0.01).unwrap();
+        let mut b = RigidBody::<3>::new(ball_3d(0.1, 0.0), 0.01);
         let axis = Vector3::new(1.0, 2.0, -0.5).normalize();
         b.spin = axis * 0.7;
         for _ in 0..1000 {
@@ -580,7 +585,7 @@ mod tests {
         let expected = UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(axis), 7.0);
         assert!(b.orientation.angle_to(&expected) < 1e-10, "{}", b.orientation.angle_to(&expected));
         // 2D: the angle grows at the spin rate.
-        let mut b2 = RigidBody::<2>::new(&body_json(""), &[], 0.01).unwrap();
+        let mut b2 = RigidBody::<2>::new(box_2d(), 0.01);
         b2.spin = Vector3::new(0.0, 0.0, -0.4);
         b2.advance_pose(0.5);
         assert!((b2.angle() + 0.2).abs() < 1e-14);
@@ -588,8 +593,7 @@ mod tests {
 
     #[test]
     fn a_free_box_spinning_off_its_axes_keeps_its_angular_momentum() {
-        let body: Body = serde_json::from_str(r#"{"name": "b", "box": {"size": [0.4, 0.2, 0.1]}, "center": [0, 0, 0], "density": 800.0}"#).unwrap();
-        let mut b = RigidBody::<3>::new(&body, &[], 0.01).unwrap();
+        let mut b = RigidBody::<3>::new(BodySpec::at_rest("b", Shape::cuboid(Vector::<3>::new(0.2, 0.1, 0.05)), 800.0, Vector::<3>::zeros()), 0.01);
         b.spin = Vector3::new(0.3, 2.0, 0.2);
         let momentum = b.world_inertia() * b.spin;
         let energy = 0.5 * b.spin.dot(&momentum);
@@ -607,8 +611,7 @@ mod tests {
 
     #[test]
     fn roll_pitch_yaw_undo_the_intrinsic_z_y_x_sequence() {
-        let body: Body = serde_json::from_str(r#"{"name": "s", "sphere": {"radius": 0.1}, "center": [0, 0, 0], "density": 800.0}"#).unwrap();
-        let mut b = RigidBody::<3>::new(&body, &[], 0.01).unwrap();
+        let mut b = RigidBody::<3>::new(ball_3d(0.1, 0.0), 0.01);
         let about = |axis: Vector3<f64>, angle: f64| UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle);
         let (roll, pitch, yaw) = (0.5, -0.2, 2.8);
         b.orientation = about(Vector3::z(), yaw) * about(Vector3::y(), pitch) * about(Vector3::x(), roll);
@@ -623,19 +626,19 @@ mod tests {
 
     #[test]
     fn locked_degrees_of_freedom_stay_still() {
-        let mut b = RigidBody::<2>::new(&body_json(r#", "dofs": ["x"], "velocity": [0.5, 0.5]"#), &[], 0.01).unwrap();
+        let mut b = RigidBody::<2>::new(BodySpec { free_translation: [true, false], free_rotation: [false; 3], velocity: Vector::<2>::new(0.5, 0.5), ..box_2d() }, 0.01);
         assert_eq!(b.velocity, Vector::<2>::new(0.5, 0.0));
         b.free_flight(&Vector::<2>::new(0.0, -9.81), 0.1);
         assert_eq!(b.velocity, Vector::<2>::new(0.5, 0.0));
         assert!(!b.is_fixed());
-        let fixed = RigidBody::<2>::new(&body_json(r#", "dofs": []"#), &[], 0.01).unwrap();
+        let fixed = RigidBody::<2>::new(BodySpec { free_translation: [false; 2], free_rotation: [false; 3], ..box_2d() }, 0.01);
         assert!(fixed.is_fixed());
     }
 
     #[test]
     fn explicit_coupling_scales_the_impulse() {
         let g = Vector::<2>::new(0.0, -9.81);
-        let mut a = RigidBody::<2>::new(&body_json(r#", "coupling": "explicit""#), &[], 0.01).unwrap();
+        let mut a = RigidBody::<2>::new(BodySpec { coupling: Coupling::Explicit, ..box_2d() }, 0.01);
         // The fluid-density solve stopped the body falling: its impulse is
         // rho_f V g dt, and scaled by rho_f / rho_s it is twice the weight's.
         a.take_projected_motion((Vector::<2>::zeros(), Vector3::zeros()), &g, 1000.0, 0.01);

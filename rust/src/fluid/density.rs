@@ -79,6 +79,8 @@ pub fn density_excess<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, liqu
 /// `s = -grad q` on every face next to liquid (ghost values at the free
 /// surface, zero through walls), so that `div s = e` cell by cell.
 /// `marks` is scratch for [`apply_gradient`].
+// The fields of one projection, as `apply_gradient` takes them.
+#[allow(clippy::too_many_arguments)]
 pub fn displacement<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, q: &[f64], liquid: &[bool], phi: &[f64], open: &FaceField<D>, shift: &mut FaceField<D>, marks: &mut FaceField<D>) {
     for a in 0..D {
         shift.comp[a].par_iter_mut().for_each(|s| *s = 0.0);

@@ -221,8 +221,11 @@ pub fn diffuse<const D: usize>(grid: &Grid<D>, vel: &mut FaceField<D>, volume: &
     Ok(iterations)
 }
 
+/// `apply(x, scratch, y)` sets `y = A x`.
+type Apply<'a, S> = dyn Fn(&[f64], &mut S, &mut [f64]) + 'a;
+
 /// Jacobi-preconditioned CG on the unknowns; `apply(x, scratch, y)` sets `y = A x`.
-fn jacobi_cg<S>(apply: &dyn Fn(&[f64], &mut S, &mut [f64]), scratch: &mut S, diag: &[f64], b: &[f64], x: &mut [f64], tol: f64) -> Result<usize, ViscosityError> {
+fn jacobi_cg<S>(apply: &Apply<'_, S>, scratch: &mut S, diag: &[f64], b: &[f64], x: &mut [f64], tol: f64) -> Result<usize, ViscosityError> {
     let n = b.len();
     let mut ax = vec![0.0; n];
     apply(x, scratch, &mut ax);

@@ -59,14 +59,14 @@ pub enum GeometryError {
     },
 }
 
-pub(super) fn invalid(what: &str, problem: impl Into<String>) -> GeometryError {
+pub(crate) fn invalid(what: &str, problem: impl Into<String>) -> GeometryError {
     GeometryError::Invalid {
         what: what.to_string(),
         problem: problem.into(),
     }
 }
 
-pub(super) fn degenerate(what: &str, problem: impl Into<String>) -> GeometryError {
+pub(crate) fn degenerate(what: &str, problem: impl Into<String>) -> GeometryError {
     GeometryError::Degenerate {
         what: what.to_string(),
         problem: problem.into(),

@@ -12,5 +12,6 @@ mod polygon;
 mod shape;
 
 pub use error::GeometryError;
+pub(crate) use error::{degenerate, invalid};
 pub use fractions::*;
 pub use shape::*;

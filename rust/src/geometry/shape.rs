@@ -12,9 +12,8 @@ use std::path::Path;
 
 use nalgebra::{Matrix3, Vector2, Vector3};
 use crate::grid::{unravel, Vector};
-use crate::scene::{Body, Solid};
 
-use super::error::{degenerate, invalid, GeometryError};
+use super::error::GeometryError;
 use super::mesh::Mesh;
 use super::polygon::Polygon;
 
@@ -72,7 +71,7 @@ impl<const D: usize> Shape<D> {
         Self::polygon_named(vertices, "polygon")
     }
 
-    fn polygon_named(vertices: Vec<[f64; 2]>, what: &str) -> Result<Self, GeometryError> {
+    pub(crate) fn polygon_named(vertices: Vec<[f64; 2]>, what: &str) -> Result<Self, GeometryError> {
         if D != 2 {
             return Err(GeometryError::WrongDimension {
                 what: what.to_string(),
@@ -450,110 +449,6 @@ impl<const D: usize> Shape<D> {
             }
         }
     }
-}
-
-/// The shape of a `[[solid]]` in world coordinates: a box from its corners, a
-/// polygon (2D) or an STL mesh (3D) as given.
-pub fn solid_shape<const D: usize>(solid: &Solid) -> Result<Shape<D>, GeometryError> {
-    let what = format!("solid '{}'", solid.name);
-    match (&solid.box_, &solid.polygon, &solid.mesh) {
-        (Some(b), None, None) => {
-            let lo = vector::<D>(&b.min, &format!("{what}: box.min"))?;
-            let hi = vector::<D>(&b.max, &format!("{what}: box.max"))?;
-            if (0..D).any(|a| hi[a] <= lo[a]) {
-                return Err(degenerate(
-                    &what,
-                    "box.max must be above box.min on every axis",
-                ));
-            }
-            Ok(Shape::cuboid((hi - lo) * 0.5).translated((hi + lo) * 0.5))
-        }
-        (None, Some(p), None) => Shape::polygon_named(points(p, &what)?, &what),
-        (None, None, Some(path)) => Shape::mesh_from_stl(Path::new(path)),
-        _ => Err(invalid(
-            &what,
-            "needs exactly one of `box`, `polygon` or `mesh`",
-        )),
-    }
-}
-
-/// The shape of a `[[body]]` in its centroid frame: a box of edge lengths
-/// `size`, a circle (2D) or sphere (3D), or a polygon or mesh moved so that
-/// its centroid is at the origin.
-pub fn body_shape<const D: usize>(body: &Body) -> Result<Shape<D>, GeometryError> {
-    let what = format!("body '{}'", body.name);
-    let given = [
-        body.box_.is_some(),
-        body.circle.is_some(),
-        body.sphere.is_some(),
-        body.polygon.is_some(),
-        body.mesh.is_some(),
-    ];
-    if given.iter().filter(|&&g| g).count() != 1 {
-        return Err(invalid(
-            &what,
-            "needs exactly one of `box`, `circle`, `sphere`, `polygon` or `mesh`",
-        ));
-    }
-    let radius = |r: f64, name: &str, dim: usize| {
-        if D != dim {
-            return Err(GeometryError::WrongDimension {
-                what: format!("{what}: {name}"),
-                expected: dim,
-                got: D,
-            });
-        }
-        if !(r.is_finite() && r > 0.0) {
-            return Err(degenerate(
-                &what,
-                format!("{name} radius must be positive and finite, got {r}"),
-            ));
-        }
-        Ok(Shape::ball(r))
-    };
-    if let Some(b) = &body.box_ {
-        let size = vector::<D>(&b.size, &format!("{what}: box.size"))?;
-        if size.iter().any(|&s| s <= 0.0) {
-            return Err(degenerate(&what, "box.size must be positive on every axis"));
-        }
-        Ok(Shape::cuboid(size * 0.5))
-    } else if let Some(c) = &body.circle {
-        radius(c.radius, "circle", 2)
-    } else if let Some(s) = &body.sphere {
-        radius(s.radius, "sphere", 3)
-    } else if let Some(p) = &body.polygon {
-        Ok(Shape::polygon_named(points(p, &what)?, &what)?.centred().0)
-    } else if let Some(path) = &body.mesh {
-        Ok(Shape::mesh_from_stl(Path::new(path))?.centred().0)
-    } else {
-        unreachable!("exactly one shape was checked above")
-    }
-}
-
-fn vector<const D: usize>(v: &[f64], what: &str) -> Result<Vector<D>, GeometryError> {
-    if v.len() != D {
-        return Err(invalid(
-            what,
-            format!("expected {D} numbers, got {}", v.len()),
-        ));
-    }
-    if let Some(x) = v.iter().find(|x| !x.is_finite()) {
-        return Err(invalid(what, format!("{x} is not finite")));
-    }
-    Ok(Vector::<D>::from_column_slice(v))
-}
-
-fn points(p: &[Vec<f64>], what: &str) -> Result<Vec<[f64; 2]>, GeometryError> {
-    p.iter()
-        .enumerate()
-        .map(|(k, v)| match v.as_slice() {
-            &[x, z] => Ok([x, z]),
-            _ => Err(invalid(
-                what,
-                format!("polygon[{k}] must be [x, z], got {} numbers", v.len()),
-            )),
-        })
-        .collect()
 }
 
 /// Read an STL with `stl_io`, working around two habits of real files: an
@@ -1132,75 +1027,6 @@ pub(crate) mod tests {
         assert!(matches!(
             Shape::<2>::mesh(vec![], vec![]).unwrap_err(),
             GeometryError::WrongDimension { .. }
-        ));
-    }
-
-    #[test]
-    fn scene_solids_are_in_world_and_bodies_in_centroid_frame() {
-        let solid: Solid =
-            serde_json::from_str(r#"{"name": "step", "box": {"min": [1, 0], "max": [3, 1]}}"#)
-                .unwrap();
-        let s = solid_shape::<2>(&solid).unwrap();
-        assert_eq!(
-            s.aabb(),
-            (Vector::<2>::new(1.0, 0.0), Vector::<2>::new(3.0, 1.0))
-        );
-        assert!(close(
-            s.signed_distance(&Vector::<2>::new(2.0, 0.5)),
-            -0.5,
-            1e-15
-        ));
-        let ramp: Solid =
-            serde_json::from_str(r#"{"name": "ramp", "polygon": [[0, 0], [4, 0], [4, 1]]}"#)
-                .unwrap();
-        assert!(close(
-            solid_shape::<2>(&ramp).unwrap().mass_properties().volume,
-            2.0,
-            1e-15
-        ));
-        let e = solid_shape::<3>(&ramp).unwrap_err();
-        assert!(e.to_string().contains("ramp"), "{e}");
-        let bad: Solid =
-            serde_json::from_str(r#"{"name": "bad", "box": {"min": [0, 0], "max": [0, 1]}}"#)
-                .unwrap();
-        assert!(solid_shape::<2>(&bad)
-            .unwrap_err()
-            .to_string()
-            .contains("bad"));
-        let body = |json: &str| -> Body {
-            let base = r#"{"name": "b", "center": [0, 0, 0], "density": 500, "#;
-            serde_json::from_str(&format!("{base}{json}}}")).unwrap()
-        };
-        let b = body_shape::<3>(&body(r#""box": {"size": [0.2, 0.4, 0.6]}"#)).unwrap();
-        assert_eq!(b.aabb().1, Vector::<3>::new(0.1, 0.2, 0.3));
-        let m = body_shape::<3>(&body(&format!(r#""mesh": "{MISSILE}""#)))
-            .unwrap()
-            .mass_properties();
-        assert!(
-            m.centroid.iter().all(|c| c.abs() < 1e-12),
-            "{:?}",
-            m.centroid
-        );
-        assert!(body_shape::<3>(&body(r#""circle": {"radius": 0.1}"#)).is_err());
-        assert!(body_shape::<3>(&body(r#""sphere": {"radius": -0.1}"#)).is_err());
-        assert!(body_shape::<3>(&body(
-            r#""sphere": {"radius": 0.1}, "box": {"size": [1, 1, 1]}"#
-        ))
-        .is_err());
-        let p = body_shape::<2>(&body(
-            r#""polygon": [[0, 0], [2, 0], [2, 1], [1, 1], [1, 3], [0, 3]]"#,
-        ))
-        .unwrap();
-        let mp = p.mass_properties();
-        assert!(
-            mp.centroid.iter().all(|c| c.abs() < 1e-14)
-                && close(mp.inertia[(2, 2)], 25.0 / 6.0, 1e-13)
-        );
-        // The L's corner (0, 0) is now at minus the old centroid (0.75, 1.25).
-        assert!(close(
-            p.signed_distance(&Vector::<2>::new(-0.75, -1.25)),
-            0.0,
-            1e-14
         ));
     }
 

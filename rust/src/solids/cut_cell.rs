@@ -111,7 +111,7 @@ pub fn cut_cells<const D: usize>(grid: &Grid<D>, lo: &Vector<D>, hi: &Vector<D>,
         // control volume runs from c - 1/2 to c + 1/2 cells along `a`: the
         // sub-cells from r c - r/2 (even r), or r c - (r + 1)/2 and one more
         // with both ends halved (odd r).
-        let (back, span, halved) = if refine % 2 == 0 { (r / 2, refine, None) } else { ((r + 1) / 2, refine + 1, Some(a)) };
+        let (back, span, halved) = if refine.is_multiple_of(2) { (r / 2, refine, None) } else { ((r + 1) / 2, refine + 1, Some(a)) };
         let mut out = Vec::new();
         let fd: [usize; D] = std::array::from_fn(|b| if b == a { cd[b] + 1 } else { cd[b] });
         for i in 0..fd.iter().product() {

@@ -622,7 +622,7 @@ fn coarsen<const D: usize>(fine: &mut Level<D>, unknown_of_cell: &mut Vec<u32>) 
                         p
                     } else {
                         w *= 0.25;
-                        if c[a] % 2 == 0 {
+                        if c[a].is_multiple_of(2) {
                             ok &= p > 0;
                             p.wrapping_sub(1)
                         } else {

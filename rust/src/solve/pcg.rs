@@ -110,6 +110,8 @@ pub(crate) fn update(out: &mut [f64], f: impl Fn(usize, f64) -> f64 + Sync) {
 }
 
 /// The CG update `x += alpha s`, `r -= alpha q` in one pass; returns `max |r|`.
+// The closure's argument is the four vectors' zipped chunks, spelled out once.
+#[allow(clippy::type_complexity)]
 fn step(x: &mut [f64], r: &mut [f64], s: &[f64], q: &[f64], alpha: f64) -> f64 {
     let chunk = |((x, r), (s, q)): ((&mut [f64], &mut [f64]), (&[f64], &[f64]))| {
         let mut m = 0.0f64;

@@ -103,7 +103,8 @@ pub fn assemble<const D: usize>(grid: &Grid<D>, liquid: &[bool], phi: &[f64], op
         }
     }
     // At most 2D + 1 <= 7 entries a row, sorted by row index.
-    let rows: Vec<([(u32, f64); 7], u8, bool)> = cell_of_row
+    type Row = ([(u32, f64); 7], u8, bool);
+    let rows: Vec<Row> = cell_of_row
         .par_iter()
         .enumerate()
         .map(|(row, &cell)| {
@@ -211,6 +212,8 @@ pub fn divergence_rhs<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, open
 /// ghost values at the free surface; marks the updated faces with 1 in
 /// `updated` (others 0). Each face is owned by one liquid cell (the lower one
 /// if both are liquid), so the updates are computed in parallel without races.
+// The system, its solution and the fields it updates: a struct would only rename them.
+#[allow(clippy::too_many_arguments)]
 pub fn apply_gradient<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, q: &[f64], liquid: &[bool], phi: &[f64], open: &FaceField<D>, vel: &mut FaceField<D>, updated: &mut FaceField<D>) {
     let ghost = |air: usize, liquid_cell: usize, q_liquid: f64| -> f64 {
         let theta = ghost_fraction(phi[liquid_cell], phi[air]);

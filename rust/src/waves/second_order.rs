@@ -74,7 +74,7 @@ impl FaceShape {
             let mut sum = C::new(0.0, 0.0);
             let mut term = C::new(1.0, 0.0); // (−γ²)ⁿ / (2n)!
             for n in 0..20 {
-                let p = 2 * n as i32;
+                let p = 2 * n;
                 let i0 = (b.powi(p + 1) - a.powi(p + 1)) / (p + 1) as f64;
                 let i1 = (b.powi(p + 2) - a.powi(p + 2)) / (p + 2) as f64;
                 sum += term * (w0 * i0 + w1 * i1);
@@ -341,7 +341,7 @@ mod tests {
                 if evanescent == 0 {
                     if let Some((kh0, d0)) = prev {
                         if kh <= 0.2 {
-                            let order = (diff / d0 as f64).ln() / (kh / kh0 as f64).ln();
+                            let order = f64::ln(diff / d0) / f64::ln(kh / kh0);
                             assert!((order - 4.0).abs() < 0.1, "order {order}");
                         }
                     }

@@ -10,9 +10,114 @@ use std::f64::consts::PI;
 use std::path::Path;
 
 use super::second_order;
-use crate::scene::{Absorber, Paddle, PaddleKind, SceneError, SeaSpec, WaveKind};
 
-/// What can go wrong building a paddle's motion from the scene.
+/// Kind of wave paddle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PaddleKind {
+    /// A vertical wall translating along x.
+    Piston,
+    /// A wall rotating about a horizontal hinge at `hinge_z`.
+    Flap,
+}
+
+/// Shape of a sea-state spectrum.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Spectrum {
+    /// JONSWAP (Hasselmann et al. 1973), peak enhancement `gamma`.
+    Jonswap,
+    /// Pierson & Moskowitz (1964): JONSWAP with gamma = 1.
+    PiersonMoskowitz,
+}
+
+/// An irregular sea, defaults filled in.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SeaSpec {
+    /// Spectrum shape.
+    pub kind: Spectrum,
+    /// Significant wave height Hm0, m.
+    pub hs: f64,
+    /// Peak period, s.
+    pub tp: f64,
+    /// Peak enhancement factor (1 for Pierson-Moskowitz).
+    pub gamma: f64,
+    /// Seed of the random phases.
+    pub seed: u64,
+    /// Number of frequency components.
+    pub components: usize,
+    /// Frequency band, Hz.
+    pub f_min: f64,
+    /// Frequency band, Hz.
+    pub f_max: f64,
+}
+
+/// The wave a paddle makes (the scene's `paddle.wave`, resolved).
+#[derive(Clone, Debug, PartialEq)]
+pub enum WaveKind {
+    /// Regular linear wave of height H (m) and period T (s).
+    Regular {
+        /// m
+        height: f64,
+        /// s
+        period: f64,
+    },
+    /// Irregular sea.
+    Sea(SeaSpec),
+    /// Solitary wave of crest height H (m).
+    Solitary {
+        /// m
+        height: f64,
+    },
+    /// Regular components (height m, period s) by wavemaker theory of `order` 1
+    /// or 2: a bichromatic wave (two), or one regular wave of order 2 (a regular
+    /// wave of order 1 is [`WaveKind::Regular`]).
+    Harmonic {
+        /// (height, period) of each first-order component.
+        components: Vec<(f64, f64)>,
+        /// 1 or 2.
+        order: u32,
+    },
+}
+
+/// What moves a paddle: a wave by wavemaker theory, or a stroke file.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PaddleDrive {
+    /// The wave to make.
+    Wave(WaveKind),
+    /// Absolute path of a CSV with columns t, displacement (flap: angle).
+    Stroke(String),
+}
+
+/// A paddle as the physics builds it: a moving wall at the tank's -x end.
+#[derive(Clone, Debug)]
+pub struct PaddleSpec {
+    /// Name (column prefix, key path of errors).
+    pub name: String,
+    /// Piston or flap.
+    pub kind: PaddleKind,
+    /// Rest position of the face, m; the water is on its +x side.
+    pub x: f64,
+    /// Flap hinge height, m; None: the tank floor.
+    pub hinge_z: Option<f64>,
+    /// What moves it.
+    pub drive: PaddleDrive,
+    /// Smooth start, s.
+    pub ramp: f64,
+    /// Active absorption at the face ([`Absorption`]).
+    pub absorption: bool,
+}
+
+/// A damping zone between `x_min` and `x_max`.
+#[derive(Clone, Debug)]
+pub struct Absorber {
+    /// Start of the zone, m.
+    pub x_min: f64,
+    /// End of the zone, m.
+    pub x_max: f64,
+    /// Damping rate at the far end, 1/s; None: [`absorber_default_strength`].
+    pub strength: Option<f64>,
+}
+
+/// What can go wrong building a paddle's motion.
 #[derive(Debug, thiserror::Error)]
 pub enum WavesError {
     /// The stroke file cannot be opened or read.
@@ -60,18 +165,6 @@ pub enum WavesError {
         path: String,
         /// Data rows found.
         rows: usize,
-    },
-    /// Neither `wave` nor `stroke` is given.
-    #[error("paddle.{paddle}: needs a `wave` or a `stroke` to move")]
-    NoMotion {
-        /// Paddle name.
-        paddle: String,
-    },
-    /// Both `wave` and `stroke` are given.
-    #[error("paddle.{paddle}: give `wave` or `stroke`, not both")]
-    BothMotions {
-        /// Paddle name.
-        paddle: String,
     },
     /// A value is out of range; `key` is its dotted path.
     #[error("{key}: {problem}")]
@@ -298,6 +391,8 @@ fn harmonic_sum(terms: &[(C, f64)], t: f64) -> (f64, f64) {
 /// fp, without its scale: f⁻⁵ exp(−1.25 (fp/f)⁴) γ^r, r = exp(−(f − fp)² / (2 σ² fp²)),
 /// σ = 0.07 below the peak and 0.09 above. γ = 1 is Pierson & Moskowitz (1964).
 /// The scale is set by Hm0 ([`Sea::new`]).
+// Negated so that a NaN frequency gives 0 too.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 pub fn jonswap_shape(f: f64, fp: f64, gamma: f64) -> f64 {
     if !(f > 0.0) {
         return 0.0;
@@ -453,7 +548,7 @@ struct Absorption {
 /// Design periods over which an absorbing paddle's correction leaks back to 0.
 const ABSORPTION_LEAK_PERIODS: f64 = 3.0;
 
-/// Motion of one paddle: built from the scene's [`Paddle`], the still-water depth
+/// Motion of one paddle: built from its [`PaddleSpec`], the still-water depth
 /// at the paddle, the floor height and |g|.
 ///
 /// The motion variable X(t) is the face's displacement from its rest x (m) for a
@@ -497,7 +592,7 @@ impl PaddleMotion {
     /// bottom-hinged formula when the hinge is on the floor (the default). A sea
     /// does the same per component, the face at the still surface moving by the
     /// sum of the components' strokes (a flap: θ = atan(X/d)).
-    pub fn new(p: &Paddle, depth: f64, z_floor: f64, g: f64) -> Result<Self, WavesError> {
+    pub fn new(p: &PaddleSpec, depth: f64, z_floor: f64, g: f64) -> Result<Self, WavesError> {
         let key = |k: &str| format!("paddle.{}.{k}", p.name);
         let invalid = |k: &str, problem: String| WavesError::Invalid { key: key(k), problem };
         // Depth 0 (a dry scene) holds only a paddle that makes no wave: a piston
@@ -540,20 +635,15 @@ impl PaddleMotion {
             PaddleKind::Piston => piston_height_to_stroke(k * depth),
             PaddleKind::Flap => flap_height_to_stroke_hinged(k * depth, k * l),
         };
-        let wave = match (&p.wave, &p.stroke) {
-            (Some(_), Some(_)) => return Err(WavesError::BothMotions { paddle: p.name.clone() }),
-            (None, None) => return Err(WavesError::NoMotion { paddle: p.name.clone() }),
-            (Some(w), None) => Some(w.resolve(&key("wave")).map_err(|e| match e {
-                SceneError::Invalid { key, problem } => WavesError::Invalid { key, problem },
-                SceneError::Parse(problem) => WavesError::Invalid { key: key("wave"), problem },
-            })?),
-            (None, Some(_)) => None,
+        let (wave, stroke) = match &p.drive {
+            PaddleDrive::Wave(w) => (Some(w.clone()), None),
+            PaddleDrive::Stroke(path) => (None, Some(path)),
         };
         if p.absorption && wave.is_none() {
             return Err(invalid("absorption", "needs a `wave`: the target elevation at the paddle comes from it, and a stroke file has none".to_string()));
         }
         // (base, stroke, k, target, design ω and gain of the absorption)
-        let (base, stroke, k, target, design) = match (wave, &p.stroke) {
+        let (base, stroke, k, target, design) = match (wave, stroke) {
             (Some(WaveKind::Regular { height, period }), _) => {
                 if !(height.is_finite() && height >= 0.0) {
                     return Err(invalid("wave.height", format!("must be finite and >= 0, got {height}")));
@@ -597,7 +687,8 @@ impl PaddleMotion {
                     .iter()
                     .map(|&(a, omega)| (C::new(0.0, -a.re / transfer(wave_number(omega, depth, g))), omega))
                     .collect();
-                let (second, bound): (Vec<(C, f64)>, Vec<(C, f64)>) = if order == 2 {
+                type Terms = Vec<(C, f64)>;
+                let (second, bound): (Terms, Terms) = if order == 2 {
                     second_order::second_order_harmonics(&shape, g, &targets, second_order::EVANESCENT_MODES)
                         .into_iter()
                         .map(|s| ((s.x_hat, s.omega), (s.bound, s.omega)))
@@ -684,7 +775,7 @@ impl PaddleMotion {
                 (Base::Table(table), Some(2.0 * height / (sol.kappa * depth)), None, Some(Target::Solitary(sol)), Some((omega, (g / depth).sqrt())))
             }
             (None, Some(path)) => (Base::Table(read_stroke(&p.name, path, p.kind)?), None, None, None, None),
-            (None, None) => unreachable!("a paddle without wave or stroke is refused above"),
+            (None, None) => unreachable!("a drive is a wave or a stroke"),
         };
         let base_max = match &base {
             Base::Regular { amplitude, omega } => (*amplitude, amplitude * omega),
@@ -1040,21 +1131,19 @@ pub fn absorber_rate(a: &Absorber, x: f64, depth: f64, g: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    // Waves beyond a plain regular one are stated as a scene states them, and resolved by it.
     use crate::scene::WaveSpec;
 
     const G: f64 = 9.81;
 
-    fn paddle(kind: PaddleKind, wave: Option<(f64, f64)>, stroke: Option<String>, ramp: f64) -> Paddle {
-        Paddle {
-            name: "p".into(),
-            kind,
-            x: 0.1,
-            hinge_z: None,
-            wave: wave.map(|(height, period)| WaveSpec { height: Some(height), period: Some(period), ..Default::default() }),
-            stroke,
-            ramp,
-            absorption: false,
-        }
+    /// A paddle driven by a regular wave `(height, period)` or else by the stroke file `stroke`.
+    fn paddle(kind: PaddleKind, wave: Option<(f64, f64)>, stroke: Option<String>, ramp: f64) -> PaddleSpec {
+        let drive = match (wave, stroke) {
+            (Some((height, period)), _) => PaddleDrive::Wave(WaveKind::Regular { height, period }),
+            (None, Some(path)) => PaddleDrive::Stroke(path),
+            (None, None) => PaddleDrive::Wave(WaveKind::Regular { height: 0.0, period: 1.0 }),
+        };
+        PaddleSpec { name: "p".into(), kind, x: 0.1, hinge_z: None, drive, ramp, absorption: false }
     }
 
     fn write_tmp(name: &str, text: &str) -> String {
@@ -1258,11 +1347,7 @@ mod tests {
     }
 
     #[test]
-    fn paddle_needs_exactly_one_motion_and_valid_numbers() {
-        let none = paddle(PaddleKind::Piston, None, None, 0.0);
-        assert!(matches!(PaddleMotion::new(&none, 0.4, 0.0, G), Err(WavesError::NoMotion { .. })));
-        let both = paddle(PaddleKind::Piston, Some((0.1, 1.0)), Some("x.csv".into()), 0.0);
-        assert!(matches!(PaddleMotion::new(&both, 0.4, 0.0, G), Err(WavesError::BothMotions { .. })));
+    fn paddle_needs_valid_numbers() {
         let e = PaddleMotion::new(&paddle(PaddleKind::Piston, Some((0.1, -1.0)), None, 0.0), 0.4, 0.0, G).unwrap_err();
         assert!(e.to_string().starts_with("paddle.p.wave.period"), "{e}");
         let e = PaddleMotion::new(&paddle(PaddleKind::Piston, Some((0.1, 1.0)), None, f64::NAN), 0.4, 0.0, G).unwrap_err();
@@ -1364,8 +1449,8 @@ mod tests {
         assert_eq!(absorber_rate(&empty, 1.0, 0.4, G), 0.0);
     }
 
-    fn sea_paddle(kind: PaddleKind, spec: WaveSpec, ramp: f64) -> Paddle {
-        Paddle { wave: Some(spec), ..paddle(kind, None, None, ramp) }
+    fn sea_paddle(kind: PaddleKind, spec: WaveSpec, ramp: f64) -> PaddleSpec {
+        PaddleSpec { drive: PaddleDrive::Wave(spec.resolve("paddle.p.wave").unwrap()), ..paddle(kind, None, None, ramp) }
     }
 
     fn jonswap(hs: f64, tp: f64, seed: u64, components: usize, f_min: f64, f_max: f64) -> WaveSpec {
@@ -1624,7 +1709,7 @@ mod tests {
         // a piston pushes the whole depth: in intermediate depth less face
         // velocity per elevation than shallow water's
         assert!(gain < shallow && gain > 0.7 * shallow);
-        let long = PaddleMotion::new(&Paddle { absorption: true, ..paddle(PaddleKind::Piston, Some((0.01, 30.0)), None, 2.0) }, 0.3, 0.0, G).unwrap();
+        let long = PaddleMotion::new(&PaddleSpec { absorption: true, ..paddle(PaddleKind::Piston, Some((0.01, 30.0)), None, 2.0) }, 0.3, 0.0, G).unwrap();
         let long_gain = long.absorption.as_ref().unwrap().gain;
         println!("at T = 30 s: {long_gain:.4} 1/s");
         assert!((long_gain / shallow - 1.0).abs() < 1e-3);
