@@ -1177,3 +1177,73 @@ impl<const D: usize> Structure<D> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bodies::BodySpec;
+
+    /// A 2 x 1 m tank at dx = 0.1 with nothing in it yet.
+    fn tank() -> (Grid<2>, StructureSpec<2>) {
+        let grid = Grid::<2>::new([20, 10], 0.1, Vector::<2>::zeros());
+        let spec = StructureSpec {
+            solids: Vec::new(),
+            paddles: Vec::new(),
+            absorbers: Vec::new(),
+            bodies: Vec::new(),
+            tank_min: Vector::<2>::zeros(),
+            tank_max: Vector::<2>::new(2.0, 1.0),
+            gravity: Vector::<2>::new(0.0, -9.81),
+            t_end: 1.0,
+            fluid_density: 1000.0,
+            per_axis: 2,
+        };
+        (grid, spec)
+    }
+
+    #[test]
+    fn an_empty_tank_builds_no_structure() {
+        let (grid, spec) = tank();
+        assert!(Structure::new(spec, &grid).unwrap().is_none());
+    }
+
+    #[test]
+    fn a_solid_closes_the_faces_and_cells_inside_it() {
+        let (grid, mut spec) = tank();
+        // A block on the floor from x = 1.5 m to the right wall (and through it), 0.4 m high.
+        let shape = Shape::cuboid(Vector::<2>::new(0.35, 0.3)).translated(Vector::<2>::new(1.85, 0.1));
+        spec.solids.push(SolidSpec { name: "step".into(), shape, moment_about: Vector::<2>::new(1.75, 0.2) });
+        let st = Structure::new(spec, &grid).unwrap().expect("a structure");
+        let cell = |x: f64, z: f64| grid.cell_index([(x / 0.1) as usize, (z / 0.1) as usize]);
+        assert_eq!(st.fixed_solid()[cell(1.75, 0.15)], 1.0);
+        assert_eq!(st.fixed_solid()[cell(0.55, 0.15)], 0.0);
+        assert!(st.occupied_at(&Vector::<2>::new(1.8, 0.2)) && !st.occupied_at(&Vector::<2>::new(1.2, 0.2)));
+        // The vertical face at x = 1.7 m, z in [0.1, 0.2], is inside the block; at x = 1.0 m it is open.
+        let face = |x: f64| grid.face_index(0, [(x / 0.1).round() as usize, 1]);
+        assert_eq!(st.open.comp[0][face(1.7)], 0.0);
+        assert_eq!(st.open.comp[0][face(1.0)], 1.0);
+        assert!(!st.has_moving_bodies());
+    }
+
+    #[test]
+    fn a_paddle_stroke_longer_than_the_tank_holds_is_refused_naming_the_key() {
+        let (grid, mut spec) = tank();
+        // H = 0.3 m at T = 20 s in 0.5 m of water: Biesel's stroke is about 4 m.
+        let wave = PaddleDrive::Wave(WaveKind::Regular { height: 0.3, period: 20.0 });
+        let p = PaddleSpec { name: "p".into(), kind: PaddleKind::Piston, x: 0.1, hinge_z: None, drive: wave, ramp: 0.0, absorption: false };
+        spec.paddles.push((p, 0.5));
+        let e = Structure::new(spec, &grid).err().expect("refused").to_string();
+        assert!(e.starts_with("paddle.p.wave: the face moves") && e.contains("more than"), "{e}");
+    }
+
+    #[test]
+    fn only_an_explicitly_coupled_body_that_moves_is_solved_first() {
+        let body = |coupling| BodySpec { coupling, ..BodySpec::at_rest("b", Shape::ball(0.1), 500.0, Vector::<2>::new(1.0, 0.5)) };
+        for (coupling, moving) in [(Coupling::Implicit, false), (Coupling::Explicit, true)] {
+            let (grid, mut spec) = tank();
+            spec.bodies.push(RigidBody::new(body(coupling), grid.dx));
+            let st = Structure::new(spec, &grid).unwrap().expect("a structure");
+            assert_eq!(st.has_moving_bodies(), moving);
+        }
+    }
+}
