@@ -622,7 +622,7 @@ fn coarsen<const D: usize>(fine: &mut Level<D>, unknown_of_cell: &mut Vec<u32>) 
                         p
                     } else {
                         w *= 0.25;
-                        if c[a] % 2 == 0 {
+                        if c[a].is_multiple_of(2) {
                             ok &= p > 0;
                             p.wrapping_sub(1)
                         } else {
@@ -742,7 +742,7 @@ mod tests {
     use crate::solve::pressure::tests::disc;
     use crate::solve::pressure::assemble;
     use crate::solve::PressureSolver;
-    use crate::scene::PressureSolverKind;
+    use crate::solve::PressureSolverKind;
 
     /// A liquid ball (3D) of radius `r` centred in the unit cube.
     fn ball(n: usize, r: f64) -> (Grid<3>, Vec<bool>, Vec<f64>) {
