@@ -207,7 +207,10 @@ impl PySimulation {
 
     /// The last pressure system: (indptr, indices, data, rhs), full symmetric CSC.
     #[allow(clippy::type_complexity)]
-    fn pressure_system<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+    fn pressure_system<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
         with_sim!(&self.inner, s => {
             let (sys, rhs) = s.pressure_system();
             (
@@ -226,7 +229,9 @@ type PlainOutline = (String, Vec<f64>, usize, Vec<i64>);
 fn outlines_plain<const D: usize>(outlines: Vec<crate::sim::snapshot::Outline<D>>) -> Vec<PlainOutline> {
     outlines
         .into_iter()
-        .map(|o| (o.name, o.vertices.iter().flat_map(|v| v.iter().copied()).collect(), D, o.triangles.iter().flat_map(|t| t.iter().map(|&i| i as i64)).collect()))
+        .map(|o| {
+            (o.name, o.vertices.iter().flat_map(|v| v.iter().copied()).collect(), D, o.triangles.iter().flat_map(|t| t.iter().map(|&i| i as i64)).collect())
+        })
         .collect()
 }
 
@@ -418,7 +423,9 @@ fn second_order_harmonics(kind: &str, depth: f64, components: Vec<(f64, f64)>, h
     let shape = match kind {
         "piston" => FaceShape::piston(depth),
         "flap" if hinge.is_finite() && hinge < depth => FaceShape::flap(depth, hinge),
-        "flap" => return Err(pyo3::exceptions::PyValueError::new_err(format!("hinge must be below the still-water level ({depth} m above the floor), got {hinge}"))),
+        "flap" => {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!("hinge must be below the still-water level ({depth} m above the floor), got {hinge}")))
+        }
         _ => return Err(pyo3::exceptions::PyValueError::new_err(format!("kind must be \"piston\" or \"flap\", got {kind:?}"))),
     };
     let comps: Vec<_> = components.iter().map(|&(h, t)| (nalgebra::Complex::new(0.5 * h, 0.0), 2.0 * std::f64::consts::PI / t)).collect();

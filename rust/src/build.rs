@@ -10,16 +10,16 @@ use crate::bodies::{BodyError, BodySpec, Coupling, FrictionLaw, RigidBody};
 use crate::checkpoint::{first_difference, CheckpointError, Decoder};
 use crate::fluid::transfer::Transfer;
 use crate::geometry::{degenerate, invalid, GeometryError, Shape};
-use crate::math::dim::{rotation_axes, spin_from};
-use nalgebra::{UnitQuaternion, Vector3};
-use std::path::Path;
+use crate::grid::Grid;
 use crate::grid::Vector;
+use crate::math::dim::{rotation_axes, spin_from};
 use crate::scene::{self, Scene, SceneError};
 use crate::sim::plan::{FluidRegion, GaugeSpec, PicShare, ProbeSpec, RunPlan, StepPlan, SurfaceBacktrace};
 use crate::sim::{AnySimulation, SimError, Simulation};
 use crate::solve::PressureSolverKind;
 use crate::waves::{Absorber, PaddleDrive, PaddleKind, PaddleSpec};
-use crate::grid::Grid;
+use nalgebra::{UnitQuaternion, Vector3};
+use std::path::Path;
 
 impl From<SceneError> for SimError {
     fn from(e: SceneError) -> Self {
@@ -129,7 +129,11 @@ pub fn run_plan<const D: usize>(scene: &Scene) -> RunPlan<D> {
         origin: Vector::<D>::from_fn(|a, _| lo[a]),
         gravity: Vector::<D>::from_fn(|a, _| g[a]),
         regions,
-        gauges: scene.gauge.iter().map(|g| GaugeSpec { name: g.name.clone(), at: g.x.map(|x| vec![x]).or_else(|| g.position.clone()).unwrap_or_default() }).collect(),
+        gauges: scene
+            .gauge
+            .iter()
+            .map(|g| GaugeSpec { name: g.name.clone(), at: g.x.map(|x| vec![x]).or_else(|| g.position.clone()).unwrap_or_default() })
+            .collect(),
         probes: scene.probe.iter().map(|p| ProbeSpec { name: p.name.clone(), position: Vector::<D>::from_fn(|a, _| p.position[a]) }).collect(),
     }
 }
@@ -241,19 +245,13 @@ pub fn solid_shape<const D: usize>(solid: &scene::Solid) -> Result<Shape<D>, Geo
             let lo = vector::<D>(&b.min, &format!("{what}: box.min"))?;
             let hi = vector::<D>(&b.max, &format!("{what}: box.max"))?;
             if (0..D).any(|a| hi[a] <= lo[a]) {
-                return Err(degenerate(
-                    &what,
-                    "box.max must be above box.min on every axis",
-                ));
+                return Err(degenerate(&what, "box.max must be above box.min on every axis"));
             }
             Ok(Shape::cuboid((hi - lo) * 0.5).translated((hi + lo) * 0.5))
         }
         (None, Some(p), None) => Shape::polygon_named(points(p, &what)?, &what),
         (None, None, Some(path)) => Shape::mesh_from_stl(Path::new(path)),
-        _ => Err(invalid(
-            &what,
-            "needs exactly one of `box`, `polygon` or `mesh`",
-        )),
+        _ => Err(invalid(&what, "needs exactly one of `box`, `polygon` or `mesh`")),
     }
 }
 
@@ -262,32 +260,16 @@ pub fn solid_shape<const D: usize>(solid: &scene::Solid) -> Result<Shape<D>, Geo
 /// its centroid is at the origin.
 pub fn body_shape<const D: usize>(body: &scene::Body) -> Result<Shape<D>, GeometryError> {
     let what = format!("body '{}'", body.name);
-    let given = [
-        body.box_.is_some(),
-        body.circle.is_some(),
-        body.sphere.is_some(),
-        body.polygon.is_some(),
-        body.mesh.is_some(),
-    ];
+    let given = [body.box_.is_some(), body.circle.is_some(), body.sphere.is_some(), body.polygon.is_some(), body.mesh.is_some()];
     if given.iter().filter(|&&g| g).count() != 1 {
-        return Err(invalid(
-            &what,
-            "needs exactly one of `box`, `circle`, `sphere`, `polygon` or `mesh`",
-        ));
+        return Err(invalid(&what, "needs exactly one of `box`, `circle`, `sphere`, `polygon` or `mesh`"));
     }
     let radius = |r: f64, name: &str, dim: usize| {
         if D != dim {
-            return Err(GeometryError::WrongDimension {
-                what: format!("{what}: {name}"),
-                expected: dim,
-                got: D,
-            });
+            return Err(GeometryError::WrongDimension { what: format!("{what}: {name}"), expected: dim, got: D });
         }
         if !(r.is_finite() && r > 0.0) {
-            return Err(degenerate(
-                &what,
-                format!("{name} radius must be positive and finite, got {r}"),
-            ));
+            return Err(degenerate(&what, format!("{name} radius must be positive and finite, got {r}")));
         }
         Ok(Shape::ball(r))
     };
@@ -312,10 +294,7 @@ pub fn body_shape<const D: usize>(body: &scene::Body) -> Result<Shape<D>, Geomet
 
 fn vector<const D: usize>(v: &[f64], what: &str) -> Result<Vector<D>, GeometryError> {
     if v.len() != D {
-        return Err(invalid(
-            what,
-            format!("expected {D} numbers, got {}", v.len()),
-        ));
+        return Err(invalid(what, format!("expected {D} numbers, got {}", v.len())));
     }
     if let Some(x) = v.iter().find(|x| !x.is_finite()) {
         return Err(invalid(what, format!("{x} is not finite")));
@@ -328,10 +307,7 @@ fn points(p: &[Vec<f64>], what: &str) -> Result<Vec<[f64; 2]>, GeometryError> {
         .enumerate()
         .map(|(k, v)| match v.as_slice() {
             &[x, z] => Ok([x, z]),
-            _ => Err(invalid(
-                what,
-                format!("polygon[{k}] must be [x, z], got {} numbers", v.len()),
-            )),
+            _ => Err(invalid(what, format!("polygon[{k}] must be [x, z], got {} numbers", v.len()))),
         })
         .collect()
 }
@@ -340,62 +316,62 @@ fn points(p: &[Vec<f64>], what: &str) -> Result<Vec<[f64; 2]>, GeometryError> {
 /// of the scene's solids (friction names one), `dx` sets the spacing of the
 /// contact sample points.
 pub fn rigid_body<const D: usize>(body: &scene::Body, solids: &[String], dx: f64) -> Result<RigidBody<D>, BodyError> {
-        let name = body.name.clone();
-        let invalid = |key: &str, problem: String| BodyError::Invalid { name: name.clone(), key: key.into(), problem };
-        let shape = body_shape::<D>(body).map_err(|source| BodyError::Shape { name: name.clone(), source })?;
-        let props = shape.mass_properties();
-        let volume = props.volume;
-        let (mass, density) = match (body.density, body.mass) {
-            (Some(rho), None) => (rho * volume, rho),
-            (None, Some(m)) => (m, m / volume),
-            _ => return Err(invalid("density", "give exactly one of density or mass".into())),
-        };
-        if !(mass.is_finite() && mass > 0.0) {
-            return Err(invalid("density", format!("gives a mass of {mass}")));
+    let name = body.name.clone();
+    let invalid = |key: &str, problem: String| BodyError::Invalid { name: name.clone(), key: key.into(), problem };
+    let shape = body_shape::<D>(body).map_err(|source| BodyError::Shape { name: name.clone(), source })?;
+    let props = shape.mass_properties();
+    let volume = props.volume;
+    let (mass, density) = match (body.density, body.mass) {
+        (Some(rho), None) => (rho * volume, rho),
+        (None, Some(m)) => (m, m / volume),
+        _ => return Err(invalid("density", "give exactly one of density or mass".into())),
+    };
+    if !(mass.is_finite() && mass > 0.0) {
+        return Err(invalid("density", format!("gives a mass of {mass}")));
+    }
+    let vec_or_zero = |v: &Option<Vec<f64>>| Vector::<D>::from_fn(|a, _| v.as_ref().map_or(0.0, |v| v[a]));
+    let orientation = if D == 2 {
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), body.angle)
+    } else {
+        match &body.orientation {
+            Some(q) => UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3])),
+            None => UnitQuaternion::identity(),
         }
-        let vec_or_zero = |v: &Option<Vec<f64>>| Vector::<D>::from_fn(|a, _| v.as_ref().map_or(0.0, |v| v[a]));
-        let orientation = if D == 2 {
-            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), body.angle)
-        } else {
-            match &body.orientation {
-                Some(q) => UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3])),
-                None => UnitQuaternion::identity(),
+    };
+    let spin = match &body.angular_velocity {
+        Some(w) => spin_from::<D>(w),
+        None => Vector3::zeros(),
+    };
+    let (mut free_translation, mut free_rotation) = ([true; D], [false; 3]);
+    for &axis in rotation_axes::<D>() {
+        free_rotation[axis] = true;
+    }
+    if let Some(dofs) = &body.dofs {
+        free_translation = [false; D];
+        free_rotation = [false; 3];
+        for d in dofs {
+            match (D, d.as_str()) {
+                (_, "x") => free_translation[0] = true,
+                (2, "z") => free_translation[1] = true,
+                (2, "rot") => free_rotation[2] = true,
+                (3, "y") => free_translation[1] = true,
+                (3, "z") => free_translation[2] = true,
+                (3, "rx") => free_rotation[0] = true,
+                (3, "ry") => free_rotation[1] = true,
+                (3, "rz") => free_rotation[2] = true,
+                _ => return Err(invalid("dofs", format!("unknown degree of freedom {d:?}"))),
             }
-        };
-        let spin = match &body.angular_velocity {
-            Some(w) => spin_from::<D>(w),
-            None => Vector3::zeros(),
-        };
-        let (mut free_translation, mut free_rotation) = ([true; D], [false; 3]);
-        for &axis in rotation_axes::<D>() {
-            free_rotation[axis] = true;
         }
-        if let Some(dofs) = &body.dofs {
-            free_translation = [false; D];
-            free_rotation = [false; 3];
-            for d in dofs {
-                match (D, d.as_str()) {
-                    (_, "x") => free_translation[0] = true,
-                    (2, "z") => free_translation[1] = true,
-                    (2, "rot") => free_rotation[2] = true,
-                    (3, "y") => free_translation[1] = true,
-                    (3, "z") => free_translation[2] = true,
-                    (3, "rx") => free_rotation[0] = true,
-                    (3, "ry") => free_rotation[1] = true,
-                    (3, "rz") => free_rotation[2] = true,
-                    _ => return Err(invalid("dofs", format!("unknown degree of freedom {d:?}"))),
-                }
-            }
-        }
-        let friction = match &body.friction {
-            Some(f) => Some(FrictionLaw {
-                solid: solids.iter().position(|s| *s == f.against).ok_or_else(|| invalid("friction.against", format!("no solid named {:?}", f.against)))?,
-                static_coefficient: f.static_,
-                dynamic_coefficient: f.dynamic,
-                threshold_velocity: f.threshold_velocity,
-            }),
-            None => None,
-        };
+    }
+    let friction = match &body.friction {
+        Some(f) => Some(FrictionLaw {
+            solid: solids.iter().position(|s| *s == f.against).ok_or_else(|| invalid("friction.against", format!("no solid named {:?}", f.against)))?,
+            static_coefficient: f.static_,
+            dynamic_coefficient: f.dynamic,
+            threshold_velocity: f.threshold_velocity,
+        }),
+        None => None,
+    };
     Ok(RigidBody::new(
         BodySpec {
             name,
@@ -506,71 +482,31 @@ mod tests {
 
     #[test]
     fn scene_solids_are_in_world_and_bodies_in_centroid_frame() {
-        let solid: scene::Solid =
-            serde_json::from_str(r#"{"name": "step", "box": {"min": [1, 0], "max": [3, 1]}}"#)
-                .unwrap();
+        let solid: scene::Solid = serde_json::from_str(r#"{"name": "step", "box": {"min": [1, 0], "max": [3, 1]}}"#).unwrap();
         let s = solid_shape::<2>(&solid).unwrap();
-        assert_eq!(
-            s.aabb(),
-            (Vector::<2>::new(1.0, 0.0), Vector::<2>::new(3.0, 1.0))
-        );
-        assert!(close(
-            s.signed_distance(&Vector::<2>::new(2.0, 0.5)),
-            -0.5,
-            1e-15
-        ));
-        let ramp: scene::Solid =
-            serde_json::from_str(r#"{"name": "ramp", "polygon": [[0, 0], [4, 0], [4, 1]]}"#)
-                .unwrap();
-        assert!(close(
-            solid_shape::<2>(&ramp).unwrap().mass_properties().volume,
-            2.0,
-            1e-15
-        ));
+        assert_eq!(s.aabb(), (Vector::<2>::new(1.0, 0.0), Vector::<2>::new(3.0, 1.0)));
+        assert!(close(s.signed_distance(&Vector::<2>::new(2.0, 0.5)), -0.5, 1e-15));
+        let ramp: scene::Solid = serde_json::from_str(r#"{"name": "ramp", "polygon": [[0, 0], [4, 0], [4, 1]]}"#).unwrap();
+        assert!(close(solid_shape::<2>(&ramp).unwrap().mass_properties().volume, 2.0, 1e-15));
         let e = solid_shape::<3>(&ramp).unwrap_err();
         assert!(e.to_string().contains("ramp"), "{e}");
-        let bad: scene::Solid =
-            serde_json::from_str(r#"{"name": "bad", "box": {"min": [0, 0], "max": [0, 1]}}"#)
-                .unwrap();
-        assert!(solid_shape::<2>(&bad)
-            .unwrap_err()
-            .to_string()
-            .contains("bad"));
+        let bad: scene::Solid = serde_json::from_str(r#"{"name": "bad", "box": {"min": [0, 0], "max": [0, 1]}}"#).unwrap();
+        assert!(solid_shape::<2>(&bad).unwrap_err().to_string().contains("bad"));
         let body = |json: &str| -> scene::Body {
             let base = r#"{"name": "b", "center": [0, 0, 0], "density": 500, "#;
             serde_json::from_str(&format!("{base}{json}}}")).unwrap()
         };
         let b = body_shape::<3>(&body(r#""box": {"size": [0.2, 0.4, 0.6]}"#)).unwrap();
         assert_eq!(b.aabb().1, Vector::<3>::new(0.1, 0.2, 0.3));
-        let m = body_shape::<3>(&body(&format!(r#""mesh": "{MISSILE}""#)))
-            .unwrap()
-            .mass_properties();
-        assert!(
-            m.centroid.iter().all(|c| c.abs() < 1e-12),
-            "{:?}",
-            m.centroid
-        );
+        let m = body_shape::<3>(&body(&format!(r#""mesh": "{MISSILE}""#))).unwrap().mass_properties();
+        assert!(m.centroid.iter().all(|c| c.abs() < 1e-12), "{:?}", m.centroid);
         assert!(body_shape::<3>(&body(r#""circle": {"radius": 0.1}"#)).is_err());
         assert!(body_shape::<3>(&body(r#""sphere": {"radius": -0.1}"#)).is_err());
-        assert!(body_shape::<3>(&body(
-            r#""sphere": {"radius": 0.1}, "box": {"size": [1, 1, 1]}"#
-        ))
-        .is_err());
-        let p = body_shape::<2>(&body(
-            r#""polygon": [[0, 0], [2, 0], [2, 1], [1, 1], [1, 3], [0, 3]]"#,
-        ))
-        .unwrap();
+        assert!(body_shape::<3>(&body(r#""sphere": {"radius": 0.1}, "box": {"size": [1, 1, 1]}"#)).is_err());
+        let p = body_shape::<2>(&body(r#""polygon": [[0, 0], [2, 0], [2, 1], [1, 1], [1, 3], [0, 3]]"#)).unwrap();
         let mp = p.mass_properties();
-        assert!(
-            mp.centroid.iter().all(|c| c.abs() < 1e-14)
-                && close(mp.inertia[(2, 2)], 25.0 / 6.0, 1e-13)
-        );
+        assert!(mp.centroid.iter().all(|c| c.abs() < 1e-14) && close(mp.inertia[(2, 2)], 25.0 / 6.0, 1e-13));
         // The L's corner (0, 0) is now at minus the old centroid (0.75, 1.25).
-        assert!(close(
-            p.signed_distance(&Vector::<2>::new(-0.75, -1.25)),
-            0.0,
-            1e-14
-        ));
+        assert!(close(p.signed_distance(&Vector::<2>::new(-0.75, -1.25)), 0.0, 1e-14));
     }
-
 }

@@ -322,9 +322,11 @@ pub fn first_difference(a: &serde_json::Value, b: &serde_json::Value) -> Option<
                 _ => Some(k.clone()),
             })
         }
-        (Value::Array(x), Value::Array(y)) if x.len() == y.len() => {
-            x.iter().zip(y).enumerate().find_map(|(i, (u, v))| first_difference(u, v).map(|p| if p.is_empty() { format!("[{i}]") } else { format!("[{i}].{p}") }))
-        }
+        (Value::Array(x), Value::Array(y)) if x.len() == y.len() => x
+            .iter()
+            .zip(y)
+            .enumerate()
+            .find_map(|(i, (u, v))| first_difference(u, v).map(|p| if p.is_empty() { format!("[{i}]") } else { format!("[{i}].{p}") })),
         _ if a == b => None,
         _ => Some(String::new()),
     }

@@ -42,14 +42,7 @@ impl<const D: usize> Grid<D> {
             m[a] += 1;
             m
         });
-        Grid {
-            n,
-            dx,
-            origin,
-            cell_stride: strides(&n),
-            face_stride: std::array::from_fn(|a| strides(&face_dims[a])),
-            face_dims,
-        }
+        Grid { n, dx, origin, cell_stride: strides(&n), face_stride: std::array::from_fn(|a| strides(&face_dims[a])), face_dims }
     }
 
     /// Number of cells.
@@ -282,10 +275,7 @@ pub fn interpolate_component<const D: usize>(grid: &Grid<D>, a: usize, field: &[
 pub fn deterministic_sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
     use rayon::prelude::*;
     const CHUNK: usize = 4096;
-    let partial: Vec<f64> = (0..n.div_ceil(CHUNK))
-        .into_par_iter()
-        .map(|k| (k * CHUNK..((k + 1) * CHUNK).min(n)).map(&f).sum())
-        .collect();
+    let partial: Vec<f64> = (0..n.div_ceil(CHUNK)).into_par_iter().map(|k| (k * CHUNK..((k + 1) * CHUNK).min(n)).map(&f).sum()).collect();
     partial.iter().sum()
 }
 
@@ -327,7 +317,12 @@ mod tests {
             let mut seen = Vec::new();
             g.for_each_wall_face(a, |f| seen.push(f));
             seen.sort();
-            let expect: Vec<usize> = (0..g.num_faces(a)).filter(|&f| { let c = g.face_coords(a, f); c[a] == 0 || c[a] == g.n[a] }).collect();
+            let expect: Vec<usize> = (0..g.num_faces(a))
+                .filter(|&f| {
+                    let c = g.face_coords(a, f);
+                    c[a] == 0 || c[a] == g.n[a]
+                })
+                .collect();
             assert_eq!(seen, expect);
         }
     }

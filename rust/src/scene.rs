@@ -7,7 +7,10 @@ use serde::{Deserialize, Serialize};
 
 mod check;
 
-pub use check::{Raw, ABSORBER_KEYS, BODY_KEYS, DOMAIN_KEYS, FLUID_KEYS, FRICTION_KEYS, GAUGE_KEYS, OUTPUT_KEYS, PADDLE_KEYS, PROBE_KEYS, REGION_KEYS, SECTIONS, SIMULATION_KEYS, SOLID_KEYS, WAVE_KEYS};
+pub use check::{
+    Raw, ABSORBER_KEYS, BODY_KEYS, DOMAIN_KEYS, FLUID_KEYS, FRICTION_KEYS, GAUGE_KEYS, OUTPUT_KEYS, PADDLE_KEYS, PROBE_KEYS, REGION_KEYS, SECTIONS,
+    SIMULATION_KEYS, SOLID_KEYS, WAVE_KEYS,
+};
 
 /// Largest grid the solver accepts, cells.
 pub const MAX_CELLS: f64 = 5.0e7;
@@ -51,12 +54,7 @@ pub fn defaults(dimension: usize) -> Result<Raw, SceneError> {
         let Raw::Table(t) = table else { unreachable!("a section is a table") };
         (name.to_string(), Raw::Table(t.into_iter().filter(|(k, _)| !drop.contains(&k.as_str())).collect()))
     };
-    Ok(Raw::Table(vec![
-        keep("simulation", &["dimension", "dx", "t_end"]),
-        keep("domain", &["min", "max"]),
-        keep("fluid", &["region"]),
-        keep("output", &[]),
-    ]))
+    Ok(Raw::Table(vec![keep("simulation", &["dimension", "dx", "t_end"]), keep("domain", &["min", "max"]), keep("fluid", &["region"]), keep("output", &[])]))
 }
 
 // What a paddle's `wave` resolves to is the wavemaker's own.
@@ -382,7 +380,15 @@ impl WaveSpec {
     /// (`paddle.P.wave`), which names the key in an error.
     pub fn resolve(&self, key: &str) -> Result<WaveKind, SceneError> {
         let k = |name: &str| format!("{key}.{name}");
-        let sea_keys = [("hs", self.hs.is_some()), ("tp", self.tp.is_some()), ("gamma", self.gamma.is_some()), ("seed", self.seed.is_some()), ("components", self.components.is_some()), ("f_min", self.f_min.is_some()), ("f_max", self.f_max.is_some())];
+        let sea_keys = [
+            ("hs", self.hs.is_some()),
+            ("tp", self.tp.is_some()),
+            ("gamma", self.gamma.is_some()),
+            ("seed", self.seed.is_some()),
+            ("components", self.components.is_some()),
+            ("f_min", self.f_min.is_some()),
+            ("f_max", self.f_max.is_some()),
+        ];
         let refuse = |what: &str, present: &[(&str, bool)]| -> Result<(), SceneError> {
             match present.iter().find(|(_, p)| *p) {
                 Some((name, _)) => Err(invalid(k(name), format!("is not a key of {what}"))),
@@ -413,7 +419,9 @@ impl WaveSpec {
             non_negative(&k("hs"), hs)?;
             positive(&k("tp"), tp)?;
             let gamma = match (kind, self.gamma) {
-                (SpectrumKind::PiersonMoskowitz, Some(_)) => return Err(invalid(k("gamma"), "only a JONSWAP spectrum has a peak enhancement (Pierson-Moskowitz is gamma = 1)")),
+                (SpectrumKind::PiersonMoskowitz, Some(_)) => {
+                    return Err(invalid(k("gamma"), "only a JONSWAP spectrum has a peak enhancement (Pierson-Moskowitz is gamma = 1)"))
+                }
                 (SpectrumKind::PiersonMoskowitz, None) => 1.0,
                 (SpectrumKind::Jonswap, g) => g.unwrap_or(3.3),
             };
@@ -439,7 +447,10 @@ impl WaveSpec {
         }
         refuse("a regular wave (an irregular sea needs `spectrum`)", &sea_keys)?;
         if let Some(list) = &self.bichromatic {
-            refuse("a bichromatic wave (each component has its `height` and `period`)", &[("height", self.height.is_some()), ("period", self.period.is_some())])?;
+            refuse(
+                "a bichromatic wave (each component has its `height` and `period`)",
+                &[("height", self.height.is_some()), ("period", self.period.is_some())],
+            )?;
             if list.len() != 2 {
                 return Err(invalid(k("bichromatic"), format!("needs two components {{ height, period }}, got {}", list.len())));
             }
@@ -448,7 +459,10 @@ impl WaveSpec {
                 positive(&format!("{key}.bichromatic[{i}].period"), c.period)?;
             }
             if list[0].period == list[1].period {
-                return Err(invalid(format!("{key}.bichromatic[1].period"), format!("must differ from bichromatic[0].period ({} s); one period is a regular wave", list[0].period)));
+                return Err(invalid(
+                    format!("{key}.bichromatic[1].period"),
+                    format!("must differ from bichromatic[0].period ({} s); one period is a regular wave", list[0].period),
+                ));
             }
             return Ok(WaveKind::Harmonic { components: list.iter().map(|c| (c.height, c.period)).collect(), order });
         }
@@ -793,12 +807,18 @@ impl Scene {
                 (Some(w), _) => {
                     if let WaveKind::Solitary { .. } = w.resolve(&format!("{key}.wave"))? {
                         if p.ramp != 0.0 {
-                            return Err(invalid(format!("{key}.ramp"), format!("a solitary wave starts from rest by itself; leave the ramp at 0, got {}", p.ramp)));
+                            return Err(invalid(
+                                format!("{key}.ramp"),
+                                format!("a solitary wave starts from rest by itself; leave the ramp at 0, got {}", p.ramp),
+                            ));
                         }
                     }
                 }
                 (None, _) if p.absorption => {
-                    return Err(invalid(format!("{key}.absorption"), "needs a `wave`: the target elevation at the paddle comes from it, and a stroke file has none"));
+                    return Err(invalid(
+                        format!("{key}.absorption"),
+                        "needs a `wave`: the target elevation at the paddle comes from it, and a stroke file has none",
+                    ));
                 }
                 (None, _) => {}
             }
@@ -827,7 +847,12 @@ impl Scene {
         for b in &self.body {
             let v = b.velocity.as_ref().map_or(0.0, |v| v.iter().map(|x| x * x).sum::<f64>().sqrt());
             if v > speed_limit {
-                return Err(invalid(format!("body.{}.velocity", b.name), format!("{v:.4e} m/s is more than the {speed_limit:.4e} m/s the run allows (50 times the tank's free-fall speed sqrt(2 |g| H) + H / t_end)")));
+                return Err(invalid(
+                    format!("body.{}.velocity", b.name),
+                    format!(
+                        "{v:.4e} m/s is more than the {speed_limit:.4e} m/s the run allows (50 times the tank's free-fall speed sqrt(2 |g| H) + H / t_end)"
+                    ),
+                ));
             }
         }
         let gravity_wave = (g * s.dx).sqrt();
@@ -854,13 +879,23 @@ impl Scene {
         }
         let rows = s.t_end / interval;
         if rows > MAX_ROWS {
-            return Err(invalid("output.interval", format!("{} s gives {rows:.3e} rows over simulation.t_end = {} s, more than the {MAX_ROWS:e} a run may write", num(interval), num(s.t_end))));
+            return Err(invalid(
+                "output.interval",
+                format!("{} s gives {rows:.3e} rows over simulation.t_end = {} s, more than the {MAX_ROWS:e} a run may write", num(interval), num(s.t_end)),
+            ));
         }
         let cell_volume = s.dx.powi(d as i32);
         let liquid: f64 = self.fluid.region.iter().map(|r| self.region_volume(r)).sum();
         let particles = liquid / cell_volume * self.particles_per_cell() as f64;
         if particles > MAX_PARTICLES {
-            return Err(invalid("simulation.dx", format!("{} m seeds about {particles:.3e} particles ({} a cell), more than the {MAX_PARTICLES:e} this solver allows (about 20 GB)", num(s.dx), self.particles_per_cell())));
+            return Err(invalid(
+                "simulation.dx",
+                format!(
+                    "{} m seeds about {particles:.3e} particles ({} a cell), more than the {MAX_PARTICLES:e} this solver allows (about 20 GB)",
+                    num(s.dx),
+                    self.particles_per_cell()
+                ),
+            ));
         }
         Ok(())
     }

@@ -6,11 +6,7 @@ use picin::scene::Scene;
 use picin::sim::Simulation;
 
 fn dam_break(dimension: usize, solver: &str) -> Scene {
-    let (min, max, column) = if dimension == 2 {
-        ("[0, 0]", "[0.8, 0.4]", "[0.2, 0.3]")
-    } else {
-        ("[0, 0, 0]", "[0.8, 0.04, 0.4]", "[0.2, 0.04, 0.3]")
-    };
+    let (min, max, column) = if dimension == 2 { ("[0, 0]", "[0.8, 0.4]", "[0.2, 0.3]") } else { ("[0, 0, 0]", "[0.8, 0.04, 0.4]", "[0.2, 0.04, 0.3]") };
     let min_c = if dimension == 2 { "[0, 0]" } else { "[0, 0, 0]" };
     Scene::from_json(&format!(
         r#"{{"simulation": {{"dimension": {dimension}, "dx": 0.02, "t_end": 0.3, "pressure_solver": "{solver}"}},

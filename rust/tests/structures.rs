@@ -26,7 +26,8 @@ fn floating_box_settles_at_its_draft() {
         // Box of height 0.2 placed one cell above its draft.
         let draft = 0.2 * density / 1000.0;
         let start = 0.4 + 0.1 - draft + 0.02;
-        let s = tank(&format!(r#", "body": [{{"name": "b", "box": {{"size": [0.3, 0.2]}}, "center": [0.5, {start}], "density": {density}, "dofs": ["z"]}}]"#), 4.0);
+        let s =
+            tank(&format!(r#", "body": [{{"name": "b", "box": {{"size": [0.3, 0.2]}}, "center": [0.5, {start}], "density": {density}, "dofs": ["z"]}}]"#), 4.0);
         let mut sim = Simulation::<2>::new(&s, 2).unwrap();
         let water = column(&sim.diagnostics(), "fluid.volume");
         let mut zs = Vec::new();
@@ -35,7 +36,9 @@ fn floating_box_settles_at_its_draft() {
             t += 0.05;
             sim.advance_to(t).unwrap();
             let d = sim.diagnostics();
-            if std::env::var("DEBUG_BODY").is_ok() { println!("t {t:.2} z {:.4} vz {:.4} fz {:.1} vol {:.4}", column(&d, "b.z"), column(&d, "b.vz"), column(&d, "b.fz"), column(&d, "fluid.volume")); }
+            if std::env::var("DEBUG_BODY").is_ok() {
+                println!("t {t:.2} z {:.4} vz {:.4} fz {:.1} vol {:.4}", column(&d, "b.z"), column(&d, "b.vz"), column(&d, "b.fz"), column(&d, "fluid.volume"));
+            }
             zs.push(column(&d, "b.z"));
         }
         let tail = &zs[zs.len() - 20..];
@@ -117,7 +120,9 @@ fn light_and_heavy_bodies_are_stable() {
 /// implicit coupling handles).
 #[test]
 fn explicit_scheme_loses_light_bodies() {
-    let body = |density: f64| format!(r#"{{"name": "b", "box": {{"size": [0.2, 0.1]}}, "center": [0.5, 0.3], "density": {density}, "dofs": ["x", "z"], "coupling": "explicit"}}"#);
+    let body = |density: f64| {
+        format!(r#"{{"name": "b", "box": {{"size": [0.2, 0.1]}}, "center": [0.5, 0.3], "density": {density}, "dofs": ["x", "z"], "coupling": "explicit"}}"#)
+    };
     let e = run_body(&body(10.0), 1.0).unwrap_err();
     println!("explicit, density 10: {e}");
     assert!(e.contains("unstable"), "{e}");

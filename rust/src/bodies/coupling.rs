@@ -5,14 +5,17 @@
 //! never touches this code.
 
 use crate::bodies::{rigid_basis, rigid_fit, BodyError, Coupling, RigidBody};
-use crate::math::dim::to3;
-use crate::solve::pressure::{PressureSystem, NOT_UNKNOWN};
-use nalgebra::{DMatrix, DVector};
+use crate::fluid::particles::Particles;
 use crate::geometry::{GeometryError, Shape};
 use crate::grid::{FaceField, Grid, Vector};
-use crate::fluid::particles::Particles;
-use crate::solids::{add_kernel_volume, cell_box, close_faces, cut_cells, lattice_kernel_mass, pressure_force, pressure_force_on_fixed, take_slivers, wall_closures, CutCells, WallClosure};
+use crate::math::dim::to3;
+use crate::solids::{
+    add_kernel_volume, cell_box, close_faces, cut_cells, lattice_kernel_mass, pressure_force, pressure_force_on_fixed, take_slivers, wall_closures, CutCells,
+    WallClosure,
+};
+use crate::solve::pressure::{PressureSystem, NOT_UNKNOWN};
 use crate::waves::{absorber_rate, Absorber, PaddleDrive, PaddleKind, PaddleMotion, PaddleSpec, WaveKind, WavesError};
+use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 
 /// Why the structures of a scene could not be built.
@@ -192,13 +195,21 @@ fn check_paddle_fits<const D: usize>(spec: &StructureSpec<D>, grid: &Grid<D>, p:
         PaddleKind::Piston => a,
         PaddleKind::Flap => {
             let arm = (floor + depth - motion.hinge_z()).max(0.0);
-            if a >= 0.5 * std::f64::consts::PI { f64::INFINITY } else { a.tan() * arm }
+            if a >= 0.5 * std::f64::consts::PI {
+                f64::INFINITY
+            } else {
+                a.tan() * arm
+            }
         }
     };
     let (key, why) = match &p.drive {
-        PaddleDrive::Wave(WaveKind::Regular { height, period }) => ("wave", format!(" (H = {height} m, T = {period} s: Biesel's stroke S = {:.4e} m)", motion.stroke().unwrap_or(0.0))),
+        PaddleDrive::Wave(WaveKind::Regular { height, period }) => {
+            ("wave", format!(" (H = {height} m, T = {period} s: Biesel's stroke S = {:.4e} m)", motion.stroke().unwrap_or(0.0)))
+        }
         PaddleDrive::Wave(WaveKind::Sea(s)) => ("wave", format!(" (a sea of hs = {} m, tp = {} s)", s.hs, s.tp)),
-        PaddleDrive::Wave(WaveKind::Solitary { height }) => ("wave", format!(" (a solitary wave of H = {height} m: Goring's stroke {:.4e} m)", motion.stroke().unwrap_or(0.0))),
+        PaddleDrive::Wave(WaveKind::Solitary { height }) => {
+            ("wave", format!(" (a solitary wave of H = {height} m: Goring's stroke {:.4e} m)", motion.stroke().unwrap_or(0.0)))
+        }
         PaddleDrive::Wave(WaveKind::Harmonic { components, order }) => ("wave", format!(" (components {components:?} as (H m, T s), order {order})")),
         PaddleDrive::Stroke(_) => ("stroke", String::new()),
     };
@@ -213,7 +224,11 @@ fn check_paddle_fits<const D: usize>(spec: &StructureSpec<D>, grid: &Grid<D>, p:
     if p.kind == PaddleKind::Piston && a > p.x - x_lo + 1e-9 * height {
         return Err(CouplingError::Unfit {
             key: format!("paddle.{}.{key}", p.name),
-            problem: format!("the piston withdraws {a:.4e} m{why}, behind the tank's back wall {:.4e} m behind it; move paddle.{}.x forward or make the stroke smaller", p.x - x_lo, p.name),
+            problem: format!(
+                "the piston withdraws {a:.4e} m{why}, behind the tank's back wall {:.4e} m behind it; move paddle.{}.x forward or make the stroke smaller",
+                p.x - x_lo,
+                p.name
+            ),
         });
     }
     let g = spec.gravity.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -262,7 +277,14 @@ const MARKED_KERNEL_MASS: f64 = 0.25;
 
 /// Push a particle out of an object and cancel its velocity into it.
 #[inline]
-fn push_out<const D: usize>(x: &mut Vector<D>, v: &mut Vector<D>, sdf: &impl Fn(&Vector<D>) -> f64, wall_velocity: impl Fn(&Vector<D>) -> Vector<D>, margin: f64, h: f64) {
+fn push_out<const D: usize>(
+    x: &mut Vector<D>,
+    v: &mut Vector<D>,
+    sdf: &impl Fn(&Vector<D>) -> f64,
+    wall_velocity: impl Fn(&Vector<D>) -> Vector<D>,
+    margin: f64,
+    h: f64,
+) {
     let phi = sdf(x);
     if phi >= 0.0 {
         return;
@@ -378,12 +400,30 @@ impl<const D: usize> Structure<D> {
             let depth = *depth;
             let motion = PaddleMotion::new(p, depth, floor, gravity.norm()).map_err(|source| CouplingError::Paddle { name: p.name.clone(), source })?;
             check_paddle_fits(&spec, grid, p, &motion, depth)?;
-            paddles.push(PaddleObject { name: p.name.clone(), motion, kind: p.kind, x: p.x, hinge_z: p.hinge_z.unwrap_or(floor), cut: CutCells::empty(), force: 0.0, still_level: floor + depth, rest_reading: None });
+            paddles.push(PaddleObject {
+                name: p.name.clone(),
+                motion,
+                kind: p.kind,
+                x: p.x,
+                hinge_z: p.hinge_z.unwrap_or(floor),
+                cut: CutCells::empty(),
+                force: 0.0,
+                still_level: floor + depth,
+                rest_reading: None,
+            });
         }
         let per_axis = spec.per_axis;
         let StructureSpec { absorbers, bodies, fluid_density, .. } = spec;
         let mut kernel_mass = vec![0.0; ncells];
-        lattice_kernel_mass(grid, per_axis, &fixed_solid, [0; D], std::array::from_fn(|a| grid.n[a] - 1), |x| solids.iter().any(|s| s.shape.signed_distance(x) < 0.0), &mut kernel_mass);
+        lattice_kernel_mass(
+            grid,
+            per_axis,
+            &fixed_solid,
+            [0; D],
+            std::array::from_fn(|a| grid.n[a] - 1),
+            |x| solids.iter().any(|s| s.shape.signed_distance(x) < 0.0),
+            &mut kernel_mass,
+        );
         let nb = bodies.len();
         Ok(Some(Structure {
             solids,
@@ -656,7 +696,17 @@ impl<const D: usize> Structure<D> {
                     0.0
                 }
             };
-            Self::close(grid, &p.cut, &mut self.open, &mut self.wall_flux, &mut self.touched_faces, &mut self.solid, &mut self.occupied, &mut self.touched_cells, wall);
+            Self::close(
+                grid,
+                &p.cut,
+                &mut self.open,
+                &mut self.wall_flux,
+                &mut self.touched_faces,
+                &mut self.solid,
+                &mut self.occupied,
+                &mut self.touched_cells,
+                wall,
+            );
             boxes.push(cell_box(grid, &lo_tank, &hi));
         }
         for (b, cut) in self.bodies.iter().zip(self.body_cuts.iter_mut()) {
@@ -666,7 +716,17 @@ impl<const D: usize> Structure<D> {
                 take_slivers(cut, &self.open);
             }
             if b.is_held() || b.coupling == Coupling::Implicit || self.bodies_as_walls {
-                Self::close(grid, cut, &mut self.open, &mut self.wall_flux, &mut self.touched_faces, &mut self.solid, &mut self.occupied, &mut self.touched_cells, |x, a| b.velocity_at(x)[a]);
+                Self::close(
+                    grid,
+                    cut,
+                    &mut self.open,
+                    &mut self.wall_flux,
+                    &mut self.touched_faces,
+                    &mut self.solid,
+                    &mut self.occupied,
+                    &mut self.touched_cells,
+                    |x, a| b.velocity_at(x)[a],
+                );
                 boxes.push(cell_box(grid, &lo, &hi));
             } else {
                 for &(c, beta) in &cut.cells {
@@ -691,7 +751,17 @@ impl<const D: usize> Structure<D> {
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn close(grid: &Grid<D>, cut: &CutCells<D>, open: &mut FaceField<D>, wall_flux: &mut FaceField<D>, touched_faces: &mut [Vec<usize>; D], solid: &mut [f64], occupied: &mut [f64], touched_cells: &mut Vec<usize>, wall: impl Fn(&Vector<D>, usize) -> f64) {
+    fn close(
+        grid: &Grid<D>,
+        cut: &CutCells<D>,
+        open: &mut FaceField<D>,
+        wall_flux: &mut FaceField<D>,
+        touched_faces: &mut [Vec<usize>; D],
+        solid: &mut [f64],
+        occupied: &mut [f64],
+        touched_cells: &mut Vec<usize>,
+        wall: impl Fn(&Vector<D>, usize) -> f64,
+    ) {
         close_faces(cut, open);
         for a in 0..D {
             for &(f, inside) in &cut.faces[a] {
@@ -723,10 +793,25 @@ impl<const D: usize> Structure<D> {
             for p in &self.paddles {
                 let sdf = |y: &Vector<D>| p.motion.signed_distance(y.as_slice(), t);
                 if sdf(x) < reach {
-                    push_out(x, v, &sdf, |y| {
-                        let (ux, uz) = p.motion.wall_velocity(y.as_slice(), t);
-                        Vector::<D>::from_fn(|a, _| if a == 0 { ux } else if a == D - 1 { uz } else { 0.0 })
-                    }, margin, h);
+                    push_out(
+                        x,
+                        v,
+                        &sdf,
+                        |y| {
+                            let (ux, uz) = p.motion.wall_velocity(y.as_slice(), t);
+                            Vector::<D>::from_fn(|a, _| {
+                                if a == 0 {
+                                    ux
+                                } else if a == D - 1 {
+                                    uz
+                                } else {
+                                    0.0
+                                }
+                            })
+                        },
+                        margin,
+                        h,
+                    );
                 }
             }
             for b in &self.bodies {
@@ -991,7 +1076,8 @@ impl<const D: usize> Structure<D> {
     fn body_contact(&self, grid: &Grid<D>, i: usize, j: usize) -> (f64, Vector<D>) {
         let deepest = |a: &RigidBody<D>, b: &RigidBody<D>| {
             let sdf = |p: &Vector<D>| b.signed_distance(p);
-            let (gap, at) = a.surface.iter().map(|p| a.to_world(p)).map(|p| (sdf(&p), p)).fold((f64::INFINITY, Vector::<D>::zeros()), |m, c| if c.0 < m.0 { c } else { m });
+            let (gap, at) =
+                a.surface.iter().map(|p| a.to_world(p)).map(|p| (sdf(&p), p)).fold((f64::INFINITY, Vector::<D>::zeros()), |m, c| if c.0 < m.0 { c } else { m });
             (gap, gradient(&sdf, &at, 1e-3 * grid.dx))
         };
         let (bi, bj) = (&self.bodies[i], &self.bodies[j]);

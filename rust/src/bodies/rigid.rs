@@ -224,7 +224,8 @@ impl<const D: usize> crate::checkpoint::State for RigidBody<D> {
 impl<const D: usize> RigidBody<D> {
     /// Build from `spec`; `dx` sets the spacing of the contact sample points.
     pub fn new(spec: BodySpec<D>, dx: f64) -> Self {
-        let BodySpec { name, shape, mass, density, position, orientation, velocity, spin, free_translation, free_rotation, friction, external_force, coupling } = spec;
+        let BodySpec { name, shape, mass, density, position, orientation, velocity, spin, free_translation, free_rotation, friction, external_force, coupling } =
+            spec;
         let props = shape.mass_properties();
         let volume = props.volume;
         let surface = shape.surface_points(0.5 * dx);
@@ -331,7 +332,11 @@ impl<const D: usize> RigidBody<D> {
 
     /// Generalised velocity component `coord`.
     pub fn coordinate(&self, coord: usize) -> f64 {
-        if coord < D { self.velocity[coord] } else { self.spin[coord - D] }
+        if coord < D {
+            self.velocity[coord]
+        } else {
+            self.spin[coord - D]
+        }
     }
 
     /// Add to generalised velocity component `coord`.
@@ -486,7 +491,13 @@ pub fn rigid_basis<const D: usize>(a: usize, r: &Vector3<f64>, coord: usize) -> 
 /// minimises `sum_f alpha_f (u_f - (U + w x r_f) . e_a)^2` over the faces that
 /// are mostly body and open to flow. Exact for a field that is already rigid.
 /// `None` when the body covers too few faces to fix every component.
-pub fn rigid_fit<const D: usize>(grid: &Grid<D>, cut: &CutCells<D>, vel: &FaceField<D>, open: &FaceField<D>, center: &Vector<D>) -> Option<(Vector<D>, Vector3<f64>)> {
+pub fn rigid_fit<const D: usize>(
+    grid: &Grid<D>,
+    cut: &CutCells<D>,
+    vel: &FaceField<D>,
+    open: &FaceField<D>,
+    center: &Vector<D>,
+) -> Option<(Vector<D>, Vector3<f64>)> {
     let n = D + rotation_axes::<D>().len();
     let mut normal = DMatrix::<f64>::zeros(n, n);
     let mut rhs = DVector::<f64>::zeros(n);
@@ -626,7 +637,10 @@ mod tests {
 
     #[test]
     fn locked_degrees_of_freedom_stay_still() {
-        let mut b = RigidBody::<2>::new(BodySpec { free_translation: [true, false], free_rotation: [false; 3], velocity: Vector::<2>::new(0.5, 0.5), ..box_2d() }, 0.01);
+        let mut b = RigidBody::<2>::new(
+            BodySpec { free_translation: [true, false], free_rotation: [false; 3], velocity: Vector::<2>::new(0.5, 0.5), ..box_2d() },
+            0.01,
+        );
         assert_eq!(b.velocity, Vector::<2>::new(0.5, 0.0));
         b.free_flight(&Vector::<2>::new(0.0, -9.81), 0.1);
         assert_eq!(b.velocity, Vector::<2>::new(0.5, 0.0));

@@ -29,8 +29,8 @@
 //! and with it the viscous sloshing check at L/40 reads the decay 10 to 13%
 //! under Lamb's rate, beyond its 10% bound (BENCHMARKS.md "Volume correction").
 
-use crate::grid::{FaceField, Grid, Vector};
 use crate::fluid::particles::Particles;
+use crate::grid::{FaceField, Grid, Vector};
 use crate::solve::pressure::{apply_gradient, PressureSystem};
 use rayon::prelude::*;
 
@@ -47,7 +47,14 @@ pub const MAX_SHIFT: f64 = 0.5;
 /// `[-MAX_EXCESS, MAX_EXCESS]`; surface cells (an open face to a non-liquid
 /// cell) keep only the positive part. `correct(cell)` false leaves a cell out
 /// (cells mostly inside a solid, whose fraction is an extension).
-pub fn density_excess<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, liquid: &[bool], open: &FaceField<D>, fraction: &[f64], correct: impl Fn(usize) -> bool + Sync) -> Vec<f64> {
+pub fn density_excess<const D: usize>(
+    grid: &Grid<D>,
+    sys: &PressureSystem,
+    liquid: &[bool],
+    open: &FaceField<D>,
+    fraction: &[f64],
+    correct: impl Fn(usize) -> bool + Sync,
+) -> Vec<f64> {
     sys.cell_of_row
         .par_iter()
         .map(|&cell| {
@@ -81,7 +88,16 @@ pub fn density_excess<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, liqu
 /// `marks` is scratch for [`apply_gradient`].
 // The fields of one projection, as `apply_gradient` takes them.
 #[allow(clippy::too_many_arguments)]
-pub fn displacement<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, q: &[f64], liquid: &[bool], phi: &[f64], open: &FaceField<D>, shift: &mut FaceField<D>, marks: &mut FaceField<D>) {
+pub fn displacement<const D: usize>(
+    grid: &Grid<D>,
+    sys: &PressureSystem,
+    q: &[f64],
+    liquid: &[bool],
+    phi: &[f64],
+    open: &FaceField<D>,
+    shift: &mut FaceField<D>,
+    marks: &mut FaceField<D>,
+) {
     for a in 0..D {
         shift.comp[a].par_iter_mut().for_each(|s| *s = 0.0);
     }
@@ -115,10 +131,10 @@ mod tests {
     use super::*;
     use crate::fluid::levelset::level_set;
     use crate::fluid::particles::SortScratch;
+    use crate::fluid::transfer::volume_fraction;
     use crate::solve::pressure::assemble;
     use crate::solve::PressureSolver;
     use crate::solve::PressureSolverKind;
-    use crate::fluid::transfer::volume_fraction;
 
     /// Water in the lower 5/8 of a 16 x 16 tank, 4 particles per cell, with
     /// a block of it squeezed to 0.6 of its size: a cluster at 2.8 times rest

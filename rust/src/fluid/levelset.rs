@@ -61,7 +61,15 @@ pub fn level_set(fraction: &[f64], dx: f64, phi: &mut [f64]) {
 /// level set as it is. Cells that straddle
 /// the result's zero keep their values; the layers beyond are redistanced
 /// ([`redistance_near_surface`]).
-pub fn correct_carried_level_set<const D: usize>(grid: &Grid<D>, fraction: &[f64], carried: &[f64], band: f64, seeded_depth: Option<f64>, held: impl Fn(usize) -> bool + Sync, phi: &mut [f64]) -> f64 {
+pub fn correct_carried_level_set<const D: usize>(
+    grid: &Grid<D>,
+    fraction: &[f64],
+    carried: &[f64],
+    band: f64,
+    seeded_depth: Option<f64>,
+    held: impl Fn(usize) -> bool + Sync,
+    phi: &mut [f64],
+) -> f64 {
     let dx = grid.dx;
     phi.par_iter_mut().zip(fraction.par_iter()).zip(carried.par_iter()).enumerate().for_each(|(i, ((p, &f), &carried))| {
         if !held(i) {

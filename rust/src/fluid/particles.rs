@@ -69,11 +69,7 @@ impl<const D: usize> Particles<D> {
             })
             .collect();
         let n = pos.len();
-        Particles {
-            vel: vec![Vector::<D>::zeros(); n],
-            affine: if with_affine { vec![Affine::<D>::zeros(); n] } else { Vec::new() },
-            pos,
-        }
+        Particles { vel: vec![Vector::<D>::zeros(); n], affine: if with_affine { vec![Affine::<D>::zeros(); n] } else { Vec::new() }, pos }
     }
 
     /// Reorder the particles by cell (stable counting sort) and return the

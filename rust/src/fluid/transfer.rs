@@ -5,8 +5,8 @@
 //! contiguous. No atomics, no per-thread buffers, and the summation order is
 //! fixed, so results are bit-identical on any number of threads.
 
-use crate::grid::{FaceField, Grid, Vector};
 use crate::fluid::particles::Particles;
+use crate::grid::{FaceField, Grid, Vector};
 use rayon::prelude::*;
 
 /// How particle velocities reach the grid and back.
@@ -150,7 +150,14 @@ pub fn particles_to_grid<const D: usize>(grid: &Grid<D>, parts: &Particles<D>, s
 /// that lies inside the tank (so a full cell against a wall reads 1).
 /// With `normalise_at_walls = false` the raw sum is left for the caller to
 /// normalise (solids change the kernel's open part).
-pub fn volume_fraction<const D: usize>(grid: &Grid<D>, parts: &Particles<D>, start: &[u32], particles_per_cell: usize, normalise_at_walls: bool, fraction: &mut [f64]) {
+pub fn volume_fraction<const D: usize>(
+    grid: &Grid<D>,
+    parts: &Particles<D>,
+    start: &[u32],
+    particles_per_cell: usize,
+    normalise_at_walls: bool,
+    fraction: &mut [f64],
+) {
     let inv_dx = 1.0 / grid.dx;
     let per_particle = 1.0 / particles_per_cell as f64;
     let dims = grid.n;
@@ -189,14 +196,26 @@ pub fn volume_fraction<const D: usize>(grid: &Grid<D>, parts: &Particles<D>, sta
 /// Applied per step, a sloshing wave whose step the 0.01 s output interval caps
 /// at 0.6 of its CFL value took 1.6 times PIC's share (BENCHMARKS.md "Waves' energy").
 pub fn flip_ratio_for_step(flip_ratio: f64, dt: f64, cfl_step: f64) -> f64 {
-    if dt < cfl_step && flip_ratio > 0.0 { flip_ratio.powf(dt / cfl_step) } else { flip_ratio }
+    if dt < cfl_step && flip_ratio > 0.0 {
+        flip_ratio.powf(dt / cfl_step)
+    } else {
+        flip_ratio
+    }
 }
 
 /// Grid-to-particle: FLIP/PIC blend, plain PIC, or APIC.
 /// `new` is the projected, extrapolated field, `old` the field before forces.
 /// `at_particles` receives `new` at each particle: the first stage of the
 /// next step's advection, which moves through the same field.
-pub fn grid_to_particles<const D: usize>(grid: &Grid<D>, parts: &mut Particles<D>, new: &FaceField<D>, old: &FaceField<D>, transfer: Transfer, flip_ratio: f64, at_particles: &mut Vec<Vector<D>>) {
+pub fn grid_to_particles<const D: usize>(
+    grid: &Grid<D>,
+    parts: &mut Particles<D>,
+    new: &FaceField<D>,
+    old: &FaceField<D>,
+    transfer: Transfer,
+    flip_ratio: f64,
+    at_particles: &mut Vec<Vector<D>>,
+) {
     let Particles { pos, vel, affine } = parts;
     at_particles.resize(pos.len(), Vector::<D>::zeros());
     match transfer {
@@ -388,7 +407,13 @@ mod tests {
         // corners included, must be one.
         let mean = frac.iter().sum::<f64>() / frac.len() as f64;
         assert!((mean - 1.0).abs() < 0.02, "mean {mean}");
-        let edge: Vec<f64> = (0..grid.num_cells()).filter(|&i| { let c = grid.cell_coords(i); c[0] == 0 || c[1] == 0 || c[0] == 5 || c[1] == 4 }).map(|i| frac[i]).collect();
+        let edge: Vec<f64> = (0..grid.num_cells())
+            .filter(|&i| {
+                let c = grid.cell_coords(i);
+                c[0] == 0 || c[1] == 0 || c[0] == 5 || c[1] == 4
+            })
+            .map(|i| frac[i])
+            .collect();
         let edge_mean = edge.iter().sum::<f64>() / edge.len() as f64;
         assert!((edge_mean - 1.0).abs() < 0.03, "wall cells {edge_mean}");
         assert!(frac.iter().all(|f| (f - 1.0).abs() < 0.3), "{frac:?}");

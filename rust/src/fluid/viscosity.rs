@@ -68,7 +68,13 @@ impl<'a, const D: usize> Strains<'a, D> {
     /// Whether face `c` normal to `a` closes the shear of an edge that touches liquid.
     fn on_liquid_edge(&self, a: usize, c: [usize; D]) -> bool {
         self.edge_weight.iter().any(|(p, q, w)| {
-            let other = if *p == a { *q } else if *q == a { *p } else { return false };
+            let other = if *p == a {
+                *q
+            } else if *q == a {
+                *p
+            } else {
+                return false;
+            };
             let edims = edge_dims(self.grid, *p, *q);
             let mut up = c;
             up[other] += 1;
@@ -119,7 +125,13 @@ impl<'a, const D: usize> Strains<'a, D> {
         }
         // Shear of the edges on either side along each other axis b.
         for (k, (p, q, w)) in self.edge_weight.iter().enumerate() {
-            let other = if *p == a { *q } else if *q == a { *p } else { continue };
+            let other = if *p == a {
+                *q
+            } else if *q == a {
+                *p
+            } else {
+                continue;
+            };
             let edims = edge_dims(g, *p, *q);
             // As u_a[e] (e = f): +1/dx; as u_a[e - e_other] (e = f + e_other): -1/dx.
             if c[other] < g.n[other] {
@@ -210,7 +222,10 @@ pub fn diffuse<const D: usize>(grid: &Grid<D>, vel: &mut FaceField<D>, volume: &
             field.comp[a][f] = v;
         }
         let field = &*field;
-        y.par_iter_mut().zip(unknowns.par_iter()).zip(x.par_iter().zip(mass.par_iter())).for_each(|((y, &(a, f)), (x, m))| *y = m * x + scale * strains.row(field, a, f, false));
+        y.par_iter_mut()
+            .zip(unknowns.par_iter())
+            .zip(x.par_iter().zip(mass.par_iter()))
+            .for_each(|((y, &(a, f)), (x, m))| *y = m * x + scale * strains.row(field, a, f, false));
     };
     // Warm start from u*: the solution for nu -> 0.
     let mut x: Vec<f64> = unknowns.iter().map(|&(a, f)| vel.comp[a][f]).collect();
@@ -292,10 +307,7 @@ mod tests {
     fn rigid_motions_feel_no_viscous_force() {
         let (grid, volume) = pool_of_liquid(16);
         let s = Strains::new(&grid, &volume);
-        for motion in [
-            |a: usize, x: &Vector<2>| if a == 0 { -(x[1] - 0.25) } else { x[0] - 0.5 },
-            |a: usize, _: &Vector<2>| if a == 0 { 0.7 } else { -0.2 },
-        ] {
+        for motion in [|a: usize, x: &Vector<2>| if a == 0 { -(x[1] - 0.25) } else { x[0] - 0.5 }, |a: usize, _: &Vector<2>| if a == 0 { 0.7 } else { -0.2 }] {
             let mut u = FaceField::zeros(&grid);
             for a in 0..2 {
                 for (k, v) in u.comp[a].iter_mut().enumerate() {

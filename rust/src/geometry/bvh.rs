@@ -26,23 +26,14 @@ const LEAF_SIZE: usize = 4;
 impl<const D: usize> Bvh<D> {
     pub(super) fn new(boxes: &[(Vector<D>, Vector<D>)]) -> Self {
         let centres: Vec<Vector<D>> = boxes.iter().map(|(l, h)| (l + h) * 0.5).collect();
-        let mut bvh = Bvh {
-            nodes: Vec::with_capacity(2 * boxes.len() / LEAF_SIZE + 1),
-            order: (0..boxes.len()).collect(),
-        };
+        let mut bvh = Bvh { nodes: Vec::with_capacity(2 * boxes.len() / LEAF_SIZE + 1), order: (0..boxes.len()).collect() };
         if !boxes.is_empty() {
             bvh.build(0, boxes.len(), boxes, &centres);
         }
         bvh
     }
 
-    fn build(
-        &mut self,
-        start: usize,
-        end: usize,
-        boxes: &[(Vector<D>, Vector<D>)],
-        centres: &[Vector<D>],
-    ) -> usize {
+    fn build(&mut self, start: usize, end: usize, boxes: &[(Vector<D>, Vector<D>)], centres: &[Vector<D>]) -> usize {
         let idx = self.nodes.len();
         let ids = &mut self.order[start..end];
         let (mut lo, mut hi) = boxes[ids[0]];
@@ -53,21 +44,13 @@ impl<const D: usize> Bvh<D> {
             clo = clo.inf(&centres[i]);
             chi = chi.sup(&centres[i]);
         }
-        self.nodes.push(BvhNode {
-            lo,
-            hi,
-            start,
-            count: end - start,
-            right: 0,
-        });
+        self.nodes.push(BvhNode { lo, hi, start, count: end - start, right: 0 });
         if end - start <= LEAF_SIZE {
             return idx;
         }
         let axis = (chi - clo).imax();
         let mid = (start + end) / 2;
-        ids.select_nth_unstable_by(mid - start, |&a, &b| {
-            centres[a][axis].total_cmp(&centres[b][axis])
-        });
+        ids.select_nth_unstable_by(mid - start, |&a, &b| centres[a][axis].total_cmp(&centres[b][axis]));
         self.nodes[idx].count = 0;
         self.build(start, mid, boxes, centres);
         let right = self.build(mid, end, boxes, centres);
@@ -77,9 +60,7 @@ impl<const D: usize> Bvh<D> {
 
     fn box_dist2(&self, node: usize, p: &Vector<D>) -> f64 {
         let n = &self.nodes[node];
-        (0..D)
-            .map(|b| (n.lo[b] - p[b]).max(p[b] - n.hi[b]).max(0.0).powi(2))
-            .sum()
+        (0..D).map(|b| (n.lo[b] - p[b]).max(p[b] - n.hi[b]).max(0.0).powi(2)).sum()
     }
 
     /// The primitive nearest to `p` by `dist2` (squared distance) and that distance.

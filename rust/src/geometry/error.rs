@@ -60,15 +60,9 @@ pub enum GeometryError {
 }
 
 pub(crate) fn invalid(what: &str, problem: impl Into<String>) -> GeometryError {
-    GeometryError::Invalid {
-        what: what.to_string(),
-        problem: problem.into(),
-    }
+    GeometryError::Invalid { what: what.to_string(), problem: problem.into() }
 }
 
 pub(crate) fn degenerate(what: &str, problem: impl Into<String>) -> GeometryError {
-    GeometryError::Degenerate {
-        what: what.to_string(),
-        problem: problem.into(),
-    }
+    GeometryError::Degenerate { what: what.to_string(), problem: problem.into() }
 }

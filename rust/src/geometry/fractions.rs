@@ -41,8 +41,7 @@ pub fn fraction_inside_square(phi: [f64; 4]) -> f64 {
                 0.5 * (f(l[0], l[3]) + f(l[1], l[2]))
             } else if 0.25 * (l[0] + l[1] + l[2] + l[3]) < 0.0 {
                 // Diagonal signs: the centre decides whether the inside connects.
-                let outside = 0.5 * (1.0 - f(l[0], l[3])) * (1.0 - f(l[2], l[3]))
-                    + 0.5 * (1.0 - f(l[0], l[1])) * (1.0 - f(l[2], l[1]));
+                let outside = 0.5 * (1.0 - f(l[0], l[3])) * (1.0 - f(l[2], l[3])) + 0.5 * (1.0 - f(l[0], l[1])) * (1.0 - f(l[2], l[1]));
                 1.0 - outside
             } else {
                 0.5 * f(l[0], l[1]) * f(l[0], l[3]) + 0.5 * f(l[2], l[1]) * f(l[2], l[3])
@@ -65,11 +64,7 @@ pub fn node_dims<const D: usize>(grid: &Grid<D>) -> [usize; D] {
 
 /// Inclusive node index range covering the world box `[lower, upper]`,
 /// clamped to the grid; `None` when the box misses the grid.
-pub fn node_range<const D: usize>(
-    grid: &Grid<D>,
-    lower: &Vector<D>,
-    upper: &Vector<D>,
-) -> Option<([usize; D], [usize; D])> {
+pub fn node_range<const D: usize>(grid: &Grid<D>, lower: &Vector<D>, upper: &Vector<D>) -> Option<([usize; D], [usize; D])> {
     let mut lo = [0; D];
     let mut hi = [0; D];
     for b in 0..D {
@@ -89,65 +84,35 @@ pub fn node_range<const D: usize>(
 /// the signed distance at the grid nodes (`node_phi`, axis 0 fastest, dims
 /// `n + 1`): a face's corners are its face coordinates plus {0, 1} along the
 /// other axes; [`fraction_inside_segment`] in 2D, [`fraction_inside_square`] in 3D.
-pub fn face_fractions_inside<const D: usize>(
-    grid: &Grid<D>,
-    node_phi: &[f64],
-    out: &mut FaceField<D>,
-) {
+pub fn face_fractions_inside<const D: usize>(grid: &Grid<D>, node_phi: &[f64], out: &mut FaceField<D>) {
     let nd = node_dims(grid);
-    assert_eq!(
-        node_phi.len(),
-        nd.iter().product::<usize>(),
-        "node_phi must hold one value per grid node"
-    );
+    assert_eq!(node_phi.len(), nd.iter().product::<usize>(), "node_phi must hold one value per grid node");
     let stride = |b: usize| nd[..b].iter().product::<usize>();
     for a in 0..D {
         let dims = grid.face_dims(a);
-        assert_eq!(
-            out.comp[a].len(),
-            grid.num_faces(a),
-            "out must be a face field of this grid"
-        );
+        assert_eq!(out.comp[a].len(), grid.num_faces(a), "out must be a face field of this grid");
         let others: Vec<usize> = (0..D).filter(|&b| b != a).map(stride).collect();
-        out.comp[a]
-            .par_chunks_mut(dims[0])
-            .enumerate()
-            .for_each(|(r, row)| {
-                let base = ravel(nd, unravel(dims, r * dims[0]));
-                for (i, w) in row.iter_mut().enumerate() {
-                    let k = base + i;
-                    *w = if D == 2 {
-                        fraction_inside_segment(node_phi[k], node_phi[k + others[0]])
-                    } else {
-                        let (s, t) = (others[0], others[1]);
-                        fraction_inside_square([
-                            node_phi[k],
-                            node_phi[k + s],
-                            node_phi[k + t],
-                            node_phi[k + s + t],
-                        ])
-                    };
-                }
-            });
+        out.comp[a].par_chunks_mut(dims[0]).enumerate().for_each(|(r, row)| {
+            let base = ravel(nd, unravel(dims, r * dims[0]));
+            for (i, w) in row.iter_mut().enumerate() {
+                let k = base + i;
+                *w = if D == 2 {
+                    fraction_inside_segment(node_phi[k], node_phi[k + others[0]])
+                } else {
+                    let (s, t) = (others[0], others[1]);
+                    fraction_inside_square([node_phi[k], node_phi[k + s], node_phi[k + t], node_phi[k + s + t]])
+                };
+            }
+        });
     }
 }
 
 /// Evaluate `sdf` at the grid nodes (node `c` at `origin + c dx`) whose index
 /// lies in the inclusive box `[lo, hi]`, in parallel; `out` holds one value
 /// per node (axis 0 fastest) and keeps its other values.
-pub fn sample_nodes<const D: usize>(
-    grid: &Grid<D>,
-    lo: [usize; D],
-    hi: [usize; D],
-    sdf: impl Fn(&Vector<D>) -> f64 + Sync,
-    out: &mut [f64],
-) {
+pub fn sample_nodes<const D: usize>(grid: &Grid<D>, lo: [usize; D], hi: [usize; D], sdf: impl Fn(&Vector<D>) -> f64 + Sync, out: &mut [f64]) {
     let nd = node_dims(grid);
-    assert_eq!(
-        out.len(),
-        nd.iter().product::<usize>(),
-        "out must hold one value per grid node"
-    );
+    assert_eq!(out.len(), nd.iter().product::<usize>(), "out must hold one value per grid node");
     let hi: [usize; D] = std::array::from_fn(|b| hi[b].min(nd[b] - 1));
     if (0..D).any(|b| lo[b] > hi[b]) {
         return;
@@ -167,12 +132,12 @@ pub fn sample_nodes<const D: usize>(
 
 #[cfg(test)]
 mod tests {
-    use super::*;
-    use crate::geometry::Shape;
-    use crate::math::rng::uniform;
     use super::super::mesh::xyz;
     use super::super::polygon::cross2;
     use super::super::shape::tests::unit_cube;
+    use super::*;
+    use crate::geometry::Shape;
+    use crate::math::rng::uniform;
     use nalgebra::{Vector2, Vector3};
     use std::f64::consts::PI;
 
@@ -189,11 +154,7 @@ mod tests {
             }
             // phi(t) = slope (t - t0): inside is t < t0 for a positive slope.
             let f = fraction_inside_segment(-slope * t0, slope * (1.0 - t0));
-            let want = if slope > 0.0 {
-                t0.clamp(0.0, 1.0)
-            } else {
-                1.0 - t0.clamp(0.0, 1.0)
-            };
+            let want = if slope > 0.0 { t0.clamp(0.0, 1.0) } else { 1.0 - t0.clamp(0.0, 1.0) };
             assert!(close(f, want, 1e-14), "{f} vs {want}");
         }
         assert_eq!(fraction_inside_segment(-1.0, -2.0), 1.0);
@@ -203,12 +164,7 @@ mod tests {
 
     /// Area of the unit square where `n · x < c`, by clipping the square.
     fn clipped_square_area(n: &Vector2<f64>, c: f64) -> f64 {
-        let sq = [
-            Vector2::new(0.0, 0.0),
-            Vector2::new(1.0, 0.0),
-            Vector2::new(1.0, 1.0),
-            Vector2::new(0.0, 1.0),
-        ];
+        let sq = [Vector2::new(0.0, 0.0), Vector2::new(1.0, 0.0), Vector2::new(1.0, 1.0), Vector2::new(0.0, 1.0)];
         let mut poly = Vec::new();
         for k in 0..4 {
             let (a, b) = (sq[k], sq[(k + 1) % 4]);
@@ -221,11 +177,7 @@ mod tests {
             }
         }
         let m = poly.len();
-        (0..m)
-            .map(|k| cross2(&poly[k], &poly[(k + 1) % m]))
-            .sum::<f64>()
-            .abs()
-            * 0.5
+        (0..m).map(|k| cross2(&poly[k], &poly[(k + 1) % m])).sum::<f64>().abs() * 0.5
     }
 
     #[test]
@@ -236,30 +188,18 @@ mod tests {
             let c = uniform(2, i, 1) * 2.4 - 0.9;
             let phi = [0.0, n.x, n.y, n.x + n.y].map(|p| p - c);
             let (f, want) = (fraction_inside_square(phi), clipped_square_area(&n, c));
-            assert!(
-                close(f, want, 1e-12),
-                "angle {t}, offset {c}: {f} vs {want}"
-            );
+            assert!(close(f, want, 1e-12), "angle {t}, offset {c}: {f} vs {want}");
         }
         assert_eq!(fraction_inside_square([-1.0; 4]), 1.0);
         assert_eq!(fraction_inside_square([1.0; 4]), 0.0);
         // Diagonal signs (a saddle): the centre's sign picks connected or separate corners.
         let joined = fraction_inside_square([-1.0, 0.5, 0.5, -1.0]);
         let apart = fraction_inside_square([-0.5, 1.0, 1.0, -0.5]);
-        assert!(
-            close(joined, 1.0 - 2.0 * 0.5 * (1.0 / 3.0) * (1.0 / 3.0), 1e-15),
-            "{joined}"
-        );
-        assert!(
-            close(apart, 2.0 * 0.5 * (1.0 / 3.0) * (1.0 / 3.0), 1e-15),
-            "{apart}"
-        );
+        assert!(close(joined, 1.0 - 2.0 * 0.5 * (1.0 / 3.0) * (1.0 / 3.0), 1e-15), "{joined}");
+        assert!(close(apart, 2.0 * 0.5 * (1.0 / 3.0) * (1.0 / 3.0), 1e-15), "{apart}");
     }
 
-    fn node_phi<const D: usize>(
-        grid: &Grid<D>,
-        sdf: impl Fn(&Vector<D>) -> f64 + Sync,
-    ) -> Vec<f64> {
+    fn node_phi<const D: usize>(grid: &Grid<D>, sdf: impl Fn(&Vector<D>) -> f64 + Sync) -> Vec<f64> {
         let nd = node_dims(grid);
         let mut phi = vec![f64::NAN; nd.iter().product()];
         sample_nodes(grid, [0; D], grid.n, sdf, &mut phi);
@@ -284,11 +224,7 @@ mod tests {
                 let (s0, s1) = (n.dot(&p0) - c, n[b] * g.dx);
                 let t = (-s0 / s1).clamp(0.0, 1.0);
                 let want = if s1 > 0.0 { t } else { 1.0 - t };
-                assert!(
-                    close(out.comp[a][f], want, 1e-12),
-                    "axis {a} face {fc:?}: {} vs {want}",
-                    out.comp[a][f]
-                );
+                assert!(close(out.comp[a][f], want, 1e-12), "axis {a} face {fc:?}: {} vs {want}", out.comp[a][f]);
                 partial += (want > 0.0 && want < 1.0) as usize;
             }
         }
@@ -308,11 +244,7 @@ mod tests {
                 let p0 = Vector::<3>::from_fn(|k, _| g.origin[k] + fc[k] as f64 * g.dx);
                 let n2 = Vector2::new(n[u], n[w]) * g.dx;
                 let want = clipped_square_area(&n2, c - n.dot(&p0));
-                assert!(
-                    close(out.comp[a][f], want, 1e-12),
-                    "axis {a} face {fc:?}: {} vs {want}",
-                    out.comp[a][f]
-                );
+                assert!(close(out.comp[a][f], want, 1e-12), "axis {a} face {fc:?}: {} vs {want}", out.comp[a][f]);
                 partial += (want > 0.0 && want < 1.0) as usize;
             }
         }
@@ -321,11 +253,7 @@ mod tests {
 
     /// Faces of a tilted convex box whose corners all lie where one face plane
     /// alone gives the signed distance are cut by that plane only: exact there.
-    fn check_tilted_box<const D: usize>(
-        grid: &Grid<D>,
-        shape: &Shape<D>,
-        planes: &[(Vector<D>, f64)],
-    ) -> usize {
+    fn check_tilted_box<const D: usize>(grid: &Grid<D>, shape: &Shape<D>, planes: &[(Vector<D>, f64)]) -> usize {
         let phi = node_phi(grid, |x| shape.signed_distance(x));
         let mut out = FaceField::zeros(grid);
         face_fractions_inside(grid, &phi, &mut out);
@@ -344,14 +272,8 @@ mod tests {
                         c
                     })
                     .collect();
-                let pos = |c: &[usize; D]| {
-                    Vector::<D>::from_fn(|k, _| grid.origin[k] + c[k] as f64 * grid.dx)
-                };
-                let Some((n, d)) = planes.iter().find(|(n, d)| {
-                    corners
-                        .iter()
-                        .all(|c| close(phi[ravel(nd, *c)], n.dot(&pos(c)) - d, 1e-13))
-                }) else {
+                let pos = |c: &[usize; D]| Vector::<D>::from_fn(|k, _| grid.origin[k] + c[k] as f64 * grid.dx);
+                let Some((n, d)) = planes.iter().find(|(n, d)| corners.iter().all(|c| close(phi[ravel(nd, *c)], n.dot(&pos(c)) - d, 1e-13))) else {
                     continue;
                 };
                 let p0 = pos(&fc);
@@ -375,11 +297,7 @@ mod tests {
                     let n2 = Vector2::new(n[others[0]], n[others[1]]) * grid.dx;
                     clipped_square_area(&n2, d - n.dot(&p0))
                 };
-                assert!(
-                    close(out.comp[a][f], want, 1e-12),
-                    "axis {a} face {fc:?}: {} vs {want}",
-                    out.comp[a][f]
-                );
+                assert!(close(out.comp[a][f], want, 1e-12), "axis {a} face {fc:?}: {} vs {want}", out.comp[a][f]);
                 exact += (want > 0.0 && want < 1.0) as usize;
             }
         }
@@ -389,19 +307,11 @@ mod tests {
     #[test]
     fn face_fractions_of_a_tilted_box_are_exact_on_planar_pieces() {
         let (ang, centre, half) = (0.4f64, Vector2::new(0.52, 0.47), [0.3, 0.18]);
-        let (e0, e1) = (
-            Vector2::new(ang.cos(), ang.sin()),
-            Vector2::new(-ang.sin(), ang.cos()),
-        );
-        let corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
-            .map(|(s, t)| centre + e0 * (s * half[0]) + e1 * (t * half[1]))
-            .map(|p| [p.x, p.y]);
+        let (e0, e1) = (Vector2::new(ang.cos(), ang.sin()), Vector2::new(-ang.sin(), ang.cos()));
+        let corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].map(|(s, t)| centre + e0 * (s * half[0]) + e1 * (t * half[1])).map(|p| [p.x, p.y]);
         let shape = Shape::<2>::polygon(corners.to_vec()).unwrap();
         let planes: Vec<(Vector<2>, f64)> =
-            [(e0, half[0]), (-e0, half[0]), (e1, half[1]), (-e1, half[1])]
-                .iter()
-                .map(|(n, h)| (*n, n.dot(&centre) + h))
-                .collect();
+            [(e0, half[0]), (-e0, half[0]), (e1, half[1]), (-e1, half[1])].iter().map(|(n, h)| (*n, n.dot(&centre) + h)).collect();
         let g = Grid::<2>::new([12, 11], 0.09, Vector::<2>::new(0.0, 0.0));
         assert!(check_tilted_box(&g, &shape, &planes) > 12);
 
@@ -410,10 +320,7 @@ mod tests {
         let rot = nalgebra::Rotation3::from_axis_angle(&axis, 0.5);
         let shift = Vector3::new(0.45, 0.5, 0.4);
         let (v, t) = unit_cube();
-        let v: Vec<[f64; 3]> = v
-            .iter()
-            .map(|p| xyz(&(rot * (Vector3::from(*p) - Vector3::repeat(0.5)) * 0.5 + shift)))
-            .collect();
+        let v: Vec<[f64; 3]> = v.iter().map(|p| xyz(&(rot * (Vector3::from(*p) - Vector3::repeat(0.5)) * 0.5 + shift))).collect();
         let shape = Shape::<3>::mesh(v, t).unwrap();
         let planes: Vec<(Vector<3>, f64)> = (0..6)
             .map(|k| {
@@ -432,36 +339,16 @@ mod tests {
         let g = Grid::<3>::new([4, 3, 5], 0.5, Vector::<3>::new(1.0, 2.0, 3.0));
         let nd = node_dims(&g);
         let mut out = vec![-7.0; nd.iter().product()];
-        sample_nodes(
-            &g,
-            [1, 0, 2],
-            [3, 9, 4],
-            |x| x[0] + 10.0 * x[1] + 100.0 * x[2],
-            &mut out,
-        );
+        sample_nodes(&g, [1, 0, 2], [3, 9, 4], |x| x[0] + 10.0 * x[1] + 100.0 * x[2], &mut out);
         for (k, &v) in out.iter().enumerate() {
             let c = unravel(nd, k);
             let inside = (1..=3).contains(&c[0]) && (2..=4).contains(&c[2]);
             let x = Vector::<3>::from_fn(|b, _| g.origin[b] + c[b] as f64 * g.dx);
-            let want = if inside {
-                x[0] + 10.0 * x[1] + 100.0 * x[2]
-            } else {
-                -7.0
-            };
+            let want = if inside { x[0] + 10.0 * x[1] + 100.0 * x[2] } else { -7.0 };
             assert_eq!(v, want, "node {c:?}");
         }
-        let r = node_range(
-            &g,
-            &Vector::<3>::new(1.6, 0.0, 4.1),
-            &Vector::<3>::new(2.1, 2.4, 9.0),
-        )
-        .unwrap();
+        let r = node_range(&g, &Vector::<3>::new(1.6, 0.0, 4.1), &Vector::<3>::new(2.1, 2.4, 9.0)).unwrap();
         assert_eq!(r, ([1, 0, 2], [3, 1, 5]));
-        assert!(node_range(
-            &g,
-            &Vector::<3>::new(9.0, 0.0, 0.0),
-            &Vector::<3>::new(10.0, 9.0, 9.0)
-        )
-        .is_none());
+        assert!(node_range(&g, &Vector::<3>::new(9.0, 0.0, 0.0), &Vector::<3>::new(10.0, 9.0, 9.0)).is_none());
     }
 }

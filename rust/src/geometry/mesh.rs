@@ -20,12 +20,7 @@ enum Feature {
 
 /// Closest point on triangle (a, b, c) to p and its feature (Ericson,
 /// Real-Time Collision Detection, 5.1.5).
-fn closest_on_triangle(
-    p: &Vector3<f64>,
-    a: &Vector3<f64>,
-    b: &Vector3<f64>,
-    c: &Vector3<f64>,
-) -> (Vector3<f64>, Feature) {
+fn closest_on_triangle(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>, c: &Vector3<f64>) -> (Vector3<f64>, Feature) {
     let (ab, ac, ap) = (b - a, c - a, p - a);
     let (d1, d2) = (ab.dot(&ap), ac.dot(&ap));
     if d1 <= 0.0 && d2 <= 0.0 {
@@ -51,10 +46,7 @@ fn closest_on_triangle(
     }
     let va = d3 * d6 - d5 * d4;
     if va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0 {
-        return (
-            b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6))),
-            Feature::Edge(1),
-        );
+        return (b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6))), Feature::Edge(1));
     }
     let denom = va + vb + vc;
     if denom > 0.0 {
@@ -67,11 +59,7 @@ fn closest_on_triangle(
             let (u, w) = (corners[k], corners[(k + 1) % 3]);
             let e = w - u;
             let len2 = e.norm_squared();
-            let t = if len2 > 0.0 {
-                ((p - u).dot(&e) / len2).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
+            let t = if len2 > 0.0 { ((p - u).dot(&e) / len2).clamp(0.0, 1.0) } else { 0.0 };
             let f = if t <= 0.0 {
                 Feature::Vertex(k)
             } else if t >= 1.0 {
@@ -81,11 +69,7 @@ fn closest_on_triangle(
             };
             (u + e * t, f)
         })
-        .min_by(|x, y| {
-            (p - x.0)
-                .norm_squared()
-                .total_cmp(&(p - y.0).norm_squared())
-        })
+        .min_by(|x, y| (p - x.0).norm_squared().total_cmp(&(p - y.0).norm_squared()))
         .expect("a triangle has three edges")
 }
 
@@ -114,29 +98,12 @@ fn det_about(r: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>, c: &Vector3<f
 }
 
 impl Mesh {
-    pub(super) fn checked(
-        raw: Vec<[f64; 3]>,
-        triangles: Vec<[usize; 3]>,
-        what: &str,
-    ) -> Result<Self, GeometryError> {
+    pub(super) fn checked(raw: Vec<[f64; 3]>, triangles: Vec<[usize; 3]>, what: &str) -> Result<Self, GeometryError> {
         if let Some(k) = raw.iter().position(|p| p.iter().any(|x| !x.is_finite())) {
-            return Err(invalid(
-                what,
-                format!("vertex {k} {:?} is not finite", raw[k]),
-            ));
+            return Err(invalid(what, format!("vertex {k} {:?} is not finite", raw[k])));
         }
-        if let Some(k) = triangles
-            .iter()
-            .position(|t| t.iter().any(|&i| i >= raw.len()))
-        {
-            return Err(invalid(
-                what,
-                format!(
-                    "triangle {k} {:?} indexes past the {} vertices",
-                    triangles[k],
-                    raw.len()
-                ),
-            ));
+        if let Some(k) = triangles.iter().position(|t| t.iter().any(|&i| i >= raw.len())) {
+            return Err(invalid(what, format!("triangle {k} {:?} indexes past the {} vertices", triangles[k], raw.len())));
         }
         // Merge bitwise-equal vertices (-0 and +0 too) and drop the unused ones.
         let mut index: HashMap<[u64; 3], usize> = HashMap::new();
@@ -160,26 +127,16 @@ impl Mesh {
             }
         }
         if t.len() < 4 {
-            return Err(degenerate(
-                what,
-                format!("{} proper triangles cannot enclose a volume", t.len()),
-            ));
+            return Err(degenerate(what, format!("{} proper triangles cannot enclose a volume", t.len())));
         }
         let mut edges: HashMap<(usize, usize), Vec<(usize, bool)>> = HashMap::new();
         for (i, tri) in t.iter().enumerate() {
             for k in 0..3 {
                 let (a, b) = (tri[k], tri[(k + 1) % 3]);
-                edges
-                    .entry((a.min(b), a.max(b)))
-                    .or_default()
-                    .push((i, a < b));
+                edges.entry((a.min(b), a.max(b))).or_default().push((i, a < b));
             }
         }
-        let mut bad: Vec<(&(usize, usize), usize)> = edges
-            .iter()
-            .filter(|(_, u)| u.len() != 2)
-            .map(|(e, u)| (e, u.len()))
-            .collect();
+        let mut bad: Vec<(&(usize, usize), usize)> = edges.iter().filter(|(_, u)| u.len() != 2).map(|(e, u)| (e, u.len())).collect();
         if !bad.is_empty() {
             bad.sort();
             let (&(a, b), uses) = bad[0];
@@ -222,11 +179,7 @@ impl Mesh {
                         Some(f) if f != fj => {
                             return Err(GeometryError::NotOrientable {
                                 what: what.to_string(),
-                                problem: format!(
-                                    "at the edge from {:?} to {:?}",
-                                    xyz(&v[a]),
-                                    xyz(&v[b])
-                                ),
+                                problem: format!("at the edge from {:?} to {:?}", xyz(&v[a]), xyz(&v[b])),
                             });
                         }
                         _ => {}
@@ -241,9 +194,7 @@ impl Mesh {
             }
         }
         // Outward means positive enclosed volume, component by component.
-        let (lo, hi) = v
-            .iter()
-            .fold((v[0], v[0]), |(l, h), p| (l.inf(p), h.sup(p)));
+        let (lo, hi) = v.iter().fold((v[0], v[0]), |(l, h), p| (l.inf(p), h.sup(p)));
         let r = (lo + hi) * 0.5;
         let mut volume6 = vec![0.0; components];
         for (tri, &c) in t.iter().zip(&component) {
@@ -251,10 +202,7 @@ impl Mesh {
         }
         let scale = (hi - lo).norm().powi(3);
         if let Some(c) = volume6.iter().position(|w| w.abs() <= 1e-12 * scale) {
-            return Err(degenerate(
-                what,
-                format!("connected part {c} of the mesh encloses no volume"),
-            ));
+            return Err(degenerate(what, format!("connected part {c} of the mesh encloses no volume")));
         }
         for (tri, &c) in t.iter_mut().zip(&component) {
             if volume6[c] < 0.0 {
@@ -282,9 +230,7 @@ impl Mesh {
         for (tri, n) in t.iter().zip(&face_normal) {
             for k in 0..3 {
                 let (a, b, c) = (tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]);
-                *edge_sum
-                    .entry((a.min(b), a.max(b)))
-                    .or_insert_with(Vector3::zeros) += n;
+                *edge_sum.entry((a.min(b), a.max(b))).or_insert_with(Vector3::zeros) += n;
                 let (e, f) = (v[b] - v[a], v[c] - v[a]);
                 vertex_normal[a] += n * e.cross(&f).norm().atan2(e.dot(&f));
             }
@@ -305,19 +251,8 @@ impl Mesh {
                 (a.inf(&b).inf(&c), a.sup(&b).sup(&c))
             })
             .collect();
-        let (lo, hi) = v
-            .iter()
-            .fold((v[0], v[0]), |(l, h), p| (l.inf(p), h.sup(p)));
-        Mesh {
-            face_normal,
-            edge_normal,
-            vertex_normal,
-            lo,
-            hi,
-            bvh: Bvh::new(&boxes),
-            v,
-            t,
-        }
+        let (lo, hi) = v.iter().fold((v[0], v[0]), |(l, h), p| (l.inf(p), h.sup(p)));
+        Mesh { face_normal, edge_normal, vertex_normal, lo, hi, bvh: Bvh::new(&boxes), v, t }
     }
 
     pub(super) fn translated(&self, d: &Vector3<f64>) -> Self {
@@ -343,11 +278,7 @@ impl Mesh {
         let d = d2.sqrt();
         let s = (p - q).dot(&normal);
         // A vanishing pseudo-normal (folded or degenerate triangles) cannot decide: count windings.
-        let inside = if s.abs() <= 1e-12 * d * normal.norm() && d > 0.0 {
-            self.winding_number(p) > 0.5
-        } else {
-            s < 0.0
-        };
+        let inside = if s.abs() <= 1e-12 * d * normal.norm() && d > 0.0 { self.winding_number(p) > 0.5 } else { s < 0.0 };
         if inside {
             -d
         } else {
@@ -414,16 +345,8 @@ impl Mesh {
         // Second moments about the centroid itself keep the inertia free of cancellation.
         let s = self.integrals(&c);
         let (m, cm) = (s[0], Vector3::new(s[1], s[2], s[3]) / s[0]);
-        let (xx, yy, zz) = (
-            s[4] - m * cm.x * cm.x,
-            s[5] - m * cm.y * cm.y,
-            s[6] - m * cm.z * cm.z,
-        );
-        let (xy, yz, zx) = (
-            s[7] - m * cm.x * cm.y,
-            s[8] - m * cm.y * cm.z,
-            s[9] - m * cm.z * cm.x,
-        );
+        let (xx, yy, zz) = (s[4] - m * cm.x * cm.x, s[5] - m * cm.y * cm.y, s[6] - m * cm.z * cm.z);
+        let (xy, yz, zx) = (s[7] - m * cm.x * cm.y, s[8] - m * cm.y * cm.z, s[9] - m * cm.z * cm.x);
         let inertia = Matrix3::new(yy + zz, -xy, -zx, -xy, xx + zz, -yz, -zx, -yz, xx + yy);
         (m, c + cm, inertia)
     }

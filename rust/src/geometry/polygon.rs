@@ -34,14 +34,8 @@ fn orient2(a: &Vector2<f64>, b: &Vector2<f64>, c: &Vector2<f64>) -> f64 {
 fn segments_touch(p: &Vector2<f64>, q: &Vector2<f64>, r: &Vector2<f64>, s: &Vector2<f64>) -> bool {
     let (d1, d2) = (orient2(r, s, p), orient2(r, s, q));
     let (d3, d4) = (orient2(p, q, r), orient2(p, q, s));
-    let on = |a: &Vector2<f64>, b: &Vector2<f64>, x: &Vector2<f64>| {
-        x.x >= a.x.min(b.x) && x.x <= a.x.max(b.x) && x.y >= a.y.min(b.y) && x.y <= a.y.max(b.y)
-    };
-    (d1 * d2 < 0.0 && d3 * d4 < 0.0)
-        || (d1 == 0.0 && on(r, s, p))
-        || (d2 == 0.0 && on(r, s, q))
-        || (d3 == 0.0 && on(p, q, r))
-        || (d4 == 0.0 && on(p, q, s))
+    let on = |a: &Vector2<f64>, b: &Vector2<f64>, x: &Vector2<f64>| x.x >= a.x.min(b.x) && x.x <= a.x.max(b.x) && x.y >= a.y.min(b.y) && x.y <= a.y.max(b.y);
+    (d1 * d2 < 0.0 && d3 * d4 < 0.0) || (d1 == 0.0 && on(r, s, p)) || (d2 == 0.0 && on(r, s, q)) || (d3 == 0.0 && on(p, q, r)) || (d4 == 0.0 && on(p, q, s))
 }
 
 /// Closest point on segment [a, b] to p as the parameter t in [0, 1].
@@ -53,19 +47,10 @@ pub(super) fn segment_parameter(p: &Vector2<f64>, a: &Vector2<f64>, b: &Vector2<
 impl Polygon {
     pub(super) fn checked(raw: Vec<[f64; 2]>, what: &str) -> Result<Self, GeometryError> {
         if raw.len() < 3 {
-            return Err(invalid(
-                what,
-                format!("a polygon needs at least 3 vertices, got {}", raw.len()),
-            ));
+            return Err(invalid(what, format!("a polygon needs at least 3 vertices, got {}", raw.len())));
         }
-        if let Some(k) = raw
-            .iter()
-            .position(|p| !(p[0].is_finite() && p[1].is_finite()))
-        {
-            return Err(invalid(
-                what,
-                format!("vertex {k} {:?} is not finite", raw[k]),
-            ));
+        if let Some(k) = raw.iter().position(|p| !(p[0].is_finite() && p[1].is_finite())) {
+            return Err(invalid(what, format!("vertex {k} {:?} is not finite", raw[k])));
         }
         let mut v: Vec<Vector2<f64>> = Vec::with_capacity(raw.len());
         for p in &raw {
@@ -81,12 +66,8 @@ impl Polygon {
             return Err(degenerate(what, "fewer than 3 distinct vertices"));
         }
         let n = v.len();
-        let area2: f64 = (0..n)
-            .map(|i| cross2(&(v[i] - v[0]), &(v[(i + 1) % n] - v[0])))
-            .sum();
-        let (lo, hi) = v
-            .iter()
-            .fold((v[0], v[0]), |(l, h), p| (l.inf(p), h.sup(p)));
+        let area2: f64 = (0..n).map(|i| cross2(&(v[i] - v[0]), &(v[(i + 1) % n] - v[0]))).sum();
+        let (lo, hi) = v.iter().fold((v[0], v[0]), |(l, h), p| (l.inf(p), h.sup(p)));
         if area2.abs() <= 1e-12 * (hi - lo).norm_squared() {
             return Err(degenerate(what, "the polygon has zero area"));
         }
@@ -99,10 +80,7 @@ impl Polygon {
             // Adjacent edges meet at their shared vertex only, unless they fold back.
             let (e, f) = (b - a, c - b);
             if cross2(&e, &f).abs() <= 1e-14 * e.norm() * f.norm() && e.dot(&f) < 0.0 {
-                return Err(degenerate(
-                    what,
-                    format!("the polygon folds back on itself at vertex {b:?}"),
-                ));
+                return Err(degenerate(what, format!("the polygon folds back on itself at vertex {b:?}")));
             }
             for j in i + 2..n {
                 if i == 0 && j == n - 1 {
@@ -112,13 +90,7 @@ impl Polygon {
                 if segments_touch(&a, &b, &r, &s) {
                     return Err(degenerate(
                         what,
-                        format!(
-                            "the polygon is not simple: edge {:?}-{:?} meets edge {:?}-{:?}",
-                            [a.x, a.y],
-                            [b.x, b.y],
-                            [r.x, r.y],
-                            [s.x, s.y]
-                        ),
+                        format!("the polygon is not simple: edge {:?}-{:?} meets edge {:?}-{:?}", [a.x, a.y], [b.x, b.y], [r.x, r.y], [s.x, s.y]),
                     ));
                 }
             }
@@ -134,23 +106,10 @@ impl Polygon {
                 Vector2::new(e.y, -e.x).normalize()
             })
             .collect();
-        let vertex_normal = (0..n)
-            .map(|i| edge_normal[(i + n - 1) % n] + edge_normal[i])
-            .collect();
-        let boxes: Vec<_> = (0..n)
-            .map(|i| (v[i].inf(&v[(i + 1) % n]), v[i].sup(&v[(i + 1) % n])))
-            .collect();
-        let (lo, hi) = v
-            .iter()
-            .fold((v[0], v[0]), |(l, h), p| (l.inf(p), h.sup(p)));
-        Polygon {
-            edge_normal,
-            vertex_normal,
-            lo,
-            hi,
-            bvh: Bvh::new(&boxes),
-            v,
-        }
+        let vertex_normal = (0..n).map(|i| edge_normal[(i + n - 1) % n] + edge_normal[i]).collect();
+        let boxes: Vec<_> = (0..n).map(|i| (v[i].inf(&v[(i + 1) % n]), v[i].sup(&v[(i + 1) % n]))).collect();
+        let (lo, hi) = v.iter().fold((v[0], v[0]), |(l, h), p| (l.inf(p), h.sup(p)));
+        Polygon { edge_normal, vertex_normal, lo, hi, bvh: Bvh::new(&boxes), v }
     }
 
     pub(super) fn translated(&self, t: &Vector2<f64>) -> Self {
@@ -164,9 +123,7 @@ impl Polygon {
             let t = segment_parameter(p, &a, &b);
             (t, a + (b - a) * t)
         };
-        let (i, d2) = self.bvh.nearest(&Vector::<2>::new(p.x, p.y), |i| {
-            (p - seg(i).1).norm_squared()
-        });
+        let (i, d2) = self.bvh.nearest(&Vector::<2>::new(p.x, p.y), |i| (p - seg(i).1).norm_squared());
         let (t, q) = seg(i);
         let normal = if t <= 0.0 {
             self.vertex_normal[i]

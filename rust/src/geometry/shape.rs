@@ -10,8 +10,8 @@
 use std::f64::consts::PI;
 use std::path::Path;
 
-use nalgebra::{Matrix3, Vector2, Vector3};
 use crate::grid::{unravel, Vector};
+use nalgebra::{Matrix3, Vector2, Vector3};
 
 use super::error::GeometryError;
 use super::mesh::Mesh;
@@ -50,18 +50,12 @@ enum Kind<const D: usize> {
 impl<const D: usize> Shape<D> {
     /// A box of the given half extents centred on the origin (positive half extents).
     pub fn cuboid(half_extents: Vector<D>) -> Self {
-        Shape {
-            kind: Kind::Cuboid { half: half_extents },
-            offset: Vector::<D>::zeros(),
-        }
+        Shape { kind: Kind::Cuboid { half: half_extents }, offset: Vector::<D>::zeros() }
     }
 
     /// A circle (2D) or sphere (3D) of positive `radius` centred on the origin.
     pub fn ball(radius: f64) -> Self {
-        Shape {
-            kind: Kind::Ball { radius },
-            offset: Vector::<D>::zeros(),
-        }
+        Shape { kind: Kind::Ball { radius }, offset: Vector::<D>::zeros() }
     }
 
     /// A simple polygon (2D only) with at least 3 vertices `[x, z]` in either
@@ -73,17 +67,10 @@ impl<const D: usize> Shape<D> {
 
     pub(crate) fn polygon_named(vertices: Vec<[f64; 2]>, what: &str) -> Result<Self, GeometryError> {
         if D != 2 {
-            return Err(GeometryError::WrongDimension {
-                what: what.to_string(),
-                expected: 2,
-                got: D,
-            });
+            return Err(GeometryError::WrongDimension { what: what.to_string(), expected: 2, got: D });
         }
         let p = Polygon::checked(vertices, what)?;
-        Ok(Shape {
-            kind: Kind::Polygon(Box::new(p)),
-            offset: Vector::<D>::zeros(),
-        })
+        Ok(Shape { kind: Kind::Polygon(Box::new(p)), offset: Vector::<D>::zeros() })
     }
 
     /// A closed triangle mesh (3D only) read from an ASCII or binary STL file.
@@ -93,48 +80,28 @@ impl<const D: usize> Shape<D> {
     pub fn mesh_from_stl(path: &Path) -> Result<Self, GeometryError> {
         let what = path.display().to_string();
         if D != 3 {
-            return Err(GeometryError::WrongDimension {
-                what,
-                expected: 3,
-                got: D,
-            });
+            return Err(GeometryError::WrongDimension { what, expected: 3, got: D });
         }
         let stl = read_stl(path)?;
         let vertices = stl.vertices.iter().map(|v| v.0.map(f64::from)).collect();
         let triangles = stl.faces.iter().map(|f| f.vertices).collect();
         let m = Mesh::checked(vertices, triangles, &what)?;
-        Ok(Shape {
-            kind: Kind::Mesh(Box::new(m)),
-            offset: Vector::<D>::zeros(),
-        })
+        Ok(Shape { kind: Kind::Mesh(Box::new(m)), offset: Vector::<D>::zeros() })
     }
 
     /// A closed triangle mesh (3D only) from vertices and triangles (indices
     /// into `vertices`), checked and oriented as in [`Shape::mesh_from_stl`].
-    pub fn mesh(
-        vertices: Vec<[f64; 3]>,
-        triangles: Vec<[usize; 3]>,
-    ) -> Result<Self, GeometryError> {
+    pub fn mesh(vertices: Vec<[f64; 3]>, triangles: Vec<[usize; 3]>) -> Result<Self, GeometryError> {
         if D != 3 {
-            return Err(GeometryError::WrongDimension {
-                what: "mesh".into(),
-                expected: 3,
-                got: D,
-            });
+            return Err(GeometryError::WrongDimension { what: "mesh".into(), expected: 3, got: D });
         }
         let m = Mesh::checked(vertices, triangles, "mesh")?;
-        Ok(Shape {
-            kind: Kind::Mesh(Box::new(m)),
-            offset: Vector::<D>::zeros(),
-        })
+        Ok(Shape { kind: Kind::Mesh(Box::new(m)), offset: Vector::<D>::zeros() })
     }
 
     /// The same shape moved by `t`.
     pub fn translated(&self, t: Vector<D>) -> Self {
-        Shape {
-            kind: self.kind.clone(),
-            offset: self.offset + t,
-        }
+        Shape { kind: self.kind.clone(), offset: self.offset + t }
     }
 
     /// `"box"`, `"ball"`, `"polygon"` or `"mesh"`.
@@ -167,14 +134,8 @@ impl<const D: usize> Shape<D> {
         let (lo, hi) = match &self.kind {
             Kind::Cuboid { half } => (-half, *half),
             Kind::Ball { radius } => (Vector::<D>::repeat(-radius), Vector::<D>::repeat(*radius)),
-            Kind::Polygon(p) => (
-                Vector::<D>::from_fn(|b, _| p.lo[b]),
-                Vector::<D>::from_fn(|b, _| p.hi[b]),
-            ),
-            Kind::Mesh(m) => (
-                Vector::<D>::from_fn(|b, _| m.lo[b]),
-                Vector::<D>::from_fn(|b, _| m.hi[b]),
-            ),
+            Kind::Polygon(p) => (Vector::<D>::from_fn(|b, _| p.lo[b]), Vector::<D>::from_fn(|b, _| p.hi[b])),
+            Kind::Mesh(m) => (Vector::<D>::from_fn(|b, _| m.lo[b]), Vector::<D>::from_fn(|b, _| m.hi[b])),
         };
         (lo + self.offset, hi + self.offset)
     }
@@ -221,11 +182,7 @@ impl<const D: usize> Shape<D> {
             }
         };
         let centroid = centroid + self.offset;
-        MassProperties {
-            volume,
-            centroid: centroid.iter().copied().collect(),
-            inertia,
-        }
+        MassProperties { volume, centroid: centroid.iter().copied().collect(), inertia }
     }
 
     /// The same shape translated so that its centroid is at the origin, and
@@ -234,21 +191,11 @@ impl<const D: usize> Shape<D> {
         let c = Vector::<D>::from_column_slice(&self.mass_properties().centroid);
         let local = c - self.offset;
         let kind = match &self.kind {
-            Kind::Polygon(p) => {
-                Kind::Polygon(Box::new(p.translated(&Vector2::new(-local[0], -local[1]))))
-            }
-            Kind::Mesh(m) => Kind::Mesh(Box::new(
-                m.translated(&Vector3::new(-local[0], -local[1], -local[2])),
-            )),
+            Kind::Polygon(p) => Kind::Polygon(Box::new(p.translated(&Vector2::new(-local[0], -local[1])))),
+            Kind::Mesh(m) => Kind::Mesh(Box::new(m.translated(&Vector3::new(-local[0], -local[1], -local[2])))),
             k => k.clone(),
         };
-        (
-            Shape {
-                kind,
-                offset: Vector::<D>::zeros(),
-            },
-            c,
-        )
+        (Shape { kind, offset: Vector::<D>::zeros() }, c)
     }
 
     /// Points on the boundary no further apart than `spacing`, for contact
@@ -257,28 +204,19 @@ impl<const D: usize> Shape<D> {
     /// vertices, edges and triangle interiors. A spacing that is not positive
     /// and finite gives the coarsest sampling (corners, vertices).
     pub fn surface_points(&self, spacing: f64) -> Vec<Vector<D>> {
-        let s = if spacing.is_finite() && spacing > 0.0 {
-            spacing
-        } else {
-            f64::INFINITY
-        };
+        let s = if spacing.is_finite() && spacing > 0.0 { spacing } else { f64::INFINITY };
         let pieces = |len: f64| ((len / s).ceil() as usize).max(1);
         let mut out = Vec::new();
         match &self.kind {
             Kind::Cuboid { half } => {
                 let n: [usize; D] = std::array::from_fn(|b| pieces(2.0 * half[b]));
-                let lower_dims: [usize; D] =
-                    std::array::from_fn(|b| if b + 1 < D { n[b] + 1 } else { 1 });
+                let lower_dims: [usize; D] = std::array::from_fn(|b| if b + 1 < D { n[b] + 1 } else { 1 });
                 let layers: usize = lower_dims.iter().product();
                 let last = n[D - 1];
                 for l in 0..layers {
                     let m = unravel(lower_dims, l);
                     let on_side = (0..D - 1).any(|b| m[b] == 0 || m[b] == n[b]);
-                    let ks: Vec<usize> = if on_side {
-                        (0..=last).collect()
-                    } else {
-                        vec![0, last]
-                    };
+                    let ks: Vec<usize> = if on_side { (0..=last).collect() } else { vec![0, last] };
                     for k in ks {
                         out.push(Vector::<D>::from_fn(|b, _| {
                             let i = if b + 1 < D { m[b] } else { k };
@@ -292,9 +230,7 @@ impl<const D: usize> Shape<D> {
                     let n = pieces(2.0 * PI * r).max(8);
                     for k in 0..n {
                         let t = 2.0 * PI * k as f64 / n as f64;
-                        out.push(Vector::<D>::from_fn(|b, _| {
-                            r * if b == 0 { t.cos() } else { t.sin() }
-                        }));
+                        out.push(Vector::<D>::from_fn(|b, _| r * if b == 0 { t.cos() } else { t.sin() }));
                     }
                 } else {
                     // Half a spacing squared per point keeps neighbours about 0.76 spacing apart.
@@ -321,9 +257,7 @@ impl<const D: usize> Shape<D> {
                 }
             }
             Kind::Mesh(mesh) => {
-                let put = |out: &mut Vec<Vector<D>>, q: Vector3<f64>| {
-                    out.push(Vector::<D>::from_fn(|c, _| q[c]))
-                };
+                let put = |out: &mut Vec<Vector<D>>, q: Vector3<f64>| out.push(Vector::<D>::from_fn(|c, _| q[c]));
                 for &q in &mesh.v {
                     put(&mut out, q);
                 }
@@ -355,11 +289,7 @@ impl<const D: usize> Shape<D> {
                     let (m1, m2) = (pieces((e - o).norm()), pieces((f - o).norm()));
                     for i in 1..m1 {
                         for j in (1..m2).take_while(|j| i * m2 + j * m1 < m1 * m2) {
-                            put(
-                                &mut out,
-                                o + (e - o) * (i as f64 / m1 as f64)
-                                    + (f - o) * (j as f64 / m2 as f64),
-                            );
+                            put(&mut out, o + (e - o) * (i as f64 / m1 as f64) + (f - o) * (j as f64 / m2 as f64));
                         }
                     }
                 }
@@ -386,14 +316,17 @@ impl<const D: usize> Shape<D> {
             Kind::Cuboid { half } => {
                 let v = (0..8).map(|k| Vector::<D>::from_fn(|b, _| if (k >> b) & 1 == 1 { half[b] } else { -half[b] })).collect();
                 // Corner k has bit b set on the + side of axis b; each face as two outward triangles.
-                let t = vec![[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4], [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5]];
+                let t =
+                    vec![[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4], [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5]];
                 (v, t)
             }
             Kind::Ball { radius: r } if D == 2 => {
-                let v = (0..n).map(|k| {
-                    let a = 2.0 * PI * k as f64 / n as f64;
-                    at([r * a.cos(), r * a.sin(), 0.0])
-                }).collect();
+                let v = (0..n)
+                    .map(|k| {
+                        let a = 2.0 * PI * k as f64 / n as f64;
+                        at([r * a.cos(), r * a.sin(), 0.0])
+                    })
+                    .collect();
                 (v, Vec::new())
             }
             Kind::Ball { radius: r } => {
@@ -455,25 +388,16 @@ impl<const D: usize> Shape<D> {
 /// ASCII header `solid` with no name, and a binary header that starts with
 /// `solid` (which `stl_io` would take for ASCII).
 fn read_stl(path: &Path) -> Result<stl_io::IndexedMesh, GeometryError> {
-    let err = |source| GeometryError::Read {
-        path: path.to_path_buf(),
-        source,
-    };
+    let err = |source| GeometryError::Read { path: path.to_path_buf(), source };
     let mut bytes = std::fs::read(path).map_err(err)?;
-    if bytes.starts_with(b"solid")
-        && bytes
-            .get(5)
-            .is_some_and(|c| *c != b' ' && c.is_ascii_whitespace())
-    {
+    if bytes.starts_with(b"solid") && bytes.get(5).is_some_and(|c| *c != b' ' && c.is_ascii_whitespace()) {
         bytes.insert(5, b' ');
     }
     let first = stl_io::read_stl(&mut std::io::Cursor::new(&bytes));
     match first {
         Ok(m) => Ok(m),
         Err(e) => {
-            let count = bytes
-                .get(80..84)
-                .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]) as usize);
+            let count = bytes.get(80..84).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]) as usize);
             if bytes.starts_with(b"solid") && count.is_some_and(|n| bytes.len() == 84 + 50 * n) {
                 bytes[..80].fill(0);
                 stl_io::read_stl(&mut std::io::Cursor::new(&bytes)).map_err(err)
@@ -504,19 +428,12 @@ pub(crate) mod tests {
     }
 
     /// A random point in the box [lo, hi].
-    fn random_point<const D: usize>(
-        lo: &Vector<D>,
-        hi: &Vector<D>,
-        seed: u64,
-        i: u64,
-    ) -> Vector<D> {
+    fn random_point<const D: usize>(lo: &Vector<D>, hi: &Vector<D>, seed: u64, i: u64) -> Vector<D> {
         Vector::<D>::from_fn(|b, _| lo[b] + (hi[b] - lo[b]) * uniform(seed, i, b as u64))
     }
 
     pub(crate) fn unit_cube() -> (Vec<[f64; 3]>, Vec<[usize; 3]>) {
-        let v = (0..8)
-            .map(|i| [(i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64])
-            .collect();
+        let v = (0..8).map(|i| [(i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64]).collect();
         // Two outward triangles per face; vertex i has bits (x, y, z).
         let t = vec![
             [0, 2, 3],
@@ -572,17 +489,13 @@ pub(crate) mod tests {
         let zc = (vp * LENGTH / 2.0 - vc * NOSE / 4.0) / v;
         let izz = j * (LENGTH + NOSE / 5.0);
         // Sections scale as (s / h) from the apex: ∫ J/2 (s/h)^4 ds, ∫ A (s/h)^2 (s - h)^2 ds.
-        let ixx_origin = 0.5 * j * LENGTH
-            + area * LENGTH.powi(3) / 3.0
-            + 0.1 * j * NOSE
-            + area * NOSE.powi(3) / 30.0;
+        let ixx_origin = 0.5 * j * LENGTH + area * LENGTH.powi(3) / 3.0 + 0.1 * j * NOSE + area * NOSE.powi(3) / 30.0;
         (v, zc, izz, ixx_origin - v * zc * zc)
     }
 
     #[test]
     fn box_and_ball_mass_properties_are_analytic() {
-        let b = Shape::<3>::cuboid(Vector::<3>::new(0.5, 1.0, 1.5))
-            .translated(Vector::<3>::new(1.0, 2.0, 3.0));
+        let b = Shape::<3>::cuboid(Vector::<3>::new(0.5, 1.0, 1.5)).translated(Vector::<3>::new(1.0, 2.0, 3.0));
         let m = b.mass_properties();
         assert!(close(m.volume, 6.0, 1e-14));
         assert_eq!(m.centroid, vec![1.0, 2.0, 3.0]);
@@ -593,10 +506,7 @@ pub(crate) mod tests {
         assert!(close(b2.volume, 2.0, 1e-15) && close(b2.inertia[(2, 2)], 2.0 * 5.0 / 12.0, 1e-15));
         assert_eq!(b2.inertia[(0, 0)], 0.0);
         let disc = Shape::<2>::ball(0.3).mass_properties();
-        assert!(
-            close(disc.volume, PI * 0.09, 1e-15)
-                && close(disc.inertia[(2, 2)], PI * 0.3f64.powi(4) / 2.0, 1e-15)
-        );
+        assert!(close(disc.volume, PI * 0.09, 1e-15) && close(disc.inertia[(2, 2)], PI * 0.3f64.powi(4) / 2.0, 1e-15));
         let sphere = Shape::<3>::ball(0.3).mass_properties();
         let v = 4.0 / 3.0 * PI * 0.027;
         assert!(close(sphere.volume, v, 1e-15));
@@ -607,32 +517,14 @@ pub(crate) mod tests {
 
     #[test]
     fn l_shaped_polygon_mass_properties_match_hand_values() {
-        let l = vec![
-            [0.0, 0.0],
-            [2.0, 0.0],
-            [2.0, 1.0],
-            [1.0, 1.0],
-            [1.0, 3.0],
-            [0.0, 3.0],
-        ];
+        let l = vec![[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 1.0], [1.0, 3.0], [0.0, 3.0]];
         // Two 2 m² rectangles: centroids (1, 0.5) and (0.5, 2), each 10/12 about its own centroid.
         let j = 2.0 * (10.0 / 12.0 + 2.0 * (0.25f64.powi(2) + 0.75f64.powi(2)));
         for verts in [l.clone(), l.iter().rev().copied().collect()] {
-            let m = Shape::<2>::polygon(verts)
-                .unwrap()
-                .translated(Vector::<2>::new(10.0, -5.0))
-                .mass_properties();
+            let m = Shape::<2>::polygon(verts).unwrap().translated(Vector::<2>::new(10.0, -5.0)).mass_properties();
             assert!(close(m.volume, 4.0, 1e-13), "{}", m.volume);
-            assert!(
-                close(m.centroid[0], 10.75, 1e-13) && close(m.centroid[1], -3.75, 1e-13),
-                "{:?}",
-                m.centroid
-            );
-            assert!(
-                close(m.inertia[(2, 2)], j, 1e-13),
-                "{} vs {j}",
-                m.inertia[(2, 2)]
-            );
+            assert!(close(m.centroid[0], 10.75, 1e-13) && close(m.centroid[1], -3.75, 1e-13), "{:?}", m.centroid);
+            assert!(close(m.inertia[(2, 2)], j, 1e-13), "{} vs {j}", m.inertia[(2, 2)]);
             assert!(close(j, 25.0 / 6.0, 1e-15));
         }
     }
@@ -662,44 +554,20 @@ pub(crate) mod tests {
         let (verts, tris) = missile_mesh();
         let exact = Shape::<3>::mesh(verts, tris).unwrap().mass_properties();
         assert!(close(exact.volume, v, 1e-12 * v), "{} vs {v}", exact.volume);
-        assert!(
-            close(exact.centroid[2], zc, 1e-12)
-                && exact.centroid[0].abs() < 1e-15
-                && exact.centroid[1].abs() < 1e-15
-        );
-        assert!(
-            close(exact.inertia[(2, 2)], izz, 1e-12 * izz),
-            "{} vs {izz}",
-            exact.inertia[(2, 2)]
-        );
-        assert!(
-            close(exact.inertia[(0, 0)], ixx, 1e-12 * ixx)
-                && close(exact.inertia[(1, 1)], ixx, 1e-12 * ixx)
-        );
+        assert!(close(exact.centroid[2], zc, 1e-12) && exact.centroid[0].abs() < 1e-15 && exact.centroid[1].abs() < 1e-15);
+        assert!(close(exact.inertia[(2, 2)], izz, 1e-12 * izz), "{} vs {izz}", exact.inertia[(2, 2)]);
+        assert!(close(exact.inertia[(0, 0)], ixx, 1e-12 * ixx) && close(exact.inertia[(1, 1)], ixx, 1e-12 * ixx));
         // The STL stores f32: agreement to its rounding, 1e-9 in SI units.
-        let stl = Shape::<3>::mesh_from_stl(Path::new(MISSILE))
-            .unwrap()
-            .mass_properties();
-        assert!(
-            close(stl.volume, v, 1e-9) && close(stl.volume, v, 1e-6 * v),
-            "{} vs {v}",
-            stl.volume
-        );
-        assert!(
-            close(stl.centroid[2], zc, 1e-8),
-            "{} vs {zc}",
-            stl.centroid[2]
-        );
-        assert!(
-            close(stl.inertia[(2, 2)], izz, 1e-9) && close(stl.inertia[(2, 2)], izz, 1e-6 * izz)
-        );
+        let stl = Shape::<3>::mesh_from_stl(Path::new(MISSILE)).unwrap().mass_properties();
+        assert!(close(stl.volume, v, 1e-9) && close(stl.volume, v, 1e-6 * v), "{} vs {v}", stl.volume);
+        assert!(close(stl.centroid[2], zc, 1e-8), "{} vs {zc}", stl.centroid[2]);
+        assert!(close(stl.inertia[(2, 2)], izz, 1e-9) && close(stl.inertia[(2, 2)], izz, 1e-6 * izz));
         assert!(close(stl.inertia[(0, 0)], ixx, 1e-6 * ixx));
     }
 
     #[test]
     fn box_and_ball_signed_distance_at_known_points() {
-        let b = Shape::<3>::cuboid(Vector::<3>::new(1.0, 2.0, 3.0))
-            .translated(Vector::<3>::new(1.0, 0.0, 0.0));
+        let b = Shape::<3>::cuboid(Vector::<3>::new(1.0, 2.0, 3.0)).translated(Vector::<3>::new(1.0, 0.0, 0.0));
         let cases = [
             ([1.0, 0.0, 0.0], -1.0),
             ([1.5, 1.9, 0.0], -0.1),
@@ -713,32 +581,13 @@ pub(crate) mod tests {
             assert!(close(s, d, 1e-14), "{x:?}: {s} vs {d}");
         }
         let b2 = Shape::<2>::cuboid(Vector::<2>::new(1.0, 0.5));
-        assert!(close(
-            b2.signed_distance(&Vector::<2>::new(2.0, 1.5)),
-            2f64.sqrt(),
-            1e-15
-        ));
-        assert!(close(
-            b2.signed_distance(&Vector::<2>::new(0.2, 0.0)),
-            -0.5,
-            1e-15
-        ));
+        assert!(close(b2.signed_distance(&Vector::<2>::new(2.0, 1.5)), 2f64.sqrt(), 1e-15));
+        assert!(close(b2.signed_distance(&Vector::<2>::new(0.2, 0.0)), -0.5, 1e-15));
         let ball = Shape::<2>::ball(0.5).translated(Vector::<2>::new(1.0, 1.0));
-        assert!(close(
-            ball.signed_distance(&Vector::<2>::new(1.0, 1.0)),
-            -0.5,
-            1e-15
-        ));
-        assert!(close(
-            ball.signed_distance(&Vector::<2>::new(4.0, 5.0)),
-            4.5,
-            1e-15
-        ));
+        assert!(close(ball.signed_distance(&Vector::<2>::new(1.0, 1.0)), -0.5, 1e-15));
+        assert!(close(ball.signed_distance(&Vector::<2>::new(4.0, 5.0)), 4.5, 1e-15));
         let (lo, hi) = ball.aabb();
-        assert_eq!(
-            (lo, hi),
-            (Vector::<2>::new(0.5, 0.5), Vector::<2>::new(1.5, 1.5))
-        );
+        assert_eq!((lo, hi), (Vector::<2>::new(0.5, 0.5), Vector::<2>::new(1.5, 1.5)));
     }
 
     /// Brute force: distance to the nearest edge, sign by the crossing number.
@@ -762,14 +611,7 @@ pub(crate) mod tests {
 
     #[test]
     fn polygon_signed_distance_at_known_and_random_points() {
-        let l = vec![
-            [0.0, 0.0],
-            [2.0, 0.0],
-            [2.0, 1.0],
-            [1.0, 1.0],
-            [1.0, 3.0],
-            [0.0, 3.0],
-        ];
+        let l = vec![[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 1.0], [1.0, 3.0], [0.0, 3.0]];
         let s = Shape::<2>::polygon(l.iter().rev().copied().collect()).unwrap();
         let cases = [
             ([0.5, 0.5], -0.5),
@@ -788,10 +630,7 @@ pub(crate) mod tests {
         let (lo, hi) = (Vector::<2>::new(-0.5, -0.5), Vector::<2>::new(2.5, 3.5));
         for i in 0..2000 {
             let p = random_point(&lo, &hi, 11, i);
-            let (got, want) = (
-                s.signed_distance(&p),
-                polygon_reference(&l, &Vector2::new(p[0], p[1])),
-            );
+            let (got, want) = (s.signed_distance(&p), polygon_reference(&l, &Vector2::new(p[0], p[1])));
             assert!(close(got, want, 1e-13), "{p:?}: {got} vs {want}");
         }
         // A polygon with many edges exercises the BVH: a 200-gon star.
@@ -805,10 +644,7 @@ pub(crate) mod tests {
         let s = Shape::<2>::polygon(star.clone()).unwrap();
         for i in 0..1000 {
             let p = random_point(&Vector::<2>::repeat(-1.2), &Vector::<2>::repeat(1.2), 12, i);
-            let (got, want) = (
-                s.signed_distance(&p),
-                polygon_reference(&star, &Vector2::new(p[0], p[1])),
-            );
+            let (got, want) = (s.signed_distance(&p), polygon_reference(&star, &Vector2::new(p[0], p[1])));
             assert!(close(got, want, 1e-13), "{p:?}: {got} vs {want}");
         }
     }
@@ -817,8 +653,7 @@ pub(crate) mod tests {
     fn cube_mesh_distance_equals_box_distance() {
         let (v, t) = unit_cube();
         let mesh = Shape::<3>::mesh(v, t).unwrap();
-        let cube =
-            Shape::<3>::cuboid(Vector::<3>::repeat(0.5)).translated(Vector::<3>::repeat(0.5));
+        let cube = Shape::<3>::cuboid(Vector::<3>::repeat(0.5)).translated(Vector::<3>::repeat(0.5));
         assert_eq!(mesh.aabb(), cube.aabb());
         for i in 0..3000 {
             let p = random_point(&Vector::<3>::repeat(-1.0), &Vector::<3>::repeat(2.0), 3, i);
@@ -827,11 +662,7 @@ pub(crate) mod tests {
         }
         // Corners, edge midpoints and face centres pushed just off the surface, both ways.
         for c in 0..27 {
-            let q = Vector::<3>::new(
-                (c % 3) as f64 * 0.5,
-                ((c / 3) % 3) as f64 * 0.5,
-                (c / 9) as f64 * 0.5,
-            );
+            let q = Vector::<3>::new((c % 3) as f64 * 0.5, ((c / 3) % 3) as f64 * 0.5, (c / 9) as f64 * 0.5);
             let out = (q - Vector::<3>::repeat(0.5)).normalize();
             if c == 13 {
                 continue;
@@ -881,15 +712,10 @@ pub(crate) mod tests {
     #[test]
     fn ascii_and_binary_stl_give_the_same_shape() {
         let ascii = Shape::<3>::mesh_from_stl(Path::new(MISSILE)).unwrap();
-        let Kind::Mesh(m) = &ascii.kind else {
-            panic!("a mesh")
-        };
+        let Kind::Mesh(m) = &ascii.kind else { panic!("a mesh") };
         let triangles: Vec<stl_io::Triangle> =
             m.t.iter()
-                .map(|t| stl_io::Triangle {
-                    normal: stl_io::Normal::new([0.0; 3]),
-                    vertices: t.map(|i| stl_io::Vertex::new(xyz(&m.v[i]).map(|x| x as f32))),
-                })
+                .map(|t| stl_io::Triangle { normal: stl_io::Normal::new([0.0; 3]), vertices: t.map(|i| stl_io::Vertex::new(xyz(&m.v[i]).map(|x| x as f32))) })
                 .collect();
         let mut bytes = Vec::new();
         stl_io::write_stl(&mut bytes, triangles.iter()).unwrap();
@@ -901,17 +727,13 @@ pub(crate) mod tests {
         std::fs::write(&tricky, &bytes).unwrap();
         for path in [&plain, &tricky] {
             let binary = Shape::<3>::mesh_from_stl(path).unwrap();
-            let Kind::Mesh(b) = &binary.kind else {
-                panic!("a mesh")
-            };
+            let Kind::Mesh(b) = &binary.kind else { panic!("a mesh") };
             assert_eq!((&b.v, &b.t), (&m.v, &m.t));
             assert_eq!(binary.mass_properties(), ascii.mass_properties());
             std::fs::remove_file(path).unwrap();
         }
         // An ASCII header without a name.
-        let text = std::fs::read_to_string(MISSILE)
-            .unwrap()
-            .replacen("solid missile", "solid", 1);
+        let text = std::fs::read_to_string(MISSILE).unwrap().replacen("solid missile", "solid", 1);
         let unnamed = temp_path("unnamed.stl");
         std::fs::write(&unnamed, text).unwrap();
         let again = Shape::<3>::mesh_from_stl(&unnamed).unwrap();
@@ -927,23 +749,13 @@ pub(crate) mod tests {
         assert!(matches!(e, GeometryError::NotClosed { .. }), "{e}");
         let (_, mut t) = unit_cube();
         t.push([0, 2, 3]);
-        assert!(matches!(
-            Shape::<3>::mesh(v.clone(), t).unwrap_err(),
-            GeometryError::NotClosed { .. }
-        ));
+        assert!(matches!(Shape::<3>::mesh(v.clone(), t).unwrap_err(), GeometryError::NotClosed { .. }));
         let (_, mut t) = unit_cube();
         t[0][0] = 8;
-        assert!(matches!(
-            Shape::<3>::mesh(v.clone(), t).unwrap_err(),
-            GeometryError::Invalid { .. }
-        ));
+        assert!(matches!(Shape::<3>::mesh(v.clone(), t).unwrap_err(), GeometryError::Invalid { .. }));
         let missing = Path::new("/nonexistent/dir/rocket.stl");
         let e = Shape::<3>::mesh_from_stl(missing).unwrap_err();
-        assert!(
-            matches!(e, GeometryError::Read { .. })
-                && e.to_string().contains("/nonexistent/dir/rocket.stl"),
-            "{e}"
-        );
+        assert!(matches!(e, GeometryError::Read { .. }) && e.to_string().contains("/nonexistent/dir/rocket.stl"), "{e}");
         let open = temp_path("open.stl");
         let text = std::fs::read_to_string(MISSILE).unwrap();
         let cut = text.find("  facet").unwrap();
@@ -951,97 +763,43 @@ pub(crate) mod tests {
         std::fs::write(&open, format!("{}{}", &text[..cut], &text[end..])).unwrap();
         let e = Shape::<3>::mesh_from_stl(&open).unwrap_err();
         std::fs::remove_file(&open).unwrap();
-        assert!(
-            matches!(e, GeometryError::NotClosed { .. }) && e.to_string().contains("open.stl"),
-            "{e}"
-        );
+        assert!(matches!(e, GeometryError::NotClosed { .. }) && e.to_string().contains("open.stl"), "{e}");
         let garbage = temp_path("garbage.stl");
         std::fs::write(&garbage, b"solid x\nfacet normal nonsense\n").unwrap();
         let e = Shape::<3>::mesh_from_stl(&garbage).unwrap_err();
         std::fs::remove_file(&garbage).unwrap();
         assert!(e.to_string().contains("garbage.stl"), "{e}");
         let e = Shape::<2>::mesh_from_stl(Path::new(MISSILE)).unwrap_err();
-        assert!(
-            matches!(
-                e,
-                GeometryError::WrongDimension {
-                    expected: 3,
-                    got: 2,
-                    ..
-                }
-            ),
-            "{e}"
-        );
+        assert!(matches!(e, GeometryError::WrongDimension { expected: 3, got: 2, .. }), "{e}");
     }
 
     #[test]
     fn bad_polygons_are_errors() {
         let bowtie = vec![[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]];
-        assert!(matches!(
-            Shape::<2>::polygon(bowtie).unwrap_err(),
-            GeometryError::Degenerate { .. }
-        ));
+        assert!(matches!(Shape::<2>::polygon(bowtie).unwrap_err(), GeometryError::Degenerate { .. }));
         let flat = vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]];
-        assert!(matches!(
-            Shape::<2>::polygon(flat).unwrap_err(),
-            GeometryError::Degenerate { .. }
-        ));
+        assert!(matches!(Shape::<2>::polygon(flat).unwrap_err(), GeometryError::Degenerate { .. }));
         let two = vec![[0.0, 0.0], [1.0, 0.0]];
-        assert!(matches!(
-            Shape::<2>::polygon(two).unwrap_err(),
-            GeometryError::Invalid { .. }
-        ));
+        assert!(matches!(Shape::<2>::polygon(two).unwrap_err(), GeometryError::Invalid { .. }));
         let nan = vec![[0.0, 0.0], [1.0, f64::NAN], [0.0, 1.0]];
-        assert!(matches!(
-            Shape::<2>::polygon(nan).unwrap_err(),
-            GeometryError::Invalid { .. }
-        ));
+        assert!(matches!(Shape::<2>::polygon(nan).unwrap_err(), GeometryError::Invalid { .. }));
         // Touching at a vertex is not simple either.
-        let touch = vec![
-            [0.0, 0.0],
-            [2.0, 0.0],
-            [1.0, 1.0],
-            [2.0, 2.0],
-            [0.0, 2.0],
-            [1.0, 1.0],
-        ];
+        let touch = vec![[0.0, 0.0], [2.0, 0.0], [1.0, 1.0], [2.0, 2.0], [0.0, 2.0], [1.0, 1.0]];
         assert!(Shape::<2>::polygon(touch).is_err());
         let square = vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.0, 0.0]];
-        assert!(close(
-            Shape::<2>::polygon(square)
-                .unwrap()
-                .mass_properties()
-                .volume,
-            1.0,
-            1e-15
-        ));
+        assert!(close(Shape::<2>::polygon(square).unwrap().mass_properties().volume, 1.0, 1e-15));
         let e = Shape::<3>::polygon(vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]).unwrap_err();
-        assert!(matches!(
-            e,
-            GeometryError::WrongDimension {
-                expected: 2,
-                got: 3,
-                ..
-            }
-        ));
-        assert!(matches!(
-            Shape::<2>::mesh(vec![], vec![]).unwrap_err(),
-            GeometryError::WrongDimension { .. }
-        ));
+        assert!(matches!(e, GeometryError::WrongDimension { expected: 2, got: 3, .. }));
+        assert!(matches!(Shape::<2>::mesh(vec![], vec![]).unwrap_err(), GeometryError::WrongDimension { .. }));
     }
 
     #[test]
     fn centred_moves_the_centroid_to_the_origin() {
         let (v, t) = unit_cube();
-        let (c, old) = Shape::<3>::mesh(v, t)
-            .unwrap()
-            .translated(Vector::<3>::new(1.0, 0.0, 0.0))
-            .centred();
+        let (c, old) = Shape::<3>::mesh(v, t).unwrap().translated(Vector::<3>::new(1.0, 0.0, 0.0)).centred();
         assert!((old - Vector::<3>::new(1.5, 0.5, 0.5)).norm() < 1e-14);
         assert!(close(c.signed_distance(&Vector::<3>::zeros()), -0.5, 1e-14));
-        let (b, old) = Shape::<2>::ball(1.0)
-            .translated(Vector::<2>::new(2.0, 3.0))
-            .centred();
+        let (b, old) = Shape::<2>::ball(1.0).translated(Vector::<2>::new(2.0, 3.0)).centred();
         assert_eq!(old, Vector::<2>::new(2.0, 3.0));
         assert_eq!(b.aabb().0, Vector::<2>::new(-1.0, -1.0));
     }
@@ -1051,28 +809,15 @@ pub(crate) mod tests {
         let pts = s.surface_points(spacing);
         assert!(pts.len() > 4);
         for (i, p) in pts.iter().enumerate() {
-            assert!(
-                s.signed_distance(p).abs() < tol,
-                "{p:?}: {}",
-                s.signed_distance(p)
-            );
-            let nearest = pts
-                .iter()
-                .enumerate()
-                .filter(|&(j, _)| j != i)
-                .map(|(_, q)| (p - q).norm())
-                .fold(f64::INFINITY, f64::min);
-            assert!(
-                nearest <= spacing * (1.0 + 1e-12) && nearest > 1e-12,
-                "{p:?}: nearest {nearest}"
-            );
+            assert!(s.signed_distance(p).abs() < tol, "{p:?}: {}", s.signed_distance(p));
+            let nearest = pts.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, q)| (p - q).norm()).fold(f64::INFINITY, f64::min);
+            assert!(nearest <= spacing * (1.0 + 1e-12) && nearest > 1e-12, "{p:?}: nearest {nearest}");
         }
     }
 
     #[test]
     fn surface_points_cover_the_boundary() {
-        let b3 = Shape::<3>::cuboid(Vector::<3>::new(0.1, 0.2, 0.05))
-            .translated(Vector::<3>::repeat(1.0));
+        let b3 = Shape::<3>::cuboid(Vector::<3>::new(0.1, 0.2, 0.05)).translated(Vector::<3>::repeat(1.0));
         check_surface_points(&b3, 0.04, 1e-14);
         let pts = b3.surface_points(0.04);
         // 6 x 11 x 4 lattice points minus the 4 x 9 x 2 interior ones.
@@ -1080,22 +825,10 @@ pub(crate) mod tests {
         check_surface_points(&Shape::<2>::cuboid(Vector::<2>::new(0.3, 0.1)), 0.07, 1e-15);
         check_surface_points(&Shape::<2>::ball(0.2), 0.05, 1e-15);
         check_surface_points(&Shape::<3>::ball(0.2), 0.05, 1e-15);
-        let l = vec![
-            [0.0, 0.0],
-            [2.0, 0.0],
-            [2.0, 1.0],
-            [1.0, 1.0],
-            [1.0, 3.0],
-            [0.0, 3.0],
-        ];
+        let l = vec![[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 1.0], [1.0, 3.0], [0.0, 3.0]];
         check_surface_points(&Shape::<2>::polygon(l).unwrap(), 0.3, 1e-15);
         let missile = Shape::<3>::mesh_from_stl(Path::new(MISSILE)).unwrap();
         check_surface_points(&missile, 0.025, 1e-9);
-        assert_eq!(
-            Shape::<2>::cuboid(Vector::<2>::repeat(1.0))
-                .surface_points(f64::NAN)
-                .len(),
-            4
-        );
+        assert_eq!(Shape::<2>::cuboid(Vector::<2>::repeat(1.0)).surface_points(f64::NAN).len(), 4);
     }
 }

@@ -387,10 +387,12 @@ impl Domain {
 
 /// Signed (shoelace) area, > 0 counter-clockwise.
 pub(super) fn polygon_area(p: &[Vec<f64>]) -> f64 {
-    0.5 * (0..p.len()).map(|i| {
-        let (a, b) = (&p[i], &p[(i + 1) % p.len()]);
-        a[0] * b[1] - b[0] * a[1]
-    }).sum::<f64>()
+    0.5 * (0..p.len())
+        .map(|i| {
+            let (a, b) = (&p[i], &p[(i + 1) % p.len()]);
+            a[0] * b[1] - b[0] * a[1]
+        })
+        .sum::<f64>()
 }
 
 /// Area centroid of a polygon of non-zero area.
@@ -465,7 +467,22 @@ impl Out {
 /// Keys of each table and array of tables; `--set` walks the same tree (`scene_keys`).
 pub const SECTIONS: &[&str] = &["simulation", "domain", "fluid", "solid", "paddle", "absorber", "body", "gauge", "probe", "output"];
 /// `[simulation]`.
-pub const SIMULATION_KEYS: &[&str] = &["dimension", "dx", "t_end", "cfl", "transfer", "flip_ratio", "particles_per_cell", "seed", "pressure_solver", "pressure_tolerance", "volume_correction", "surface_band", "surface_backtrace", "pic_share"];
+pub const SIMULATION_KEYS: &[&str] = &[
+    "dimension",
+    "dx",
+    "t_end",
+    "cfl",
+    "transfer",
+    "flip_ratio",
+    "particles_per_cell",
+    "seed",
+    "pressure_solver",
+    "pressure_tolerance",
+    "volume_correction",
+    "surface_band",
+    "surface_backtrace",
+    "pic_share",
+];
 /// `[domain]`.
 pub const DOMAIN_KEYS: &[&str] = &["min", "max", "gravity"];
 /// `[fluid]`.
@@ -477,11 +494,30 @@ pub const SOLID_KEYS: &[&str] = &["name", "box", "polygon", "mesh", "moment_abou
 /// `[[paddle]]`.
 pub const PADDLE_KEYS: &[&str] = &["name", "kind", "x", "hinge_z", "wave", "stroke", "ramp", "absorption"];
 /// A paddle's `wave`.
-pub const WAVE_KEYS: &[&str] = &["height", "period", "spectrum", "hs", "tp", "gamma", "seed", "components", "f_min", "f_max", "solitary", "bichromatic", "order"];
+pub const WAVE_KEYS: &[&str] =
+    &["height", "period", "spectrum", "hs", "tp", "gamma", "seed", "components", "f_min", "f_max", "solitary", "bichromatic", "order"];
 /// `[[absorber]]`.
 pub const ABSORBER_KEYS: &[&str] = &["x_min", "x_max", "strength"];
 /// `[[body]]`.
-pub const BODY_KEYS: &[&str] = &["name", "box", "circle", "sphere", "polygon", "mesh", "center", "density", "mass", "velocity", "angular_velocity", "angle", "orientation", "dofs", "friction", "force", "coupling"];
+pub const BODY_KEYS: &[&str] = &[
+    "name",
+    "box",
+    "circle",
+    "sphere",
+    "polygon",
+    "mesh",
+    "center",
+    "density",
+    "mass",
+    "velocity",
+    "angular_velocity",
+    "angle",
+    "orientation",
+    "dofs",
+    "friction",
+    "force",
+    "coupling",
+];
 /// A body's `friction`.
 pub const FRICTION_KEYS: &[&str] = &["against", "static", "dynamic", "threshold_velocity"];
 /// `[[gauge]]`.
@@ -555,7 +591,10 @@ fn simulation(v: &Raw) -> R<(Raw, usize, f64)> {
     }
     s.put("cfl", Raw::Float(cfl));
     s.put("transfer", Raw::Str(choice_or(&k("transfer"), get("transfer"), "flip", &["flip", "pic", "apic"])?));
-    s.put("flip_ratio", Raw::Float(number_or(&k("flip_ratio"), get("flip_ratio"), super::default_flip_ratio(), Range { gt: None, ge: Some(0.0), le: Some(1.0) })?));
+    s.put(
+        "flip_ratio",
+        Raw::Float(number_or(&k("flip_ratio"), get("flip_ratio"), super::default_flip_ratio(), Range { gt: None, ge: Some(0.0), le: Some(1.0) })?),
+    );
     let ppc = get("particles_per_cell").map_or(Ok(1i128 << d), |v| integer(&k("particles_per_cell"), v, None))?;
     let allowed: Vec<i128> = (1..=6i128).map(|j| j.pow(d as u32)).collect();
     if !allowed.contains(&ppc) {
@@ -741,7 +780,10 @@ fn paddles(v: Option<&Raw>, d: usize, dom: &Domain, x_starts: &[f64], used: &mut
         dom.check(&format!("{k}.x"), &[x])?;
         for (j, &x0) in x_starts.iter().enumerate() {
             if x > x0 + dom.eps {
-                return fail(&format!("{k}.x"), format!("{} is right of the start of fluid.region[{j}] (x = {}): the water must be on the paddle's +x side", float_text(x), float_text(x0)));
+                return fail(
+                    &format!("{k}.x"),
+                    format!("{} is right of the start of fluid.region[{j}] (x = {}): the water must be on the paddle's +x side", float_text(x), float_text(x0)),
+                );
             }
         }
         let mut o = Out::default();
@@ -822,7 +864,9 @@ fn wave(key: &str, v: &Raw) -> R<Raw> {
         };
         o.put(n, value);
     }
-    if let (Some(Raw::Str(spectrum)), Some(Raw::Float(tp))) = (o.0.iter().find(|(k, _)| k == "spectrum").map(|(_, v)| v.clone()), o.0.iter().find(|(k, _)| k == "tp").map(|(_, v)| v.clone())) {
+    if let (Some(Raw::Str(spectrum)), Some(Raw::Float(tp))) =
+        (o.0.iter().find(|(k, _)| k == "spectrum").map(|(_, v)| v.clone()), o.0.iter().find(|(k, _)| k == "tp").map(|(_, v)| v.clone()))
+    {
         if tp > 0.0 {
             // WaveSpec::resolve's defaults, written into the resolved scene so that its
             // readers (plot.sea_spectrum) see the components the paddle makes.
@@ -1048,7 +1092,17 @@ fn body(i: usize, t: &[(String, Raw)], d: usize, dom: &Domain, solids: &[String]
         let hi: Vec<f64> = center.iter().zip(hi).map(|(c, e)| c + e).collect();
         if (0..d).any(|a| lo[a] < dom.lo[a] - dom.eps || hi[a] > dom.hi[a] + dom.eps) {
             let span = |v: &[f64]| format!("[{}]", v.iter().map(|x| general(*x, 6)).collect::<Vec<_>>().join(", "));
-            return fail(&k("center"), format!("the body about {} spans {} to {}, outside the domain (min {}, max {})", numbers_text(&center), span(&lo), span(&hi), numbers_text(&dom.lo), numbers_text(&dom.hi)));
+            return fail(
+                &k("center"),
+                format!(
+                    "the body about {} spans {} to {}, outside the domain (min {}, max {})",
+                    numbers_text(&center),
+                    span(&lo),
+                    span(&hi),
+                    numbers_text(&dom.lo),
+                    numbers_text(&dom.hi)
+                ),
+            );
         }
     }
     Ok((o.done(), n, center, ext.map(|e| e.2)))
@@ -1065,7 +1119,15 @@ fn bodies(v: Option<&Raw>, d: usize, dom: &Domain, solids: &[String], used: &mut
             for (other, co, ro) in &spheres {
                 let gap = c.iter().zip(co).fold(0.0f64, |a, (x, y)| a.hypot(x - y));
                 if gap < ro + r - dom.eps {
-                    return fail(&format!("body.{n}"), format!("overlaps body '{other}': centres {} m apart, less than the sum of their bounding radii {} + {} m", general(gap, 6), general(*ro, 6), general(r, 6)));
+                    return fail(
+                        &format!("body.{n}"),
+                        format!(
+                            "overlaps body '{other}': centres {} m apart, less than the sum of their bounding radii {} + {} m",
+                            general(gap, 6),
+                            general(*ro, 6),
+                            general(r, 6)
+                        ),
+                    );
                 }
             }
             spheres.push((n, c, r));
@@ -1101,10 +1163,21 @@ mod tests {
 
     #[test]
     fn floats_read_as_python_writes_them() {
-        for (x, s) in [(0.0, "0.0"), (-0.01, "-0.01"), (1e-8, "1e-08"), (1.5, "1.5"), (5.0, "5.0"), (1e16, "1e+16"), (123456.0, "123456.0"), (0.0001, "0.0001"), (2.5e-5, "2.5e-05")] {
+        for (x, s) in [
+            (0.0, "0.0"),
+            (-0.01, "-0.01"),
+            (1e-8, "1e-08"),
+            (1.5, "1.5"),
+            (5.0, "5.0"),
+            (1e16, "1e+16"),
+            (123456.0, "123456.0"),
+            (0.0001, "0.0001"),
+            (2.5e-5, "2.5e-05"),
+        ] {
             assert_eq!(float_text(x), s);
         }
-        for (x, p, s) in [(6.4e7, 3, "6.4e+07"), (5e7, 1, "5e+07"), (0.25, 6, "0.25"), (2.2520815, 6, "2.25208"), (-0.13333333, 6, "-0.133333"), (0.0, 6, "0")] {
+        for (x, p, s) in [(6.4e7, 3, "6.4e+07"), (5e7, 1, "5e+07"), (0.25, 6, "0.25"), (2.2520815, 6, "2.25208"), (-0.13333333, 6, "-0.133333"), (0.0, 6, "0")]
+        {
             assert_eq!(general(x, p), s);
         }
     }

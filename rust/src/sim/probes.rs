@@ -75,10 +75,12 @@ mod tests {
     fn gauge_reads_a_flat_and_a_sloping_surface() {
         let grid = Grid::<2>::new([10, 10], 0.1, Vector::<2>::zeros());
         // Surface z = 0.43 + 0.1 x, exact signed distance in z.
-        let phi: Vec<f64> = (0..100).map(|i| {
-            let c = grid.cell_center(grid.cell_coords(i));
-            c[1] - (0.43 + 0.1 * c[0])
-        }).collect();
+        let phi: Vec<f64> = (0..100)
+            .map(|i| {
+                let c = grid.cell_center(grid.cell_coords(i));
+                c[1] - (0.43 + 0.1 * c[0])
+            })
+            .collect();
         for &x in &[0.25, 0.5, 0.71] {
             let h = surface_height(&grid, &phi, None, &[x]);
             assert!((h - (0.43 + 0.1 * x)).abs() < 1e-12, "{x}: {h}");
@@ -92,10 +94,16 @@ mod tests {
         let bed: Vec<f64> = (0..40).map(|i| [1.0, 1.0, 0.3][..].get(grid.cell_coords(i)[1]).copied().unwrap_or(0.0)).collect();
         let surface = 0.61;
         // Inside the bed no liquid is marked: the level set reads air there.
-        let phi: Vec<f64> = (0..40).map(|i| {
-            let c = grid.cell_coords(i);
-            if c[1] < 2 { 0.05 } else { grid.cell_center(c)[1] - surface }
-        }).collect();
+        let phi: Vec<f64> = (0..40)
+            .map(|i| {
+                let c = grid.cell_coords(i);
+                if c[1] < 2 {
+                    0.05
+                } else {
+                    grid.cell_center(c)[1] - surface
+                }
+            })
+            .collect();
         assert_eq!(surface_height(&grid, &phi, None, &[0.2]), 0.0, "without the bed the gauge stops at the solid");
         let h = surface_height(&grid, &phi, Some(&bed), &[0.2]);
         assert!((h - surface).abs() < 1e-12, "{h}");

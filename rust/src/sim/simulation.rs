@@ -2,22 +2,24 @@
 //! plan ([`RunPlan`], made once from the scene by [`crate::build`]): work the
 //! plan does not need (viscosity, probes) is never done.
 
-use crate::checkpoint::{CheckpointError, Decoder, Encoder, State};
 use crate::bodies::coupling::{CouplingError, Structure};
 use crate::bodies::Coupling;
+use crate::checkpoint::{CheckpointError, Decoder, Encoder, State};
 use crate::fluid::density::{density_excess, displacement, shift_particles};
 use crate::fluid::extrapolate::{close_fringe_divergence, extrapolate};
-use crate::grid::{deterministic_sum, FaceField, Grid, Vector};
-use crate::fluid::levelset::{advect_level_set, cell_liquid_fraction, correct_carried_level_set, fill_enclosed_voids, level_set, redistance_near_surface, REDISTANCE_LAYERS};
+use crate::fluid::levelset::{
+    advect_level_set, cell_liquid_fraction, correct_carried_level_set, fill_enclosed_voids, level_set, redistance_near_surface, REDISTANCE_LAYERS,
+};
 use crate::fluid::particles::{Particles, SortScratch, JITTER};
-use crate::solve::pressure::{apply_gradient, assemble, divergence_rhs, PressureError, PressureSystem};
-use crate::solve::{PressureSolver, PressureSolverKind};
-use crate::sim::probes::{pressure_at, surface_height};
-use crate::geometry::Shape;
-use crate::sim::plan::{PicShare, RunPlan, SurfaceBacktrace};
 use crate::fluid::transfer::Transfer;
 use crate::fluid::transfer::{advect, flip_ratio_for_step, grid_to_particles, particles_to_grid, volume_fraction};
 use crate::fluid::viscosity::{diffuse, ViscosityError};
+use crate::geometry::Shape;
+use crate::grid::{deterministic_sum, FaceField, Grid, Vector};
+use crate::sim::plan::{PicShare, RunPlan, SurfaceBacktrace};
+use crate::sim::probes::{pressure_at, surface_height};
+use crate::solve::pressure::{apply_gradient, assemble, divergence_rhs, PressureError, PressureSystem};
+use crate::solve::{PressureSolver, PressureSolverKind};
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -141,7 +143,9 @@ fn seed_fluid<const D: usize>(plan: &RunPlan<D>, grid: &Grid<D>, structure: Opti
     let s = &plan.step;
     let per_axis = (s.particles_per_cell as f64).powf(1.0 / D as f64).round() as usize;
     let regions = &plan.regions;
-    Particles::seed_jittered(grid, per_axis, s.seed, s.transfer == Transfer::Apic, jitter, |x| regions.iter().any(|r| r.contains(x)) && !structure.is_some_and(|st| st.occupied_at(x)))
+    Particles::seed_jittered(grid, per_axis, s.seed, s.transfer == Transfer::Apic, jitter, |x| {
+        regions.iter().any(|r| r.contains(x)) && !structure.is_some_and(|st| st.occupied_at(x))
+    })
 }
 
 impl<const D: usize> Simulation<D> {
@@ -150,7 +154,12 @@ impl<const D: usize> Simulation<D> {
     /// shape as given), then seed the particles and compute the initial grid
     /// state. `threads = 0` uses every core; `scene_json` is what checkpoints
     /// store. [`crate::build`] makes both from a scene.
-    pub fn from_plan(plan: RunPlan<D>, threads: usize, scene_json: String, build_structure: impl FnOnce(&Grid<D>) -> Result<BuiltStructure<D>, SimError> + Send) -> Result<Self, SimError> {
+    pub fn from_plan(
+        plan: RunPlan<D>,
+        threads: usize,
+        scene_json: String,
+        build_structure: impl FnOnce(&Grid<D>) -> Result<BuiltStructure<D>, SimError> + Send,
+    ) -> Result<Self, SimError> {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|_| SimError::Threads(threads))?;
         let s = &plan.step;
         let grid = Grid::new(plan.cells, plan.dx, plan.origin);
@@ -163,7 +172,9 @@ impl<const D: usize> Simulation<D> {
         // but seed nothing are most likely a mistake (a region thinner than the
         // particle spacing, or all inside a solid).
         if particles.is_empty() && !plan.regions.is_empty() {
-            return Err(SimError::Scene("fluid.region: the regions contain no particle at this dx (leave out every [[fluid.region]] for a scene without water)".into()));
+            return Err(SimError::Scene(
+                "fluid.region: the regions contain no particle at this dx (leave out every [[fluid.region]] for a scene without water)".into(),
+            ));
         }
         let ncells = grid.num_cells();
         let mut sim = Simulation {
@@ -525,7 +536,11 @@ impl<const D: usize> Simulation<D> {
             None => self.solver.solve(&self.grid, &self.system, &self.rhs),
             Some(cb) => self.solver.solve_with_low_rank(&self.grid, &self.system, &self.rhs, &cb.columns, &cb.inv_c),
         }
-        .map_err(|e: PressureError| SimError::Unstable { time: self.time, step: self.steps, reason: format!("{e}; try a smaller simulation.cfl, a looser simulation.pressure_tolerance or simulation.pressure_solver = \"cholesky\"") })?;
+        .map_err(|e: PressureError| SimError::Unstable {
+            time: self.time,
+            step: self.steps,
+            reason: format!("{e}; try a smaller simulation.cfl, a looser simulation.pressure_tolerance or simulation.pressure_solver = \"cholesky\""),
+        })?;
         apply_gradient(&self.grid, &self.system, &q, &self.liquid, &self.phi, open, &mut self.velocity, &mut self.updated);
         if let (Some(cb), Some(st)) = (&coupled, &mut self.structure) {
             st.take_coupled_motion(cb, &q, dt);
@@ -549,7 +564,11 @@ impl<const D: usize> Simulation<D> {
         if e.iter().all(|&x| x == 0.0) {
             return Ok(());
         }
-        let q = self.solver.solve(&self.grid, &self.system, &e).map_err(|e| SimError::Unstable { time: self.time, step: self.steps, reason: format!("volume correction: {e}") })?;
+        let q = self.solver.solve(&self.grid, &self.system, &e).map_err(|e| SimError::Unstable {
+            time: self.time,
+            step: self.steps,
+            reason: format!("volume correction: {e}"),
+        })?;
         displacement(&self.grid, &self.system, &q, &self.liquid, &self.phi, open, &mut self.shift, &mut self.shift_marks);
         shift_particles(&self.grid, &mut self.particles, &self.shift);
         Ok(())
@@ -630,7 +649,14 @@ impl<const D: usize> Simulation<D> {
         let flip_ratio = if sim.pic_share == PicShare::PerCflStep { flip_ratio_for_step(sim.flip_ratio, dt, self.cfl_step()) } else { sim.flip_ratio };
         let mut t0 = Instant::now();
         if self.plan.step.surface_band > 0.0 {
-            advect_level_set(&self.grid, &self.velocity, &self.surface, dt, self.plan.step.surface_backtrace == SurfaceBacktrace::Cubic, &mut self.surface_advected);
+            advect_level_set(
+                &self.grid,
+                &self.velocity,
+                &self.surface,
+                dt,
+                self.plan.step.surface_backtrace == SurfaceBacktrace::Cubic,
+                &mut self.surface_advected,
+            );
             t0 = self.phases.add("levelset", t0);
         }
         advect(&self.grid, &mut self.particles, &self.velocity, &self.velocity_at_particles, dt);
@@ -657,7 +683,15 @@ impl<const D: usize> Simulation<D> {
         }
         self.extrapolate_velocity();
         let t = self.phases.add("extrapolate", t);
-        grid_to_particles(&self.grid, &mut self.particles, &self.velocity, &self.velocity_before_forces, self.plan.step.transfer, flip_ratio, &mut self.velocity_at_particles);
+        grid_to_particles(
+            &self.grid,
+            &mut self.particles,
+            &self.velocity,
+            &self.velocity_before_forces,
+            self.plan.step.transfer,
+            flip_ratio,
+            &mut self.velocity_at_particles,
+        );
         let t = self.phases.add("g2p", t);
         if let Some(st) = &self.structure {
             st.damp(&mut self.particles, dt);
@@ -690,10 +724,7 @@ impl<const D: usize> Simulation<D> {
         let height = self.grid.upper()[D - 1] - self.grid.origin[D - 1];
         let free_fall = (2.0 * self.gravity.norm() * height).sqrt() + height / self.plan.step.t_end;
         if speed > 50.0 * free_fall.max(1.0) {
-            return Err(self.unstable(format!(
-                "particle speed {speed:.3e} m/s is over 50 times the free-fall speed of the tank; {}",
-                self.remedy()
-            )));
+            return Err(self.unstable(format!("particle speed {speed:.3e} m/s is over 50 times the free-fall speed of the tank; {}", self.remedy())));
         }
         let cfl = speed * dt / self.grid.dx;
         let limit = 4.0 * self.plan.step.cfl.max(1.0);
@@ -1061,7 +1092,10 @@ mod tests {
             ("berm", r#""solid": [{"name": "s", "polygon": [[0.2, 0.0], [0.8, 0.0], [0.6, 0.2], [0.4, 0.2]]}]"#),
             ("held box", r#""body": [{"name": "b", "box": {"size": [0.16, 0.16]}, "center": [0.5, 0.25], "density": 1000.0, "dofs": []}]"#),
             ("neutral box", r#""body": [{"name": "b", "box": {"size": [0.2, 0.2]}, "center": [0.5, 0.25], "density": 1000.0}]"#),
-            ("neutral box turned 30 deg", r#""body": [{"name": "b", "box": {"size": [0.2, 0.2]}, "center": [0.5, 0.25], "angle": 0.5235987755982988, "density": 1000.0}]"#),
+            (
+                "neutral box turned 30 deg",
+                r#""body": [{"name": "b", "box": {"size": [0.2, 0.2]}, "center": [0.5, 0.25], "angle": 0.5235987755982988, "density": 1000.0}]"#,
+            ),
         ] {
             let (energy, drift, turn) = unjittered_rest(items, 2.0);
             eprintln!("{what}: kinetic/potential at most {energy:.1e}, drift {drift:.1e} cells, rotation {turn:.1e} rad");

@@ -4,8 +4,8 @@
 //! changes the state.
 
 use crate::grid::{Grid, Vector};
-use crate::solve::pressure::NOT_UNKNOWN;
 use crate::sim::{SimError, Simulation};
+use crate::solve::pressure::NOT_UNKNOWN;
 use rayon::prelude::*;
 
 /// Kind of a cell in the last pressure solve: an unknown of the solve.
@@ -227,7 +227,14 @@ mod tests {
             }
             let rho_g_dx = 1000.0 * 9.81 * g.dx;
             let beside_solid = x[0] > 0.8 - g.dx && x[1] < 0.3 + g.dx;
-            let bound = 1e-9 * scale + if beside_solid { rho_g_dx } else if x[1] < 0.5 * g.dx { 0.5 * rho_g_dx } else { 0.0 };
+            let bound = 1e-9 * scale
+                + if beside_solid {
+                    rho_g_dx
+                } else if x[1] < 0.5 * g.dx {
+                    0.5 * rho_g_dx
+                } else {
+                    0.0
+                };
             assert!((q - exact(x[1])).abs() <= bound, "at {x:?}: {q} Pa, hydrostatic {} Pa", exact(x[1]));
         }
         // The plain interpolation (air and solid cells read 0) errs by a

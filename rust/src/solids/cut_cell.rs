@@ -226,7 +226,15 @@ fn fill_box<const D: usize>(grid: &Grid<D>, lo: [usize; D], hi: [usize; D], out:
 /// also in cells whose open sliver holds no lattice point. `occupied` is
 /// asked only in cells that `solid` cuts (`0 < solid < 1`), once per point;
 /// cells that `solid` fills hold none, open cells all.
-pub fn lattice_kernel_mass<const D: usize>(grid: &Grid<D>, per_axis: usize, solid: &[f64], lo: [usize; D], hi: [usize; D], occupied: impl Fn(&Vector<D>) -> bool + Sync, out: &mut [f64]) {
+pub fn lattice_kernel_mass<const D: usize>(
+    grid: &Grid<D>,
+    per_axis: usize,
+    solid: &[f64],
+    lo: [usize; D],
+    hi: [usize; D],
+    occupied: impl Fn(&Vector<D>) -> bool + Sync,
+    out: &mut [f64],
+) {
     let per_cell = per_axis.pow(D as u32);
     let s = grid.dx / per_axis as f64;
     let inv_dx = 1.0 / grid.dx;
@@ -379,7 +387,13 @@ pub fn wall_closures<const D: usize>(grid: &Grid<D>, cut: &CutCells<D>) -> Vec<W
 /// a lift of `rho g h dx` per metre). Each wall face closes that sum with zero
 /// pressure beyond the wall, weighted by the solid's fraction of the cell
 /// beside it (`closures` from [`wall_closures`]).
-pub fn pressure_force_on_fixed<const D: usize>(grid: &Grid<D>, cut: &CutCells<D>, closures: &[WallClosure], pressure: &[f64], center: &Vector<D>) -> (Vector<D>, nalgebra::Vector3<f64>) {
+pub fn pressure_force_on_fixed<const D: usize>(
+    grid: &Grid<D>,
+    cut: &CutCells<D>,
+    closures: &[WallClosure],
+    pressure: &[f64],
+    center: &Vector<D>,
+) -> (Vector<D>, nalgebra::Vector3<f64>) {
     let (mut force, mut torque) = pressure_force(grid, cut, pressure, center);
     let area = grid.dx.powi(D as i32 - 1);
     for &WallClosure { axis: a, face, cell, fraction: beta } in closures {
@@ -428,17 +442,28 @@ mod tests {
         let (lo, hi) = (Vector::<2>::new(0.5, -0.25), Vector::<2>::new(0.75, 1.25));
         let sdf = |x: &Vector<2>| (0.5 - x[0]).max(x[0] - 0.75).max(-0.25 - x[1]).max(x[1] - 1.25);
         let cut = cut_cells(&g, &lo, &hi, 1, sdf);
-        let pressure: Vec<f64> = (0..64).map(|i| {
-            let c = g.cell_coords(i);
-            let z = g.cell_center(c)[1];
-            if c[0] <= 4 && z < h { rho_g * (h - z) } else { 0.0 }
-        }).collect();
+        let pressure: Vec<f64> = (0..64)
+            .map(|i| {
+                let c = g.cell_coords(i);
+                let z = g.cell_center(c)[1];
+                if c[0] <= 4 && z < h {
+                    rho_g * (h - z)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
         let heel = Vector::<2>::new(0.75, 0.0);
         let (open, _) = pressure_force(&g, &cut, &pressure, &heel);
         let (f, m) = pressure_force_on_fixed(&g, &cut, &wall_closures(&g, &cut), &pressure, &heel);
         // Midpoint rule: exact for the linear pressure, second order for its moment.
         let push = rho_g * h * h / 2.0;
-        let moment: f64 = (0..6).map(|k| { let z = (k as f64 + 0.5) * dx; -z * rho_g * (h - z) * dx }).sum();
+        let moment: f64 = (0..6)
+            .map(|k| {
+                let z = (k as f64 + 0.5) * dx;
+                -z * rho_g * (h - z) * dx
+            })
+            .sum();
         println!("wall: fx {} vs {push}, fz {} (unclosed {}), moment {} vs {moment}", f[0], f[1], open[1], m[2]);
         assert!((f[0] - push).abs() < 1e-9 * push && f[1].abs() < 1e-9 * push, "{f}");
         assert!((m[2] - moment).abs() < 1e-9 * push, "{} vs {moment}", m[2]);
@@ -501,7 +526,18 @@ mod tests {
         assert!((out[g.cell_index([3, 3])] - 1.0).abs() < 1e-15);
         // A wall at x = 0.38: cell 3 (0.3 to 0.4) is 80% solid, its lattice points (0.325, 0.375) inside.
         let inside = |x: &Vector<2>| x[0] < 0.38;
-        let solid: Vec<f64> = (0..g.num_cells()).map(|i| { let c = g.cell_coords(i); if c[0] < 3 { 1.0 } else if c[0] == 3 { 0.8 } else { 0.0 } }).collect();
+        let solid: Vec<f64> = (0..g.num_cells())
+            .map(|i| {
+                let c = g.cell_coords(i);
+                if c[0] < 3 {
+                    1.0
+                } else if c[0] == 3 {
+                    0.8
+                } else {
+                    0.0
+                }
+            })
+            .collect();
         lattice_kernel_mass(&g, 2, &solid, [0, 0], [7, 5], inside, &mut out);
         let parts = Particles::seed_jittered(&g, 2, 0, false, 0.0, |x| !inside(x));
         let (mut start, mut scratch) = (Vec::new(), SortScratch::default());

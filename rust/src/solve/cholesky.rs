@@ -39,7 +39,8 @@ impl Cholesky {
         self.last_reused_symbolic = reuse;
         let fits = matches!(&self.cache, Some(c) if c.columns >= k);
         if !reuse || !fits {
-            let symbolic = factorize_symbolic_cholesky(pattern, Side::Lower, SymmetricOrdering::Amd, CholeskySymbolicParams::default()).map_err(|e| faer_err(&e))?;
+            let symbolic =
+                factorize_symbolic_cholesky(pattern, Side::Lower, SymmetricOrdering::Amd, CholeskySymbolicParams::default()).map_err(|e| faer_err(&e))?;
             let req = StackReq::any_of(&[
                 symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
                 symbolic.solve_in_place_scratch::<f64>(k.max(1), Par::Seq),

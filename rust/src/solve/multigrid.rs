@@ -310,9 +310,19 @@ impl<const D: usize> Level<D> {
             }
         };
         if n >= PAR_MIN {
-            self.diag.par_chunks_mut(CHUNK).zip(self.nbr.par_chunks_mut(CHUNK * k)).zip(self.off.par_chunks_mut(CHUNK * k)).enumerate().for_each(|(c, ((d, nb), w))| chunk(c, d, nb, w));
+            self.diag
+                .par_chunks_mut(CHUNK)
+                .zip(self.nbr.par_chunks_mut(CHUNK * k))
+                .zip(self.off.par_chunks_mut(CHUNK * k))
+                .enumerate()
+                .for_each(|(c, ((d, nb), w))| chunk(c, d, nb, w));
         } else {
-            self.diag.chunks_mut(CHUNK).zip(self.nbr.chunks_mut(CHUNK * k)).zip(self.off.chunks_mut(CHUNK * k)).enumerate().for_each(|(c, ((d, nb), w))| chunk(c, d, nb, w));
+            self.diag
+                .chunks_mut(CHUNK)
+                .zip(self.nbr.chunks_mut(CHUNK * k))
+                .zip(self.off.chunks_mut(CHUNK * k))
+                .enumerate()
+                .for_each(|(c, ((d, nb), w))| chunk(c, d, nb, w));
         }
         self.inv_diag = self.diag.iter().map(|d| 1.0 / d).collect();
         ok.into_inner()
@@ -553,10 +563,14 @@ fn coarsen<const D: usize>(fine: &mut Level<D>, unknown_of_cell: &mut Vec<u32>) 
     }
     let mut cells = Vec::new();
     let mut coords = Vec::new();
-    scan(dims, |c| active[c], |cell, c| {
-        cells.push(cell as u32);
-        coords.push(c);
-    });
+    scan(
+        dims,
+        |c| active[c],
+        |cell, c| {
+            cells.push(cell as u32);
+            coords.push(c);
+        },
+    );
     drop(active);
     let (mut coarse, order) = Level::<D>::numbered(dims, &coords);
     drop(coords);
@@ -739,8 +753,8 @@ pub fn pcg_multigrid<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, b: &[
 mod tests {
     use super::*;
     use crate::grid::{FaceField, Vector};
-    use crate::solve::pressure::tests::disc;
     use crate::solve::pressure::assemble;
+    use crate::solve::pressure::tests::disc;
     use crate::solve::PressureSolver;
     use crate::solve::PressureSolverKind;
 
@@ -989,7 +1003,10 @@ mod tests {
         eprintln!("{what}: {} unknowns, {} threads, levels {:?}", sys.len(), rayon::current_num_threads(), mg.level_sizes());
         eprintln!("  Cholesky        {tc:8.2} ms (first, with symbolic analysis: {first:.2} ms)");
         eprintln!("  MIC(0)-PCG      {tm:8.2} ms ({itm} iterations)");
-        eprintln!("  MG-PCG          {tg:8.2} ms ({itg} iterations; hierarchy {tb:.2} ms + solve {ts:.2} ms); max diff vs Cholesky {:.1e} relative", rel_diff(&xg, &xc));
+        eprintln!(
+            "  MG-PCG          {tg:8.2} ms ({itg} iterations; hierarchy {tb:.2} ms + solve {ts:.2} ms); max diff vs Cholesky {:.1e} relative",
+            rel_diff(&xg, &xc)
+        );
     }
 
     /// Multigrid alone (no Cholesky reference): hierarchy, solve, one

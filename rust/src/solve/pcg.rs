@@ -32,7 +32,13 @@ pub trait Preconditioner {
 /// Conjugate gradients on `A x = b` preconditioned by `pre`, from `x = 0`;
 /// stops when the largest residual falls below `tolerance` times the largest
 /// right-hand side. Returns `x` and the iterations done.
-pub fn pcg(op: &impl LinearOperator, pre: &mut impl Preconditioner, b: &[f64], tolerance: f64, max_iterations: usize) -> Result<(Vec<f64>, usize), PressureError> {
+pub fn pcg(
+    op: &impl LinearOperator,
+    pre: &mut impl Preconditioner,
+    b: &[f64],
+    tolerance: f64,
+    max_iterations: usize,
+) -> Result<(Vec<f64>, usize), PressureError> {
     let n = b.len();
     let mut x = vec![0.0; n];
     let scale = max_abs(b);
@@ -158,9 +164,7 @@ impl<'a> Mic0<'a> {
         let n = sys.len();
         let mut inv = vec![0.0; n];
         // Off-diagonal sum of the strictly upper part of each column j (rows > j).
-        let upper_sum: Vec<f64> = (0..n)
-            .map(|j| (sys.col_ptr[j]..sys.col_ptr[j + 1]).filter(|&k| sys.row_idx[k] > j).map(|k| sys.values[k]).sum())
-            .collect();
+        let upper_sum: Vec<f64> = (0..n).map(|j| (sys.col_ptr[j]..sys.col_ptr[j + 1]).filter(|&k| sys.row_idx[k] > j).map(|k| sys.values[k]).sum()).collect();
         for i in 0..n {
             let mut diag = 0.0;
             let mut e = 0.0;

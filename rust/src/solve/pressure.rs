@@ -9,8 +9,8 @@
 //! diagonal. The matrix is symmetric, and positive definite because every
 //! connected body of liquid touches air or has one pressure pinned.
 
-use crate::grid::{FaceField, Grid};
 use crate::fluid::levelset::ghost_fraction;
+use crate::grid::{FaceField, Grid};
 use rayon::prelude::*;
 
 /// Failures of the pressure solve.
@@ -187,7 +187,13 @@ fn pin_enclosed_components(sys: &mut PressureSystem, has_dirichlet: &[bool]) {
 /// (times `dx`) over each liquid cell.
 /// `wall_flux` adds the flux of moving walls through the closed part of
 /// each face, `(1 - open) u_wall`.
-pub fn divergence_rhs<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, open: &FaceField<D>, vel: &FaceField<D>, wall_flux: Option<&FaceField<D>>) -> Vec<f64> {
+pub fn divergence_rhs<const D: usize>(
+    grid: &Grid<D>,
+    sys: &PressureSystem,
+    open: &FaceField<D>,
+    vel: &FaceField<D>,
+    wall_flux: Option<&FaceField<D>>,
+) -> Vec<f64> {
     sys.cell_of_row
         .par_iter()
         .map(|&cell| {
@@ -214,7 +220,16 @@ pub fn divergence_rhs<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, open
 /// if both are liquid), so the updates are computed in parallel without races.
 // The system, its solution and the fields it updates: a struct would only rename them.
 #[allow(clippy::too_many_arguments)]
-pub fn apply_gradient<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, q: &[f64], liquid: &[bool], phi: &[f64], open: &FaceField<D>, vel: &mut FaceField<D>, updated: &mut FaceField<D>) {
+pub fn apply_gradient<const D: usize>(
+    grid: &Grid<D>,
+    sys: &PressureSystem,
+    q: &[f64],
+    liquid: &[bool],
+    phi: &[f64],
+    open: &FaceField<D>,
+    vel: &mut FaceField<D>,
+    updated: &mut FaceField<D>,
+) {
     let ghost = |air: usize, liquid_cell: usize, q_liquid: f64| -> f64 {
         let theta = ghost_fraction(phi[liquid_cell], phi[air]);
         q_liquid * (theta - 1.0) / theta
@@ -258,9 +273,9 @@ pub fn apply_gradient<const D: usize>(grid: &Grid<D>, sys: &PressureSystem, q: &
 pub(crate) mod tests {
     use super::*;
     use crate::grid::Vector;
-    use crate::solve::PressureSolverKind;
     use crate::solve::pcg::dot;
     use crate::solve::PressureSolver;
+    use crate::solve::PressureSolverKind;
 
     /// A liquid disc (2D) of radius `r` centred in the unit square.
     pub(crate) fn disc(n: usize, r: f64) -> (Grid<2>, Vec<bool>, Vec<f64>) {

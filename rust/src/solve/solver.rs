@@ -105,7 +105,14 @@ impl PressureSolver {
     /// `q = x - Y S^-1 K^T x` with `x = A^-1 b`, `Y = A^-1 K` and
     /// `S = C^-1 + K^T Y`, so that one factorisation or hierarchy serves all
     /// the right-hand sides.
-    pub fn solve_with_low_rank<const D: usize>(&mut self, grid: &Grid<D>, sys: &PressureSystem, b: &[f64], columns: &[Vec<f64>], inv_c: &DMatrix<f64>) -> Result<Vec<f64>, PressureError> {
+    pub fn solve_with_low_rank<const D: usize>(
+        &mut self,
+        grid: &Grid<D>,
+        sys: &PressureSystem,
+        b: &[f64],
+        columns: &[Vec<f64>],
+        inv_c: &DMatrix<f64>,
+    ) -> Result<Vec<f64>, PressureError> {
         let mut rhs: Vec<&[f64]> = vec![b];
         rhs.extend(columns.iter().map(|c| c.as_slice()));
         let mut sols = self.solve_many(grid, sys, &rhs)?;

@@ -130,9 +130,7 @@ impl ModalField {
     fn new(shape: &FaceShape, g: f64, omega: f64, a: C, evanescent: usize) -> Self {
         let h = shape.depth;
         let k = wave_number(omega, h, g);
-        let ks: Vec<C> = std::iter::once(I * k)
-            .chain(evanescent_wave_numbers(omega, h, g, evanescent).into_iter().map(|kj| C::new(kj, 0.0)))
-            .collect();
+        let ks: Vec<C> = std::iter::once(I * k).chain(evanescent_wave_numbers(omega, h, g, evanescent).into_iter().map(|kj| C::new(kj, 0.0))).collect();
         // ∫ cos(K s)² ds = (h/2)(1 + sin(2Kh)/(2Kh)); ∫ f cos(K s) ds; paddle: −K A N = iω X̂ F.
         let norm = |kk: C| h * 0.5 * (1.0 + (kk * 2.0 * h).sin() / (kk * 2.0 * h));
         let k0 = ks[0];
@@ -161,11 +159,7 @@ fn pair(shape: &FaceShape, g: f64, a: &ModalField, b: &ModalField, p: C) -> (C, 
     // X̂_a ∫ ∂s(f ∂s φ_b) cosh(k_Ω s) ds = X̂_a Σ A [(ω_b²/g) cos(K h) cosh(k_Ω h) + K k_Ω ∫ f sin(K s) sinh(k_Ω s) ds]
     let paddle = |x_hat: C, f: &ModalField| -> C {
         let w2 = f.omega * f.omega / g;
-        let sum: C = f
-            .modes
-            .iter()
-            .map(|&(kk, aa)| aa * (w2 * (kk * h).cos() * cph - 0.5 * kk * p * (shape.int_cos(kk - p) - shape.int_cos(kk + p))))
-            .sum();
+        let sum: C = f.modes.iter().map(|&(kk, aa)| aa * (w2 * (kk * h).cos() * cph - 0.5 * kk * p * (shape.int_cos(kk - p) - shape.int_cos(kk + p)))).sum();
         x_hat * sum
     };
     let paddle_part = 0.5 * (paddle(a.x_hat, b) + paddle(b.x_hat, a));
@@ -334,7 +328,12 @@ mod tests {
                 // sin 2ωt is Re{−i e^{2iωt}}
                 let ratio = s.x_hat / C::new(0.0, -madsen);
                 let diff = (ratio - 1.0).norm();
-                println!("kh {kh}, {evanescent} evanescent modes: X2 / Madsen's = {:.6} {:+.2e}i, |diff| / (kh)^4 = {:.3}", ratio.re, ratio.im, diff / kh.powi(4));
+                println!(
+                    "kh {kh}, {evanescent} evanescent modes: X2 / Madsen's = {:.6} {:+.2e}i, |diff| / (kh)^4 = {:.3}",
+                    ratio.re,
+                    ratio.im,
+                    diff / kh.powi(4)
+                );
                 if kh <= 0.2 {
                     assert!(diff < 0.7 * kh.powi(4), "kh {kh}: {ratio}");
                 }

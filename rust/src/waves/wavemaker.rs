@@ -513,12 +513,18 @@ impl Solitary {
 #[derive(Clone, Debug)]
 enum Target {
     /// (H/2) cos(ω t), ramped.
-    Regular { half_height: f64, omega: f64 },
+    Regular {
+        half_height: f64,
+        omega: f64,
+    },
     Sea(Sea),
     Solitary(Solitary),
     /// First-order components Re{a e^{iωt}}, ramped, and the bound second-order
     /// elevation Re{η̂ e^{iΩt}} at the paddle, ramped twice.
-    Harmonics { first: Vec<(C, f64)>, bound: Vec<(C, f64)> },
+    Harmonics {
+        first: Vec<(C, f64)>,
+        bound: Vec<(C, f64)>,
+    },
 }
 
 /// Active absorption (Schäffer & Klopman 2000, their shallow-water form made
@@ -626,10 +632,7 @@ impl PaddleMotion {
                 }
                 let h = p.hinge_z.unwrap_or(z_floor);
                 if !(h.is_finite() && h < z_floor + depth) {
-                    return Err(invalid(
-                        "hinge_z",
-                        format!("must be below the still-water level z = {}, got {h}", z_floor + depth),
-                    ));
+                    return Err(invalid("hinge_z", format!("must be below the still-water level z = {}, got {h}", z_floor + depth)));
                 }
                 h
             }
@@ -659,7 +662,10 @@ impl PaddleMotion {
                 }
                 let omega = 2.0 * PI / period;
                 if depth == 0.0 && height > 0.0 {
-                    return Err(invalid("wave", format!("a paddle that makes waves (H = {height} m) needs water in front of it; the still-water depth at the paddle is 0")));
+                    return Err(invalid(
+                        "wave",
+                        format!("a paddle that makes waves (H = {height} m) needs water in front of it; the still-water depth at the paddle is 0"),
+                    ));
                 }
                 let k = (depth > 0.0).then(|| wave_number(omega, depth, g));
                 let (s, amplitude) = match k {
@@ -681,7 +687,10 @@ impl PaddleMotion {
             }
             (Some(WaveKind::Harmonic { components, order }), _) => {
                 if depth == 0.0 {
-                    return Err(invalid("wave", "a regular or bichromatic wave of order 2 needs water in front of the paddle; the still-water depth at the paddle is 0".to_string()));
+                    return Err(invalid(
+                        "wave",
+                        "a regular or bichromatic wave of order 2 needs water in front of the paddle; the still-water depth at the paddle is 0".to_string(),
+                    ));
                 }
                 let shape = match p.kind {
                     PaddleKind::Piston => second_order::FaceShape::piston(depth),
@@ -689,10 +698,7 @@ impl PaddleMotion {
                 };
                 // η = (H/2) cos ωt at the paddle for each component
                 let targets: Vec<(C, f64)> = components.iter().map(|&(h, period)| (C::new(0.5 * h, 0.0), 2.0 * PI / period)).collect();
-                let first: Vec<(C, f64)> = targets
-                    .iter()
-                    .map(|&(a, omega)| (C::new(0.0, -a.re / transfer(wave_number(omega, depth, g))), omega))
-                    .collect();
+                let first: Vec<(C, f64)> = targets.iter().map(|&(a, omega)| (C::new(0.0, -a.re / transfer(wave_number(omega, depth, g))), omega)).collect();
                 type Terms = Vec<(C, f64)>;
                 let (second, bound): (Terms, Terms) = if order == 2 {
                     second_order::second_order_harmonics(&shape, g, &targets, second_order::EVANESCENT_MODES)
@@ -711,14 +717,23 @@ impl PaddleMotion {
                 let stroke = (components.len() == 1).then(|| 2.0 * first[0].0.norm());
                 let arm = (p.kind == PaddleKind::Flap).then_some(arm);
                 let k = wave_number(targets[0].1, depth, g);
-                (Base::Harmonics { first, second, arm }, stroke, Some(k), Some(Target::Harmonics { first: targets, bound }), Some((omega_d, omega_d / transfer(kd), omega_d / kd)))
+                (
+                    Base::Harmonics { first, second, arm },
+                    stroke,
+                    Some(k),
+                    Some(Target::Harmonics { first: targets, bound }),
+                    Some((omega_d, omega_d / transfer(kd), omega_d / kd)),
+                )
             }
             (Some(WaveKind::Sea(spec)), _) => {
                 if depth == 0.0 {
                     return Err(invalid("wave", "an irregular sea needs water in front of the paddle; the still-water depth at the paddle is 0".to_string()));
                 }
                 if spec.hs > 0.0 && p.ramp == 0.0 {
-                    return Err(invalid("ramp", "an irregular sea would start with the paddle displaced and moving; give a ramp > 0 s (e.g. 2 tp)".to_string()));
+                    return Err(invalid(
+                        "ramp",
+                        "an irregular sea would start with the paddle displaced and moving; give a ramp > 0 s (e.g. 2 tp)".to_string(),
+                    ));
                 }
                 let sea = Sea::new(&spec);
                 let period = 1.0 / sea.df;
@@ -772,7 +787,13 @@ impl PaddleMotion {
                     return Err(invalid("wave", "a solitary wave needs water in front of the paddle; the still-water depth at the paddle is 0".to_string()));
                 }
                 if height > 0.6 * depth {
-                    return Err(invalid("wave.height", format!("a solitary wave of {height} m in {depth} m of water breaks (H/h = {:.3}); the motion is valid up to H/h = 0.6", height / depth)));
+                    return Err(invalid(
+                        "wave.height",
+                        format!(
+                            "a solitary wave of {height} m in {depth} m of water breaks (H/h = {:.3}); the motion is valid up to H/h = 0.6",
+                            height / depth
+                        ),
+                    ));
                 }
                 let sol = Solitary::new(height, depth, g);
                 let table = sol.table(depth);
@@ -1062,17 +1083,9 @@ impl PaddleMotion {
 /// Reads a stroke CSV: comma-separated `t, displacement` rows (flap: angle, rad),
 /// a header line allowed first, blank lines and `#` comments skipped.
 fn read_stroke(paddle: &str, path: &str, kind: PaddleKind) -> Result<StrokeTable, WavesError> {
-    let text = std::fs::read_to_string(Path::new(path)).map_err(|source| WavesError::StrokeRead {
-        paddle: paddle.to_string(),
-        path: path.to_string(),
-        source,
-    })?;
-    let row_err = |line: usize, problem: String| WavesError::StrokeRow {
-        paddle: paddle.to_string(),
-        path: path.to_string(),
-        line,
-        problem,
-    };
+    let text =
+        std::fs::read_to_string(Path::new(path)).map_err(|source| WavesError::StrokeRead { paddle: paddle.to_string(), path: path.to_string(), source })?;
+    let row_err = |line: usize, problem: String| WavesError::StrokeRow { paddle: paddle.to_string(), path: path.to_string(), line, problem };
     let (mut ts, mut vs) = (Vec::new(), Vec::new());
     let mut first = true;
     for (i, raw) in text.lines().enumerate() {
@@ -1101,13 +1114,7 @@ fn read_stroke(paddle: &str, path: &str, kind: PaddleKind) -> Result<StrokeTable
         }
         if let Some(&prev) = ts.last() {
             if t <= prev {
-                return Err(WavesError::TimesNotIncreasing {
-                    paddle: paddle.to_string(),
-                    path: path.to_string(),
-                    line,
-                    t,
-                    prev,
-                });
+                return Err(WavesError::TimesNotIncreasing { paddle: paddle.to_string(), path: path.to_string(), line, t, prev });
             }
         }
         ts.push(t);
@@ -1237,8 +1244,7 @@ mod tests {
     #[test]
     fn biesel_limits_and_flap_formula() {
         for kh in [0.1_f64, 0.5, 1.0, 2.0, 5.0] {
-            let lit: f64 = 4.0 * (kh.sinh() / kh) * (kh * kh.sinh() - kh.cosh() + 1.0)
-                / ((2.0 * kh).sinh() + 2.0 * kh);
+            let lit: f64 = 4.0 * (kh.sinh() / kh) * (kh * kh.sinh() - kh.cosh() + 1.0) / ((2.0 * kh).sinh() + 2.0 * kh);
             assert!((flap_height_to_stroke(kh) - lit).abs() < 1e-13, "kh {kh}");
         }
         // shallow: piston H/S -> kh, flap -> kh/2; deep: both -> 2
@@ -1517,7 +1523,15 @@ mod tests {
         let (hs, tp, depth) = (0.04, 1.0, 0.3);
         let spec = jonswap(hs, tp, 7, 40, 0.5, 2.0);
         let pm = PaddleMotion::new(&sea_paddle(PaddleKind::Piston, spec.clone(), 2.0), depth, 0.0, G).unwrap();
-        let sea = Sea::new(&spec.resolve("w").map(|w| match w { WaveKind::Sea(s) => s, _ => unreachable!() }).unwrap());
+        let sea = Sea::new(
+            &spec
+                .resolve("w")
+                .map(|w| match w {
+                    WaveKind::Sea(s) => s,
+                    _ => unreachable!(),
+                })
+                .unwrap(),
+        );
         let period = 1.0 / sea.df;
         assert!((period - 40.0 / 1.5).abs() < 1e-12);
         let m0: f64 = sea.amplitude.iter().map(|a| 0.5 * a * a).sum();
@@ -1544,7 +1558,10 @@ mod tests {
             worst = worst.max((amp * tf - sea.amplitude[i]).abs() / sea.amplitude.iter().cloned().fold(0.0, f64::max));
             m0_paddle += 0.5 * (amp * tf).powi(2);
         }
-        println!("sea: Hm0 of the paddle's signal through Biesel {:.6} m (target {hs}), worst component error {worst:.2e} of the largest", 4.0 * f64::sqrt(m0_paddle));
+        println!(
+            "sea: Hm0 of the paddle's signal through Biesel {:.6} m (target {hs}), worst component error {worst:.2e} of the largest",
+            4.0 * f64::sqrt(m0_paddle)
+        );
         assert!(worst < 1e-4);
         assert!((4.0 * f64::sqrt(m0_paddle) / hs - 1.0).abs() < 1e-4);
         check_rate(&pm, &(0..500).map(|i| 0.013 + i as f64 * 0.0917).collect::<Vec<_>>());
@@ -1568,12 +1585,17 @@ mod tests {
         // components' strokes through the flap's transfer function
         let f = PaddleMotion::new(&sea_paddle(PaddleKind::Flap, spec.clone(), 1.0), 0.4, 0.0, G).unwrap();
         check_rate(&f, &times[1..]);
-        let sea = Sea::new(&match spec.resolve("w").unwrap() { WaveKind::Sea(s) => s, _ => unreachable!() });
+        let sea = Sea::new(&match spec.resolve("w").unwrap() {
+            WaveKind::Sea(s) => s,
+            _ => unreachable!(),
+        });
         let t = 7.77;
-        let x: f64 = (0..sea.f.len()).map(|i| {
-            let omega = 2.0 * PI * sea.f[i];
-            sea.amplitude[i] / flap_height_to_stroke(wave_number(omega, 0.4, G) * 0.4) * (omega * t + sea.phase[i]).sin()
-        }).sum();
+        let x: f64 = (0..sea.f.len())
+            .map(|i| {
+                let omega = 2.0 * PI * sea.f[i];
+                sea.amplitude[i] / flap_height_to_stroke(wave_number(omega, 0.4, G) * 0.4) * (omega * t + sea.phase[i]).sin()
+            })
+            .sum();
         assert!((0.4 * f.displacement(t).tan() - x).abs() < 1e-6 * x.abs().max(1e-3), "{} vs {x}", 0.4 * f.displacement(t).tan());
         // the target elevation is the components' sum
         assert!((f.target_elevation(t) - sea.elevation(t)).abs() < 1e-15);
@@ -1631,8 +1653,12 @@ mod tests {
             };
             let vmax = (0..20000).map(|i| lever * p2.rate(i as f64 * 1e-3).abs()).fold(0.0, f64::max);
             assert!(vmax <= p2.max_speed(0.4) + 1e-12, "{kind:?}: {vmax} vs {}", p2.max_speed(0.4));
-            println!("{kind:?}: first-order stroke {:.4} m, second-order amplitude {:.3e} m at the still-water level, bound {:.3e} m",
-                p2.stroke().unwrap(), s[0].x_hat.norm(), s[0].bound.norm());
+            println!(
+                "{kind:?}: first-order stroke {:.4} m, second-order amplitude {:.3e} m at the still-water level, bound {:.3e} m",
+                p2.stroke().unwrap(),
+                s[0].x_hat.norm(),
+                s[0].bound.norm()
+            );
         }
     }
 
@@ -1644,10 +1670,13 @@ mod tests {
         let spec = WaveSpec { bichromatic: Some(comps.clone()), ..Default::default() };
         let p1 = harmonic_paddle(PaddleKind::Piston, spec.clone(), 3.0);
         let t = 7.3;
-        let x: f64 = comps.iter().map(|c| {
-            let omega = 2.0 * PI / c.period;
-            0.5 * c.height / piston_height_to_stroke(wave_number(omega, 0.4, G) * 0.4) * (omega * t).sin()
-        }).sum();
+        let x: f64 = comps
+            .iter()
+            .map(|c| {
+                let omega = 2.0 * PI / c.period;
+                0.5 * c.height / piston_height_to_stroke(wave_number(omega, 0.4, G) * 0.4) * (omega * t).sin()
+            })
+            .sum();
         assert!((p1.displacement(t) - x).abs() < 1e-15);
         let target: f64 = comps.iter().map(|c| 0.5 * c.height * (2.0 * PI / c.period * t).cos()).sum();
         assert!((p1.target_elevation(t) - target).abs() < 1e-15);
@@ -1783,8 +1812,11 @@ mod tests {
         }
         // Without the shift the incident wave alone reads as η_R ≈ (H/2) k·ahead.
         let unshifted = gain * 0.015 * k * ahead;
-        println!("read {ahead} m ahead: the incident wave alone moves the correction at {worst_incident:.2e} m/s \
-                  (unshifted {unshifted:.2e}); a reflected one's error {worst_reflected:.2e} m/s of {:.2e}", gain * r);
+        println!(
+            "read {ahead} m ahead: the incident wave alone moves the correction at {worst_incident:.2e} m/s \
+                  (unshifted {unshifted:.2e}); a reflected one's error {worst_reflected:.2e} m/s of {:.2e}",
+            gain * r
+        );
         assert!(worst_incident < 0.05 * unshifted);
         assert!(worst_reflected < 0.02 * gain * r);
     }
