@@ -107,7 +107,7 @@ pub fn step_plan(scene: &Scene) -> StepPlan {
 }
 
 /// The run's plan of a validated scene of dimension `D`: the step's settings,
-/// the grid (`(max - min) / dx` cells per axis, at least 2), gravity, the
+/// the grid (the scene's [`scene::cells_per_axis`], at least 2 by validation), gravity, the
 /// initial water, gauges and probes.
 pub fn run_plan<const D: usize>(scene: &Scene) -> RunPlan<D> {
     let (lo, hi, dx) = (&scene.domain.min, &scene.domain.max, scene.simulation.dx);
@@ -124,7 +124,7 @@ pub fn run_plan<const D: usize>(scene: &Scene) -> RunPlan<D> {
         .collect();
     RunPlan {
         step: step_plan(scene),
-        cells: std::array::from_fn(|a| ((hi[a] - lo[a]) / dx).round().max(2.0) as usize),
+        cells: scene::cells_per_axis(lo, hi, dx).try_into().expect("a scene of dimension D has D axes"),
         dx,
         origin: Vector::<D>::from_fn(|a, _| lo[a]),
         gravity: Vector::<D>::from_fn(|a, _| g[a]),
