@@ -194,3 +194,27 @@ def test_viscous_sloshing_decays_at_the_linear_rate_at_l_over_64() -> None:
           f"({100 * (fitted / exact - 1):+.1f}%; 2 nu k^2 = {2 * nu * k * k:.4f}); without viscosity {inviscid:+.4f} 1/s; "
           f"at 4 per cell {at_four:.4f} ({100 * (at_four / exact - 1):+.1f}%)")
     assert abs(fitted / exact - 1) < max_rate_error
+
+
+@pytest.mark.parametrize("transfer", ["pic", "flip"])
+def test_grid_velocity_at_the_particles_is_what_pic_takes(transfer: str) -> None:
+    """`Simulation.grid_velocity_at_particles()` is the last grid-to-particle
+    transfer's grid velocity at each particle, in the particles' order: under
+    PIC it is their velocity, under FLIP the velocity less FLIP's unresolved
+    part (the diagnostic behind BENCHMARKS.md "The caisson with both
+    wave-keeping keys").
+    """
+    from picin_rs import _core
+
+    scene = load_scene(CASES / "dam_break_2d.toml", [f"simulation.transfer={transfer}", "simulation.dx=0.04"])
+    sim = _core.Simulation(scene.to_json(), 1)
+    sim.advance_to(0.1)
+    v, u = sim.particle_velocities(), sim.grid_velocity_at_particles()
+    assert u.shape == v.shape == (sim.num_particles, 2)
+    unresolved = float(np.sqrt(np.mean(np.sum((v - u) ** 2, axis=1))))
+    speed = float(np.sqrt(np.mean(np.sum(v**2, axis=1))))
+    print(f"{transfer}: rms speed {speed:.3f} m/s, rms of the particle velocity less the grid's {unresolved:.2e} m/s")
+    if transfer == "pic":
+        assert unresolved == 0.0
+    else:
+        assert 0.0 < unresolved < 0.1 * speed

@@ -48,6 +48,9 @@ class Simulation:
         """(N, D) positions, m."""
     def particle_velocities(self) -> NDArray[np.float64]:
         """(N, D) velocities, m/s."""
+    def grid_velocity_at_particles(self) -> NDArray[np.float64]:
+        """(N, D) grid velocity at each particle from the last grid-to-particle transfer, m/s:
+        the velocity that advects it; `particle_velocities()` less this is FLIP's unresolved part."""
     def particle_pressure(self) -> NDArray[np.float64]:
         """(N,) pressure at each particle, Pa relative to the air: multilinear in the cell
         pressures of the last projection, with ghost-fluid values in the air cells next to

@@ -289,6 +289,13 @@ impl<const D: usize> Simulation<D> {
         &self.particles
     }
 
+    /// The grid velocity at each particle from the last grid-to-particle
+    /// transfer (the velocity that advects it); a FLIP particle's own velocity
+    /// less this is the part the grid does not resolve.
+    pub fn grid_velocity_at_particles(&self) -> &[Vector<D>] {
+        &self.velocity_at_particles
+    }
+
     /// Simulated time, s.
     pub fn time(&self) -> f64 {
         self.time
