@@ -163,7 +163,8 @@ impl PySimulation {
     /// transfer, shape (N, D), m/s: `particle_velocities()` less this is
     /// FLIP's unresolved part.
     fn grid_velocity_at_particles<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let (flat, d) = with_sim!(&self.inner, s => (s.grid_velocity_at_particles().iter().flat_map(|x| x.iter().copied()).collect::<Vec<f64>>(), s.grid().n.len()));
+        let (flat, d) =
+            with_sim!(&self.inner, s => (s.grid_velocity_at_particles().iter().flat_map(|x| x.iter().copied()).collect::<Vec<f64>>(), s.grid().n.len()));
         let n = flat.len() / d;
         flat.into_pyarray(py).reshape([n, d])
     }
