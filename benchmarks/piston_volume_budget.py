@@ -35,6 +35,7 @@ DEPTH = 0.4
 G = 9.81
 X_LAST = 3.2  # the columns and sections kept reach this far, m
 SECTIONS = (0.5, 0.7, 0.95, 1.2, 1.7, 2.2, 3.2)  # fixed sections, m
+BIN = 10  # columns a bin of the particles' depth holds
 
 
 def surface_heights(phi: np.ndarray, dx: float, z0: float) -> np.ndarray:
@@ -131,19 +132,22 @@ def report(path: Path) -> None:
     print(f"dx = {dx} m; window {t0}..{t0 + tg:.2f} s; theta = {abs(theta) * 1e3:.3f} mm; "
           f"piston X1, X2 = {abs(zx[m - 1]) * 1e3:.2f}, {abs(zx[m - 2]) * 1e3:.2f} mm")
     xc = x0 + (np.arange(r["ls"].shape[1]) + 0.5) * dx
-    # columns wholly ahead of the face's farthest reach
-    ahead = xc - 0.5 * dx > x_p + np.abs(X).max()
-    print("  x (m) | level set: a1, a2 (mm), (Z_d - bound) / theta e^{-ik(x-xp)} | particles: a1, a2, same")
-    split = {}
-    for name, y in (("level set", r["ls"] - DEPTH), ("particles", r["pd"] - DEPTH)):
-        z = np.array([fit(y[:, i]) for i in range(y.shape[1])])
-        bound = ref["w1-w2"] * z[:, m - 1] * np.conj(z[:, m - 2]) / (0.25 * h1 * h2)
-        split[name] = (z, bound, (z[:, 0] - bound) / (theta * np.exp(-1j * kd * (xc - x_p))))
-    zl, bl, fl = split["level set"]
-    zp, bp, fp = split["particles"]
-    for i in np.nonzero(ahead)[0][::5]:
-        print(f"  {xc[i]:5.2f} | {abs(zl[i, m - 1]) * 1e3:5.2f} {abs(zl[i, m - 2]) * 1e3:5.2f} {fl[i].real:+.3f}{fl[i].imag:+.3f}i"
-              f" | {abs(zp[i, m - 1]) * 1e3:5.2f} {abs(zp[i, m - 2]) * 1e3:5.2f} {fp[i].real:+.3f}{fp[i].imag:+.3f}i")
+    zl = np.array([fit(y) for y in (r["ls"] - DEPTH).T])
+    bl = ref["w1-w2"] * zl[:, m - 1] * np.conj(zl[:, m - 2]) / (0.25 * h1 * h2)
+    fl = (zl[:, 0] - bl) / (theta * np.exp(-1j * kd * (xc - x_p)))
+    # the particles' depth over bins of BIN columns (one column's count is too noisy)
+    nb = r["pd"].shape[1] // BIN
+    pd = r["pd"][:, :nb * BIN].reshape(len(t), nb, BIN).mean(axis=2)
+    xb = xc[:nb * BIN].reshape(nb, BIN).mean(axis=1)
+    zp = np.array([fit(y) for y in (pd - DEPTH).T])
+    bp = ref["w1-w2"] * zp[:, m - 1] * np.conj(zp[:, m - 2]) / (0.25 * h1 * h2)
+    fp = (zp[:, 0] - bp) / (theta * np.exp(-1j * kd * (xb - x_p)))
+    print(f"  free part (Z_d - bound) / theta e^{{-ik(x-xp)}}: level set (a gauge) per column; particles' depth over "
+          f"{BIN * dx:.2f} m")
+    for j in range(nb):
+        i = j * BIN + BIN // 2
+        if xb[j] - 0.5 * BIN * dx > x_p + np.abs(X).max():
+            print(f"  {xb[j]:5.2f} m | level set {fl[i].real:+.3f}{fl[i].imag:+.3f}i | particles {fp[j].real:+.3f}{fp[j].imag:+.3f}i")
     # the budget from the face to each section: d/dt V = -Q(section)
     print("  section (m) | Q_d(particles' flux) / (c theta) | i dw V_d(particles) / (c theta) | "
           "theory's Q_d: c_g bound + c theta e^{-ik(x-xp)}")
@@ -154,8 +158,8 @@ def report(path: Path) -> None:
         v = (r["pd"][:, cols] * dx).sum(axis=1) - (s - (x_p + X)) * DEPTH
         vd = fit(v)[0]
         i = np.argmin(np.abs(xc - s))
-        # the bound flux of the carriers measured there
-        q_th = cg * bp[i] + c * theta * np.exp(-1j * kd * (s - x_p))
+        # the bound flux of the carriers measured there (level set)
+        q_th = cg * bl[i] + c * theta * np.exp(-1j * kd * (s - x_p))
         print(f"  {s:5.2f} | {q / (c * theta):+.3f} | {-1j * dw * vd / (c * theta):+.3f} | {q_th / (c * theta):+.3f}")
     # at the face
     eta_face = r["top_particle"] - DEPTH
@@ -172,6 +176,12 @@ def report(path: Path) -> None:
     print(f"  the projection's wetted height - h: a1, a2 = {abs(zw[m - 1]) * 1e3:.2f}, {abs(zw[m - 2]) * 1e3:.2f} mm, "
           f"phases to U {np.angle(zw[m - 1] / (1j * zx[m - 1])):+.2f}, {np.angle(zw[m - 2] / (1j * zx[m - 2])):+.2f} rad; "
           f"mean {np.mean(wet[w] - DEPTH) * 1e3:+.2f} mm, against the surface at the face {np.nanmean(eta_face[w]) * 1e3:+.2f} mm")
+    face_col = np.floor((x_p + X) / dx).astype(int)
+    rows_at_face = r["liquid_rows"][np.arange(len(t)), face_col]
+    climbing = rows_at_face * dx > eta_face + DEPTH + 2 * dx
+    print(f"  the face's cell column liquid more than two cells above the surface at the face: {climbing[w].mean():.3f} "
+          f"of the window's rows; U eta_face at w1 - w2 over them left out: "
+          f"{fit(u * eta_face * ~climbing)[0] / (c * theta):+.3f}")
     zv = fit(r["volume"])
     print(f"  fluid.volume: i dw V_d / (c theta) = {1j * dw * zv[0] / (c * theta):+.3f}")
 

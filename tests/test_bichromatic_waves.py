@@ -53,8 +53,13 @@ References and tolerances, each in one place:
   the free part is short of theta from within a metre of the piston. Neither 9 particles
   per cell nor the volume correction nor a shorter step raise it at 0.04 m, nor the cubic
   backtrace with per-CFL-step blending at 0.02 m (which enlarges the liquid volume's swing
-  at w1 - w2, printed as a source at the piston). Which part of the moving face's
-  treatment takes the flux is open.
+  at w1 - w2, printed as a source at the piston). A volume budget at the piston
+  (`benchmarks/piston_volume_budget.py`, BENCHMARKS.md "The piston's volume budget") finds
+  the face's own flux theory's (d(X eta)/dt at w1 - w2 is -0.01 theta sqrt(g h), as the
+  theory's) and the flux through a section 0.3 m ahead of it theory's too; the liquid
+  extended along the face used to climb to the tank's top (fixed; the free part moved by
+  0.03 theta). The free part falls from theta to 0.8 theta 0.3 to 0.9 m ahead of the face,
+  where the carriers' a1 a2 falls by 9%: what makes them decay there is open.
 - Asserted at dx = 0.04 m (quick): the added wave within `QUICK_CANCEL_TOLERANCE`
   (15%) of the theory's, and order 1's free part over `QUICK_FREE_PRESENT` of theta
   at every gauge.
