@@ -56,10 +56,11 @@ References and tolerances, each in one place:
   at w1 - w2, printed as a source at the piston). A volume budget at the piston
   (`benchmarks/piston_volume_budget.py`, BENCHMARKS.md "The piston's volume budget") finds
   the face's own flux theory's (d(X eta)/dt at w1 - w2 is -0.01 theta sqrt(g h), as the
-  theory's) and the flux through a section 0.3 m ahead of it theory's too; the liquid
-  extended along the face used to climb to the tank's top (fixed; the free part moved by
-  0.03 theta). The free part falls from theta to 0.8 theta 0.3 to 0.9 m ahead of the face,
-  where the carriers' a1 a2 falls by 9%: what makes them decay there is open.
+  theory's) and the flux through a section 0.3 m ahead of it theory's too. The liquid
+  extended along the face climbs to the tank's top a quarter of the time, but joining it
+  from beside only moves the free part by 0.03 theta (not kept). The free part falls from
+  theta to 0.8 theta 0.3 to 0.9 m ahead of the face, where the carriers' a1 a2 falls by 9%:
+  what makes them decay there is open.
 - Asserted at dx = 0.04 m (quick): the added wave within `QUICK_CANCEL_TOLERANCE`
   (15%) of the theory's, and order 1's free part over `QUICK_FREE_PRESENT` of theta
   at every gauge.

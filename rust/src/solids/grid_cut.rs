@@ -49,10 +49,6 @@ pub struct CutGrid<const D: usize> {
     touched_faces: [Vec<usize>; D],
     touched_cells: Vec<usize>,
     moving_boxes: Vec<CellBox<D>>,
-    /// Cells a paddle covers this step ([`CutGrid::mark_paddle`]), and the list of them
-    /// that the next cut clears.
-    paddle_cell: Vec<bool>,
-    paddle_cells: Vec<usize>,
     /// Particles per cell along each axis (the seeding lattice).
     per_axis: usize,
 }
@@ -75,8 +71,6 @@ impl<const D: usize> CutGrid<D> {
             touched_faces: std::array::from_fn(|_| Vec::new()),
             touched_cells: Vec::new(),
             moving_boxes: Vec::new(),
-            paddle_cell: vec![false; grid.num_cells()],
-            paddle_cells: Vec::new(),
             per_axis,
         }
     }
@@ -109,10 +103,6 @@ impl<const D: usize> CutGrid<D> {
             self.occupied[c] = self.fixed_solid[c];
         }
         self.touched_cells.clear();
-        for &c in &self.paddle_cells {
-            self.paddle_cell[c] = false;
-        }
-        self.paddle_cells.clear();
         std::mem::take(&mut self.moving_boxes)
     }
 
@@ -131,18 +121,6 @@ impl<const D: usize> CutGrid<D> {
             self.solid[c] = (self.solid[c] + beta).min(1.0);
             self.occupied[c] = (self.occupied[c] + beta).min(1.0);
             self.touched_cells.push(c);
-        }
-    }
-
-    /// Mark the cells of `cut` as a paddle's: the liquid extended into them
-    /// ([`extend_liquid_into_solids`](Self::extend_liquid_into_solids)) stays
-    /// below the water's surface.
-    pub fn mark_paddle(&mut self, cut: &CutCells<D>) {
-        for &(c, _) in &cut.cells {
-            if !self.paddle_cell[c] {
-                self.paddle_cell[c] = true;
-                self.paddle_cells.push(c);
-            }
         }
     }
 
@@ -221,15 +199,10 @@ impl<const D: usize> CutGrid<D> {
             .filter_map(|i| {
                 let c = grid.cell_coords(i);
                 let mut best: Option<f64> = None;
-                // A paddle's cell joins from the water beside it, never from the cell
-                // below: along a face mostly inside each of them, the cells would join
-                // one above the other to the tank's top, a column of liquid on the air
-                // side of the surface that takes the face's flux there (issue 15).
-                let from_below_allowed = |a: usize| a + 1 < D || !self.paddle_cell[i];
                 for a in 0..D {
                     let mut cu = c;
                     cu[a] += 1;
-                    if c[a] > 0 && self.open.comp[a][grid.face_index(a, c)] > 0.0 && liquid[i - grid.cell_stride(a)] && from_below_allowed(a) {
+                    if c[a] > 0 && self.open.comp[a][grid.face_index(a, c)] > 0.0 && liquid[i - grid.cell_stride(a)] {
                         best = Some(best.map_or(phi[i - grid.cell_stride(a)], |b: f64| b.min(phi[i - grid.cell_stride(a)])));
                     }
                     if c[a] + 1 < grid.n[a] && self.open.comp[a][grid.face_index(a, cu)] > 0.0 && liquid[i + grid.cell_stride(a)] {
@@ -322,43 +295,6 @@ mod tests {
         assert!(!cut.moving_near(&grid, centre) && cut.open_volume(centre) == 1.0);
         let cell = grid.cell_coords(c.cells[0].0);
         assert_eq!(cut.kernel_mass[grid.cell_index(cell)], mass0[grid.cell_index(cell)]);
-    }
-
-    /// Along a paddle's face the liquid joins the cells mostly inside it from
-    /// the water beside them, up to the surface and no higher; along the same
-    /// face cut in as a moving wall that is no paddle's, the cells join one
-    /// above the other to the tank's top.
-    #[test]
-    fn liquid_extends_along_a_paddle_face_only_below_the_surface() {
-        let grid = Grid::<2>::new([20, 10], 0.1, Vector::<2>::zeros());
-        let (face, level) = (0.38, 0.42);
-        let extended = |paddle: bool| {
-            let (_, fixed) = FixedSolids::<2>::new(Vec::new(), &grid);
-            let mut cut = CutGrid::new(&grid, fixed, 2);
-            cut.measure_kernel_mass(&grid, |_| false);
-            let (lo, hi) = (Vector::<2>::zeros(), Vector::<2>::new(face + 0.2, 1.0));
-            let c = cut_cells(&grid, &lo, &hi, 2, |x| x[0] - face);
-            let previous = cut.restore_fixed();
-            cut.close(&grid, &c, |_, _| 0.0);
-            if paddle {
-                cut.mark_paddle(&c);
-            }
-            cut.update_kernel_mass(&grid, &previous, vec![crate::solids::cell_box(&grid, &lo, &hi)], |x| x[0] < face);
-            let n = grid.num_cells();
-            let z = |i: usize| grid.cell_center(grid.cell_coords(i))[1];
-            let mut liquid: Vec<bool> = (0..n).map(|i| z(i) < level && cut.open_volume(i) > 0.5).collect();
-            let mut phi: Vec<f64> = (0..n).map(|i| (z(i) - level).clamp(-0.1, 0.1)).collect();
-            cut.extend_liquid_into_solids(&grid, &mut liquid, &mut phi);
-            liquid
-        };
-        // Cell column 3 holds the face at 0.8 of its width: no lattice point of it is open.
-        let column = |liquid: &[bool], i: usize| (0..10).map(|j| liquid[grid.cell_index([i, j])]).collect::<Vec<bool>>();
-        let under = [true, true, true, true, false, false, false, false, false, false];
-        let along_paddle = extended(true);
-        for i in 0..4 {
-            assert_eq!(column(&along_paddle, i), under, "column {i} along the paddle");
-        }
-        assert_eq!(column(&extended(false), 3), [true; 10], "a face that is no paddle's");
     }
 
     /// The block's top cells join the liquid from the liquid above them,

@@ -216,7 +216,6 @@ impl<const D: usize> Paddles<D> {
             let motion = &p.motion;
             p.cut = cut_cells(grid, &lo_tank, &hi, SOLID_REFINE, |x| motion.signed_distance(x.as_slice(), t));
             cut.close(grid, &p.cut, |x, a| face_velocity(motion, x, t)[a]);
-            cut.mark_paddle(&p.cut);
             boxes.push(cell_box(grid, &lo_tank, &hi));
         }
     }
