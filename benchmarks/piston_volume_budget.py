@@ -5,8 +5,8 @@ usage: python benchmarks/piston_volume_budget.py OUT.npz [KEY=VALUE ...]
        python benchmarks/piston_volume_budget.py --report OUT.npz
 
 Runs cases/bichromatic_waves.toml (order 1 unless paddle.paddle.wave.order is given) on
-2 threads, stepping to every output row as `picin run` does (so its timeseries is the
-case's), and keeps per row: the piston's displacement; per column of cells from the
+2 threads, stepping to every output row as `picin run` does (so each row's state is the
+case run's), and keeps per row: the piston's displacement; per column of cells from the
 piston to 3.2 m, the level set's surface height (what a gauge reads) and the particles'
 depth (their number in the column times the volume each carries: the water's volume
 over the particles, as the particles conserve it); the particles' volume flux through
@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from picin_rs import load_scene
+from picin_rs import Scene, load_scene
 from picin_rs.analysis import bichromatic_bound_waves, harmonics, second_order_paddle, wave_number
 from picin_rs.run import output_times
 
@@ -54,12 +54,13 @@ def surface_heights(phi: np.ndarray, dx: float, z0: float) -> np.ndarray:
 
 
 def record(out: Path, overrides: list[str]) -> None:
+    """Run the case with `overrides` (``KEY=VALUE``; order 1 unless given) and write the
+    per-row record to the ``.npz`` file `out`."""
     from picin_rs import _core
 
-    data = load_scene(CASE, overrides).data
     if not any(a.startswith("paddle.paddle.wave.order=") for a in overrides):
-        data = load_scene(CASE, [*overrides, "paddle.paddle.wave.order=1"]).data
-    from picin_rs import Scene
+        overrides = [*overrides, "paddle.paddle.wave.order=1"]
+    data = load_scene(CASE, overrides).data
     scene = Scene.from_dict(data)
     sim = _core.Simulation(scene.to_json(), 2)
     (n, dx, origin) = sim.grid_shape()
@@ -109,6 +110,7 @@ def record(out: Path, overrides: list[str]) -> None:
 
 
 def report(path: Path) -> None:
+    """Print the budget's terms at w1 - w2 from the record at `path` (see the module's docstring)."""
     r = np.load(path)
     dx, x0, x_p = float(r["dx"]), float(r["x0"]), float(r["x_p"])
     (h1, t1), (h2, t2) = r["pair"]
