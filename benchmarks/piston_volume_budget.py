@@ -144,12 +144,14 @@ def report(path: Path) -> None:
     zp = np.array([fit(y) for y in (pd - DEPTH).T])
     bp = ref["w1-w2"] * zp[:, m - 1] * np.conj(zp[:, m - 2]) / (0.25 * h1 * h2)
     fp = (zp[:, 0] - bp) / (theta * np.exp(-1j * kd * (xb - x_p)))
-    print(f"  free part (Z_d - bound) / theta e^{{-ik(x-xp)}}: level set (a gauge) per column; particles' depth over "
-          f"{BIN * dx:.2f} m")
+    print(f"  free part (Z_d - bound) / theta e^{{-ik(x-xp)}} and the carriers: level set (a gauge) at the bin's middle "
+          f"column; particles' depth over the bin of {BIN * dx:.2f} m")
     for j in range(nb):
         i = j * BIN + BIN // 2
         if xb[j] - 0.5 * BIN * dx > x_p + np.abs(X).max():
-            print(f"  {xb[j]:5.2f} m | level set {fl[i].real:+.3f}{fl[i].imag:+.3f}i | particles {fp[j].real:+.3f}{fp[j].imag:+.3f}i")
+            print(f"  {xb[j]:5.2f} m | level set {fl[i].real:+.3f}{fl[i].imag:+.3f}i, a1 a2 {abs(zl[i, m - 1]) * 1e3:5.2f} "
+                  f"{abs(zl[i, m - 2]) * 1e3:5.2f} mm | particles {fp[j].real:+.3f}{fp[j].imag:+.3f}i, a1 a2 "
+                  f"{abs(zp[j, m - 1]) * 1e3:5.2f} {abs(zp[j, m - 2]) * 1e3:5.2f} mm")
     # the budget from the face to each section: d/dt V = -Q(section)
     print("  section (m) | Q_d(particles' flux) / (c theta) | i dw V_d(particles) / (c theta) | "
           "theory's Q_d: c_g bound + c theta e^{-ik(x-xp)}")
