@@ -14,7 +14,7 @@ use crate::checkpoint::{same_len, CheckpointError, Decoder, Encoder, State};
 use crate::fluid::particles::Particles;
 use crate::geometry::GeometryError;
 use crate::grid::{FaceField, Grid, Vector};
-use crate::solids::{add_kernel_volume, cell_box, cut_cells, pressure_force, take_slivers, CutCells, CutGrid, FixedSolids, SolidSpec};
+use crate::solids::{add_kernel_volume, cell_box, cut_cells_of_distance, pressure_force, take_slivers, CutCells, CutGrid, FixedSolids, SolidSpec};
 use crate::solve::pressure::PressureSystem;
 use crate::waves::{Absorber, Absorbers, PaddleError, PaddleSpec, Paddles, Tank};
 use rayon::prelude::*;
@@ -256,7 +256,7 @@ impl<const D: usize> Structure<D> {
         for i in 0..self.bodies.len() {
             let b = &self.bodies[i];
             let (lo, hi) = b.bounds();
-            let mut cut = cut_cells(grid, &lo, &hi, BODY_REFINE, |x| b.signed_distance(x));
+            let mut cut = cut_cells_of_distance(grid, &lo, &hi, BODY_REFINE, |x| b.signed_distance(x));
             if !b.is_held() && self.schemes[i].solved_as_wall() {
                 take_slivers(&mut cut, &self.cut.open);
             }
@@ -288,8 +288,11 @@ impl<const D: usize> Structure<D> {
         pos.par_iter_mut().zip(vel.par_iter_mut()).for_each(|(x, v)| {
             self.solids.push_out(x, v, margin, h, reach);
             self.paddles.push_out(x, v, t, margin, h, reach);
-            for b in &self.bodies {
-                b.push_out(x, v, margin, h);
+            // Where the cut knows a cell to be clear of a body, the body's distance there is positive.
+            for (b, cut) in self.bodies.iter().zip(&self.body_cuts) {
+                if !cut.outside.holds(grid, x) {
+                    b.push_out(x, v, margin, h);
+                }
             }
         });
     }

@@ -19,12 +19,53 @@ pub struct CutCells<const D: usize> {
     /// flow crosses them, but they hold part of the object, so a body's
     /// inertia on the grid ([`crate::bodies::RigidBody::grid_inertia`]) counts them.
     pub wall_faces: [Vec<(usize, f64)>; D],
+    /// The cells of the cut's box that its distance puts wholly outside the
+    /// object ([`cut_cells_of_distance`]; none for other cuts).
+    pub outside: CellsOutside<D>,
 }
 
 impl<const D: usize> CutCells<D> {
     /// Covers nothing.
     pub fn empty() -> Self {
-        CutCells { faces: std::array::from_fn(|_| Vec::new()), cells: Vec::new(), wall_faces: std::array::from_fn(|_| Vec::new()) }
+        CutCells {
+            faces: std::array::from_fn(|_| Vec::new()),
+            cells: Vec::new(),
+            wall_faces: std::array::from_fn(|_| Vec::new()),
+            outside: CellsOutside::none(),
+        }
+    }
+}
+
+/// Cells of a box `lo + [0, dims)` each known to lie wholly outside an
+/// object (every point of the closed cell at a positive distance), or not known to.
+#[derive(Clone, Debug)]
+pub struct CellsOutside<const D: usize> {
+    lo: [usize; D],
+    dims: [usize; D],
+    outside: Vec<bool>,
+}
+
+impl<const D: usize> CellsOutside<D> {
+    /// No cell known.
+    pub fn none() -> Self {
+        CellsOutside { lo: [0; D], dims: [0; D], outside: Vec::new() }
+    }
+
+    /// True when `x` lies in a cell known to be wholly outside: the object's
+    /// signed distance is positive there.
+    #[inline]
+    pub fn holds(&self, grid: &Grid<D>, x: &Vector<D>) -> bool {
+        let mut at = 0;
+        let mut stride = 1;
+        for a in 0..D {
+            let g = ((x[a] - grid.origin[a]) / grid.dx).floor() - self.lo[a] as f64;
+            if !(g >= 0.0 && g < self.dims[a] as f64) {
+                return false;
+            }
+            at += g as usize * stride;
+            stride *= self.dims[a];
+        }
+        self.outside[at]
     }
 }
 
@@ -49,18 +90,115 @@ pub fn cell_box<const D: usize>(grid: &Grid<D>, lo: &Vector<D>, hi: &Vector<D>) 
 /// `refine = 2` the control volume is whole sub-cells, and a face's fraction
 /// is exact for a planar boundary.
 pub fn cut_cells<const D: usize>(grid: &Grid<D>, lo: &Vector<D>, hi: &Vector<D>, refine: usize, sdf: impl Fn(&Vector<D>) -> f64 + Sync) -> CutCells<D> {
+    cut_cells_with(grid, lo, hi, refine, sdf, false)
+}
+
+/// [`cut_cells`] of a true signed distance (1-Lipschitz, as a body's is):
+/// the same cut, to the bit, from fewer evaluations. A block of cells whose
+/// centre lies farther from the boundary than the block's half-diagonal is
+/// wholly inside or outside, so its sub-cells are whole (fraction 1 or 0,
+/// which [`cell_fraction_inside`] gives for corners of one sign whatever their
+/// values); the distance is evaluated at the lattice nodes of the other cells
+/// only, found by halving the box down to single cells near the boundary.
+pub fn cut_cells_of_distance<const D: usize>(
+    grid: &Grid<D>,
+    lo: &Vector<D>,
+    hi: &Vector<D>,
+    refine: usize,
+    sdf: impl Fn(&Vector<D>) -> f64 + Sync,
+) -> CutCells<D> {
+    cut_cells_with(grid, lo, hi, refine, sdf, true)
+}
+
+/// A cell of a cut's box: wholly outside, wholly inside, or near the boundary.
+#[derive(Clone, Copy, PartialEq)]
+enum Side {
+    Outside,
+    Inside,
+    Near,
+}
+
+/// Each cell of the box of `cd` cells from `clo` as [`Side`] for the signed
+/// distance `sdf` (1-Lipschitz): a block is decided by the distance at its
+/// centre, or halved along its longest side.
+fn sides_of_cells<const D: usize>(grid: &Grid<D>, clo: [usize; D], cd: [usize; D], sdf: &(impl Fn(&Vector<D>) -> f64 + Sync)) -> Vec<Side> {
+    // Far beyond the rounding of a distance, far below a cell.
+    let margin = 1e-6 * grid.dx;
+    let mut side = vec![Side::Near; cd.iter().product()];
+    let mut blocks: Vec<([usize; D], [usize; D])> = vec![([0; D], cd)];
+    while let Some((b0, b1)) = blocks.pop() {
+        let centre = grid.origin + Vector::<D>::from_fn(|a, _| (clo[a] as f64 + 0.5 * (b0[a] + b1[a]) as f64) * grid.dx);
+        let half_diagonal = 0.5 * grid.dx * (0..D).map(|a| ((b1[a] - b0[a]) as f64).powi(2)).sum::<f64>().sqrt();
+        let d = sdf(&centre);
+        let decided = if d > half_diagonal + margin {
+            Side::Outside
+        } else if d < -(half_diagonal + margin) {
+            Side::Inside
+        } else {
+            let longest = (0..D).max_by_key(|&a| b1[a] - b0[a]).expect("a dimension");
+            if b1[longest] - b0[longest] > 1 {
+                let (mut lower_end, mut upper_start) = (b1, b0);
+                lower_end[longest] = (b0[longest] + b1[longest]) / 2;
+                upper_start[longest] = lower_end[longest];
+                blocks.push((b0, lower_end));
+                blocks.push((upper_start, b1));
+            }
+            continue;
+        };
+        let dims: [usize; D] = std::array::from_fn(|a| b1[a] - b0[a]);
+        for k in 0..dims.iter().product() {
+            let o = unravel(dims, k);
+            side[ravel(cd, std::array::from_fn(|a| b0[a] + o[a]))] = decided;
+        }
+    }
+    side
+}
+
+fn cut_cells_with<const D: usize>(
+    grid: &Grid<D>,
+    lo: &Vector<D>,
+    hi: &Vector<D>,
+    refine: usize,
+    sdf: impl Fn(&Vector<D>) -> f64 + Sync,
+    lipschitz: bool,
+) -> CutCells<D> {
     assert!(refine >= 1, "a lattice of at least one node a cell");
     let r = refine as isize;
     let (clo, chi) = cell_box(grid, lo, hi);
     let cd: [usize; D] = std::array::from_fn(|a| chi[a] - clo[a] + 1);
+    let side = if lipschitz { sides_of_cells(grid, clo, cd, &sdf) } else { vec![Side::Near; cd.iter().product()] };
     // Nodes every dx / refine over cells clo..=chi.
     let nd: [usize; D] = std::array::from_fn(|a| refine * cd[a] + 1);
     let h = grid.dx / refine as f64;
     let tiny = 1e-9 * grid.dx;
+    // A node's value is read only where a cell it bounds is near the boundary.
+    let near_node = |c: [usize; D]| {
+        (0..1usize << D).any(|k| {
+            let mut cell = [0; D];
+            for a in 0..D {
+                let below = (k >> a) & 1 == 1;
+                if below {
+                    if c[a] % refine != 0 || c[a] == 0 {
+                        return false;
+                    }
+                    cell[a] = c[a] / refine - 1;
+                } else {
+                    if c[a] / refine >= cd[a] {
+                        return false;
+                    }
+                    cell[a] = c[a] / refine;
+                }
+            }
+            side[ravel(cd, cell)] == Side::Near
+        })
+    };
     let node_phi: Vec<f64> = (0..nd.iter().product())
         .into_par_iter()
         .map(|i| {
             let c = unravel(nd, i);
+            if lipschitz && !near_node(c) {
+                return f64::NAN;
+            }
             let phi = sdf(&(grid.origin + Vector::<D>::from_fn(|a, _| (refine * clo[a] + c[a]) as f64 * h)));
             // A node on the boundary counts as inside, so a boundary along
             // grid lines gives whole cells, not corner triangles.
@@ -76,8 +214,14 @@ pub fn cut_cells<const D: usize>(grid: &Grid<D>, lo: &Vector<D>, hi: &Vector<D>,
         .into_par_iter()
         .map(|i| {
             let c = unravel(sd, i);
-            let corner = |k: usize| node_phi[ravel(nd, std::array::from_fn(|b| c[b] + ((k >> b) & 1)))];
-            cell_fraction_inside::<D>(corner)
+            match side[ravel(cd, c.map(|v| v / refine))] {
+                Side::Outside => 0.0,
+                Side::Inside => 1.0,
+                Side::Near => {
+                    let corner = |k: usize| node_phi[ravel(nd, std::array::from_fn(|b| c[b] + ((k >> b) & 1)))];
+                    cell_fraction_inside::<D>(corner)
+                }
+            }
         })
         .collect();
     // Mean of the sub-cells in the box from `s0` (sub-cell units) of `span`
@@ -126,7 +270,9 @@ pub fn cut_cells<const D: usize>(grid: &Grid<D>, lo: &Vector<D>, hi: &Vector<D>,
         }
         out
     });
-    CutCells { faces, cells, wall_faces }
+    let outside =
+        if lipschitz { CellsOutside { lo: clo, dims: cd, outside: side.iter().map(|&s| s == Side::Outside).collect() } } else { CellsOutside::none() };
+    CutCells { faces, cells, wall_faces, outside }
 }
 
 /// Volume fraction of a cell inside, from the signed distance at its `2^D`
@@ -204,14 +350,19 @@ pub fn open_kernel_mass<const D: usize>(grid: &Grid<D>, solid: &[f64], lo: [usiz
 
 /// `out[c] = value(c)` for each cell `c` of the box `[lo, hi]`, in parallel.
 fn fill_box<const D: usize>(grid: &Grid<D>, lo: [usize; D], hi: [usize; D], out: &mut [f64], value: impl Fn([usize; D]) -> f64 + Sync) {
+    fill_box_where(grid, lo, hi, out, |c| Some(value(c)));
+}
+
+/// As [`fill_box`], leaving `out[c]` as it is where `value(c)` is `None`.
+fn fill_box_where<const D: usize>(grid: &Grid<D>, lo: [usize; D], hi: [usize; D], out: &mut [f64], value: impl Fn([usize; D]) -> Option<f64> + Sync) {
     let dims: [usize; D] = std::array::from_fn(|a| hi[a] - lo[a] + 1);
     let count: usize = dims.iter().product();
     let values: Vec<(usize, f64)> = (0..count)
         .into_par_iter()
-        .map(|i| {
+        .filter_map(|i| {
             let l = unravel(dims, i);
             let c: [usize; D] = std::array::from_fn(|a| l[a] + lo[a]);
-            (grid.cell_index(c), value(c))
+            value(c).map(|v| (grid.cell_index(c), v))
         })
         .collect();
     for (i, v) in values {
@@ -233,6 +384,28 @@ pub fn lattice_kernel_mass<const D: usize>(
     lo: [usize; D],
     hi: [usize; D],
     occupied: impl Fn(&Vector<D>) -> bool + Sync,
+    out: &mut [f64],
+) {
+    lattice_kernel_mass_where(grid, per_axis, solid, lo, hi, occupied, |_| false, None, out);
+}
+
+/// [`lattice_kernel_mass`] in the box `[lo, hi]` but for the cells where
+/// `keep(c)` (left as they are), and where `open_mass` is given, read from it
+/// at every cell whose kernel holds no solid: there the sum runs over the
+/// same points with the same weights as in the mass measured with no solid
+/// in reach, so it is that mass to the bit. A body cuts a few cells of its
+/// box; the rest of the box costs a look at its kernel's solid fractions
+/// instead of `3^D per_axis^D` tent weights.
+#[allow(clippy::too_many_arguments)]
+pub fn lattice_kernel_mass_where<const D: usize>(
+    grid: &Grid<D>,
+    per_axis: usize,
+    solid: &[f64],
+    lo: [usize; D],
+    hi: [usize; D],
+    occupied: impl Fn(&Vector<D>) -> bool + Sync,
+    keep: impl Fn([usize; D]) -> bool + Sync,
+    open_mass: Option<&[f64]>,
     out: &mut [f64],
 ) {
     let per_cell = per_axis.pow(D as u32);
@@ -259,7 +432,17 @@ pub fn lattice_kernel_mass<const D: usize>(
             (solid[cell] > 0.0 && solid[cell] < 1.0).then(|| (cell, (0..per_cell).map(|sub| !occupied(&point(cell, sub))).collect()))
         })
         .collect();
-    fill_box(grid, lo, hi, out, |c| {
+    fill_box_where(grid, lo, hi, out, |c| {
+        if keep(c) {
+            return None;
+        }
+        if let Some(open_mass) = open_mass {
+            let mut any_solid = false;
+            kernel_neighbours(grid, c, |nb, _| any_solid |= solid[nb] > 0.0);
+            if !any_solid {
+                return Some(open_mass[grid.cell_index(c)]);
+            }
+        }
         let node = grid.cell_center(c);
         let mut sum = 0.0;
         kernel_neighbours(grid, c, |nb, _| {
@@ -275,7 +458,7 @@ pub fn lattice_kernel_mass<const D: usize>(
                 sum += (0..D).map(|b| (1.0 - (x[b] - node[b]).abs() * inv_dx).max(0.0)).product::<f64>();
             }
         });
-        sum / per_cell as f64
+        Some(sum / per_cell as f64)
     });
 }
 
@@ -555,6 +738,73 @@ mod tests {
             }
         }
         assert!(fraction[sliver] / open[sliver] < 0.7);
+    }
+
+    /// Exactly the same cut (indices and fractions to the bit) from the
+    /// distance at fewer points, for bodies turned off the grid's axes, in 2D
+    /// and 3D, on both lattices, one of them through the tank's walls.
+    #[test]
+    fn a_cut_by_distance_is_the_full_cut_to_the_bit() {
+        use crate::bodies::{BodySpec, RigidBody};
+        use crate::geometry::Shape;
+        use nalgebra::{UnitQuaternion, Vector3};
+        use std::sync::atomic::{AtomicUsize, Ordering};
+        fn same<const D: usize>(a: &CutCells<D>, b: &CutCells<D>) -> bool {
+            let bits = |v: &[(usize, f64)]| v.iter().map(|&(i, f)| (i, f.to_bits())).collect::<Vec<_>>();
+            bits(&a.cells) == bits(&b.cells) && (0..D).all(|k| bits(&a.faces[k]) == bits(&b.faces[k]) && bits(&a.wall_faces[k]) == bits(&b.wall_faces[k]))
+        }
+        fn check<const D: usize>(grid: &Grid<D>, b: &RigidBody<D>, refine: usize) {
+            let (lo, hi) = b.bounds();
+            let (full, by_distance) = (AtomicUsize::new(0), AtomicUsize::new(0));
+            let count = |n: &AtomicUsize, x: &Vector<D>| {
+                n.fetch_add(1, Ordering::Relaxed);
+                b.signed_distance(x)
+            };
+            let a = cut_cells(grid, &lo, &hi, refine, |x| count(&full, x));
+            let c = cut_cells_of_distance(grid, &lo, &hi, refine, |x| count(&by_distance, x));
+            println!(
+                "{} in {D}D, lattice {refine}: {} cells cut, distance at {} points, by distance {}",
+                b.name,
+                a.cells.len(),
+                full.into_inner(),
+                by_distance.into_inner()
+            );
+            assert!(!a.cells.is_empty() && same(&a, &c), "{} in {D}D, lattice {refine}", b.name);
+            // The cells it finds clear of the body are: at every point of a fine lattice over them.
+            let mut clear = 0;
+            for i in 0..grid.num_cells() {
+                let corner = grid.cell_center(grid.cell_coords(i)).add_scalar(-0.5 * grid.dx);
+                let points: Vec<Vector<D>> =
+                    (0..5usize.pow(D as u32)).map(|k| corner + Vector::<D>::from_fn(|a, _| ((k / 5usize.pow(a as u32)) % 5) as f64 * 0.25 * grid.dx)).collect();
+                if c.outside.holds(grid, &grid.cell_center(grid.cell_coords(i))) {
+                    clear += 1;
+                    assert!(points.iter().all(|x| b.signed_distance(x) > 0.0), "{}: cell {:?}", b.name, grid.cell_coords(i));
+                }
+            }
+            assert!(clear > 0 && a.outside.outside.is_empty());
+        }
+        let turn = |angle: f64, axis: Vector3<f64>| UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle);
+        let g2 = Grid::<2>::new([40, 30], 0.025, Vector::<2>::zeros());
+        let triangle = Shape::<2>::polygon(vec![[-0.12, -0.08], [0.15, -0.05], [0.0, 0.13]]).unwrap();
+        for (name, shape, at) in [
+            ("box", Shape::<2>::cuboid(Vector::<2>::new(0.2, 0.07)), Vector::<2>::new(0.5, 0.4)),
+            ("ball", Shape::<2>::ball(0.11), Vector::<2>::new(0.3, 0.5)),
+            ("triangle", triangle, Vector::<2>::new(0.06, 0.1)),
+        ] {
+            let spec = BodySpec { orientation: turn(0.37, Vector3::z()), ..BodySpec::at_rest(name, shape, 500.0, at) };
+            let b = RigidBody::new(spec, g2.dx);
+            for refine in [1, 2] {
+                check(&g2, &b, refine);
+            }
+        }
+        let g3 = Grid::<3>::new([20, 16, 18], 0.05, Vector::<3>::zeros());
+        let v = vec![[0.2, 0.0, 0.0], [-0.2, 0.0, 0.0], [0.0, 0.15, 0.0], [0.0, -0.15, 0.0], [0.0, 0.0, 0.25], [0.0, 0.0, -0.25]];
+        let t = vec![[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]];
+        for (name, shape) in [("cuboid", Shape::<3>::cuboid(Vector::<3>::new(0.2, 0.1, 0.06))), ("octahedron", Shape::<3>::mesh(v, t).unwrap())] {
+            let spec =
+                BodySpec { orientation: turn(0.6, Vector3::new(1.0, -2.0, 0.5)), ..BodySpec::at_rest(name, shape, 800.0, Vector::<3>::new(0.47, 0.4, 0.21)) };
+            check(&g3, &RigidBody::new(spec, g3.dx), 2);
+        }
     }
 
     #[test]

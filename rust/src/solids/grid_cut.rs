@@ -6,7 +6,7 @@
 
 use crate::checkpoint::{CheckpointError, Decoder, Encoder, State};
 use crate::grid::{FaceField, Grid, Vector};
-use crate::solids::{close_faces, lattice_kernel_mass, CutCells, FixedFractions};
+use crate::solids::{close_faces, lattice_kernel_mass, lattice_kernel_mass_where, CutCells, FixedFractions};
 use rayon::prelude::*;
 
 /// A cell box `[lo, hi]` (inclusive) of cell coordinates.
@@ -46,6 +46,10 @@ pub struct CutGrid<const D: usize> {
     /// floating at its draft, unjittered particles: kinetic/potential energy
     /// 1.9e-7 -> 3e-29; jittered 2.8e-7 -> 8.8e-8, rotation 8e-4 -> 1.6e-4 rad).
     pub kernel_mass: Vec<f64>,
+    /// The kernel mass with the fixed solids alone, once measured: where no
+    /// solid is within a cell's kernel, a moving wall's update reads it
+    /// instead of summing the kernel again ([`lattice_kernel_mass_where`]).
+    fixed_kernel_mass: Option<Vec<f64>>,
     touched_faces: [Vec<usize>; D],
     touched_cells: Vec<usize>,
     moving_boxes: Vec<CellBox<D>>,
@@ -65,6 +69,7 @@ impl<const D: usize> CutGrid<D> {
             wall_flux: FaceField::zeros(grid),
             solid: fixed_solid.clone(),
             occupied: fixed_solid.clone(),
+            fixed_kernel_mass: None,
             kernel_mass,
             fixed_open,
             fixed_solid,
@@ -79,6 +84,7 @@ impl<const D: usize> CutGrid<D> {
     /// `inside_fixed` tells the lattice points inside a fixed solid.
     pub fn measure_kernel_mass(&mut self, grid: &Grid<D>, inside_fixed: impl Fn(&Vector<D>) -> bool + Sync) {
         lattice_kernel_mass(grid, self.per_axis, &self.fixed_solid, [0; D], std::array::from_fn(|a| grid.n[a] - 1), inside_fixed, &mut self.kernel_mass);
+        self.fixed_kernel_mass = Some(self.kernel_mass.clone());
     }
 
     /// Cell fractions of the fixed solids.
@@ -137,10 +143,26 @@ impl<const D: usize> CutGrid<D> {
     /// (`previous`) or this one (`boxes`, kept for the next); `occupied`
     /// tells the lattice points inside a wall.
     pub fn update_kernel_mass(&mut self, grid: &Grid<D>, previous: &[CellBox<D>], boxes: Vec<CellBox<D>>, occupied: impl Fn(&Vector<D>) -> bool + Sync) {
-        for &(lo, hi) in previous.iter().chain(boxes.iter()) {
-            let lo = lo.map(|v| v.saturating_sub(1));
-            let hi: [usize; D] = std::array::from_fn(|a| (hi[a] + 1).min(grid.n[a] - 1));
-            lattice_kernel_mass(grid, self.per_axis, &self.solid, lo, hi, &occupied, &mut self.kernel_mass);
+        // Each box and the cells one beyond it, whose kernel reaches into it.
+        let widen = |&(lo, hi): &CellBox<D>| -> CellBox<D> { (lo.map(|v| v.saturating_sub(1)), std::array::from_fn(|a| (hi[a] + 1).min(grid.n[a] - 1))) };
+        let current: Vec<CellBox<D>> = boxes.iter().map(widen).collect();
+        let in_current = |c: [usize; D]| current.iter().any(|(lo, hi)| (0..D).all(|a| lo[a] <= c[a] && c[a] <= hi[a]));
+        for (lo, hi) in previous.iter().map(widen) {
+            // A cell of the last cut's boxes that lies in this cut's is measured with them.
+            lattice_kernel_mass_where(
+                grid,
+                self.per_axis,
+                &self.solid,
+                lo,
+                hi,
+                &occupied,
+                in_current,
+                self.fixed_kernel_mass.as_deref(),
+                &mut self.kernel_mass,
+            );
+        }
+        for &(lo, hi) in &current {
+            lattice_kernel_mass_where(grid, self.per_axis, &self.solid, lo, hi, &occupied, |_| false, self.fixed_kernel_mass.as_deref(), &mut self.kernel_mass);
         }
         self.moving_boxes = boxes;
     }
