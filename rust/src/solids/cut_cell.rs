@@ -178,7 +178,7 @@ fn cut_cells_with<const D: usize>(
             for a in 0..D {
                 let below = (k >> a) & 1 == 1;
                 if below {
-                    if c[a] % refine != 0 || c[a] == 0 {
+                    if !c[a].is_multiple_of(refine) || c[a] == 0 {
                         return false;
                     }
                     cell[a] = c[a] / refine - 1;

@@ -112,25 +112,23 @@ impl PressureSolver {
         let guess_of = |k: usize| if k == 0 { guess } else { None };
         let mut iterations = 0;
         let mut out = Vec::with_capacity(rhs.len());
-        let mic0 = |out: &mut Vec<Vec<f64>>| -> Result<usize, PressureError> {
+        // Each right-hand side is solved on its own, as alone: side by side,
+        // the few of a coupled body fill the cores the coarse levels leave idle.
+        let each = |out: &mut Vec<Vec<f64>>, solve: &(dyn Fn(usize) -> Result<(Vec<f64>, usize), PressureError> + Sync)| -> Result<usize, PressureError> {
+            let solved: Vec<_> = (0..rhs.len()).into_par_iter().map(solve).collect();
             let mut most = 0;
-            for (k, b) in rhs.iter().enumerate() {
-                let (x, it) = pcg_mic0(sys, b, guess_of(k), tolerance)?;
+            for s in solved {
+                let (x, it) = s?;
                 most = most.max(it);
                 out.push(x);
             }
             Ok(most)
         };
+        let mic0 = |out: &mut Vec<Vec<f64>>| each(out, &|k| pcg_mic0(sys, rhs[k], guess_of(k), tolerance));
         match self.choose(sys.len(), D) {
             PressureSolverKind::Pcg => iterations = mic0(&mut out)?,
             PressureSolverKind::Multigrid => match self.multigrid(grid, sys)? {
-                Some(mg) => {
-                    for (k, b) in rhs.iter().enumerate() {
-                        let (x, it) = mg.solve(b, guess_of(k), tolerance)?;
-                        iterations = iterations.max(it);
-                        out.push(x);
-                    }
-                }
+                Some(mg) => iterations = each(&mut out, &|k| mg.solve(rhs[k], guess_of(k), tolerance))?,
                 None => iterations = mic0(&mut out)?,
             },
             _ => {
