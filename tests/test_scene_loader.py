@@ -72,6 +72,7 @@ BAD = [
     ("flip-negative", edit("dx = 0.1", "dx = 0.1\nflip_ratio = -0.1"), "simulation.flip_ratio: must lie in [0, 1]"),
     ("backtrace-unknown", edit("dx = 0.1", "dx = 0.1\nsurface_backtrace = 'quadratic'"), "simulation.surface_backtrace"),
     ("pic-share-unknown", edit("dx = 0.1", "dx = 0.1\npic_share = 'per_second'"), "simulation.pic_share"),
+    ("integrator-unknown", edit("dx = 0.1", "dx = 0.1\nintegrator = 'rk4'"), "simulation.integrator"),
     ("ppc-5", edit("dx = 0.1", "dx = 0.1\nparticles_per_cell = 5"), "simulation.particles_per_cell: must be k^2"),
     ("ppc-49", edit("dx = 0.1", "dx = 0.1\nparticles_per_cell = 49"), "simulation.particles_per_cell: must be k^2"),
     ("ppc-4-in-3d", edit("dx = 0.1", "dx = 0.1\nparticles_per_cell = 4", SCENE_3D), "simulation.particles_per_cell: must be k^3"),
@@ -164,7 +165,7 @@ def test_defaults_2d(write_scene) -> None:
         "dimension": 2, "dx": 0.1, "t_end": 0.1, "cfl": 0.5, "transfer": "flip",
         "flip_ratio": 0.97, "particles_per_cell": 4, "seed": 0,
         "pressure_solver": "auto", "pressure_tolerance": 1e-8, "volume_correction": False,
-        "surface_band": 0.17, "surface_backtrace": "linear", "pic_share": "per_step",
+        "surface_band": 0.17, "surface_backtrace": "linear", "pic_share": "per_step", "integrator": "symplectic_euler",
     }
     assert d["domain"]["gravity"] == [0.0, -9.81]
     assert d["fluid"] == {"density": 1000.0, "viscosity": 0.0,

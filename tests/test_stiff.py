@@ -322,9 +322,7 @@ def test_long_run_energy_never_grows(sloshing: dict[str, Any]) -> None:
     only damp it. A single sample swings with the wave's phase by 3 to 4% of it (the
     particles' potential and the kinetic energy are measured apart), more than the
     test's margin: at the defaults samples reach 1.036 of the initial, period means
-    1.0017 of the first; with `surface_backtrace = "cubic"` and `pic_share =
-    "per_cfl_step"` period means reach 1.035 at 6.8 s, a gain both of
-    `benchmarks/long_sloshing_energy.py`'s measures see."""
+    1.0017 of the first."""
     tolerance = 0.01                 # of the first period's mean sloshing energy
     e = sloshing["energy"] - sloshing["rest_energy"]
     means = period_means(sloshing["times"], e, sloshing["period"])
@@ -333,6 +331,48 @@ def test_long_run_energy_never_grows(sloshing: dict[str, Any]) -> None:
           f"first period's, {means[-1] / first:.3f} at the end; single samples at most "
           f"{e.max() / e[0]:.4f} of the initial")
     assert np.nanmax(means) <= first * (1 + tolerance)
+
+
+def sloshing_energy(times: np.ndarray, *overrides: str) -> tuple[np.ndarray, int]:
+    """10 s of the long sloshing stepped through ``times``: its energy above rest as period
+    means over the first period's, and the steps taken."""
+    scene = load_scene(CASES / "long_sloshing.toml", ["simulation.t_end=10", *overrides])
+    steps: list[int] = []
+    _, energy, _ = mean_height_and_energy(scene, times, lambda sim: steps.append(sim.steps))
+    area = 0.5 * (0.25 + 0.35) * 1.0
+    means = period_means(times, energy - RHO * area * G * area / 2, first_mode_period(1.0, area))
+    return means / means[np.isfinite(means)][0], steps[-1]
+
+
+def test_leapfrog_keeps_a_swinging_step_from_pumping_the_sloshing() -> None:
+    """The step swings with the wave (it follows the held particle speed and lands on the
+    output times). Symplectic Euler (the default) moves the particles over each step's
+    own length while the kick spans it, a leapfrog whose drift and kick disagree by half
+    each change of the step, and the swing pumps the wave; `simulation.integrator =
+    "leapfrog"` moves them over the mean of the last step and this one. So, by leapfrog:
+    10 s of the long sloshing keep the same energy stepped as a run steps it (landing on
+    every 0.1 s) and at a constant 0.01 s step (where both integrators agree), within 2%;
+    and with the least damping (the cubic backtrace, PIC's share per CFL step) its period
+    means stay within 1% of the first period's. Measured: 0.910 and 0.908 at 10 s, at
+    most 1.0043 with those keys; by symplectic Euler 0.963 against 0.908, and 1.035 at
+    6.8 s (BENCHMARKS.md "The step's swing pumped the waves")."""
+    max_difference, tolerance = 0.02, 0.01
+    landing = np.round(np.arange(0.0, 10.0 + 1e-9, 0.1), 10)
+    constant = np.round(np.arange(0.0, 10.0 + 1e-9, 0.01), 10)
+    keys = ("simulation.surface_backtrace=cubic", "simulation.pic_share=per_cfl_step")
+    held, steps = sloshing_energy(constant)
+    assert steps == len(constant) - 1, "the CFL step fell below 0.01 s: the constant step is not constant"
+    measured = {}
+    for integrator in ("leapfrog", "symplectic_euler"):
+        as_run, _ = sloshing_energy(landing, f"simulation.integrator={integrator}")
+        least_damped, _ = sloshing_energy(landing, f"simulation.integrator={integrator}", *keys)
+        measured[integrator] = (as_run[-1], np.nanmax(least_damped))
+        print(f"10 s of the long sloshing by {integrator}: energy at the end {as_run[-1]:.4f} stepped as "
+              f"a run, {held[-1]:.4f} at a constant 0.01 s step; with the cubic backtrace and PIC's share "
+              f"per CFL step, period means at most {np.nanmax(least_damped):.4f} of the first's")
+    end, most = measured["leapfrog"]
+    assert abs(end - held[-1]) <= max_difference
+    assert most <= 1 + tolerance
 
 
 def test_long_run_volume_drift_is_bounded(sloshing: dict[str, Any]) -> None:

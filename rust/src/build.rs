@@ -14,7 +14,7 @@ use crate::grid::Grid;
 use crate::grid::Vector;
 use crate::math::dim::{rotation_axes, spin_from};
 use crate::scene::{self, Scene, SceneError};
-use crate::sim::plan::{FluidRegion, GaugeSpec, PicShare, ProbeSpec, RunPlan, StepPlan, SurfaceBacktrace};
+use crate::sim::plan::{FluidRegion, GaugeSpec, Integrator, PicShare, ProbeSpec, RunPlan, StepPlan, SurfaceBacktrace};
 use crate::sim::{AnySimulation, SimError, Simulation};
 use crate::solids::SolidSpec;
 use crate::solve::PressureSolverKind;
@@ -67,6 +67,15 @@ impl From<scene::PicShare> for PicShare {
     }
 }
 
+impl From<scene::Integrator> for Integrator {
+    fn from(i: scene::Integrator) -> Self {
+        match i {
+            scene::Integrator::SymplecticEuler => Integrator::SymplecticEuler,
+            scene::Integrator::Leapfrog => Integrator::Leapfrog,
+        }
+    }
+}
+
 impl From<scene::PaddleKind> for PaddleKind {
     fn from(k: scene::PaddleKind) -> Self {
         match k {
@@ -102,6 +111,7 @@ pub fn step_plan(scene: &Scene) -> StepPlan {
         volume_correction: s.volume_correction,
         surface_band: s.surface_band,
         surface_backtrace: s.surface_backtrace.into(),
+        integrator: s.integrator.into(),
         fluid_density: scene.fluid.density,
         viscosity: scene.fluid.viscosity,
     }

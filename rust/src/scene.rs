@@ -152,6 +152,20 @@ pub struct SimulationSection {
     /// Whether `flip_ratio` blends once a step or once per CFL step's worth of time.
     #[serde(default)]
     pub pic_share: PicShare,
+    /// How far the particles move in a step against how long the kick acts.
+    #[serde(default)]
+    pub integrator: Integrator,
+}
+
+/// The time integrator of the particles' motion (`sim/simulation/time_step.rs`, `drift_for`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// The particles move over each step's own length, as the kick acts.
+    #[default]
+    SymplecticEuler,
+    /// The particles move over the mean of the last step and this one.
+    Leapfrog,
 }
 
 /// Interpolation of the carried surface's semi-Lagrangian backtrace (`levelset.rs`).

@@ -482,6 +482,7 @@ pub const SIMULATION_KEYS: &[&str] = &[
     "surface_band",
     "surface_backtrace",
     "pic_share",
+    "integrator",
 ];
 /// `[domain]`.
 pub const DOMAIN_KEYS: &[&str] = &["min", "max", "gravity"];
@@ -662,6 +663,7 @@ fn simulation(v: &Raw) -> R<(Raw, usize, f64)> {
     s.put("surface_band", Raw::Float(band));
     s.put("surface_backtrace", Raw::Str(choice_or(&k("surface_backtrace"), get("surface_backtrace"), "linear", &["linear", "cubic"])?));
     s.put("pic_share", Raw::Str(choice_or(&k("pic_share"), get("pic_share"), "per_step", &["per_step", "per_cfl_step"])?));
+    s.put("integrator", Raw::Str(choice_or(&k("integrator"), get("integrator"), "symplectic_euler", &["symplectic_euler", "leapfrog"])?));
     Ok((s.done(), d, dx))
 }
 

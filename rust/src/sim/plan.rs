@@ -24,6 +24,15 @@ pub enum PicShare {
     PerCflStep,
 }
 
+/// The time integrator of the particles' motion (`drift_for`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Integrator {
+    /// The particles move over each step's own length, as the kick acts.
+    SymplecticEuler,
+    /// The particles move over the mean of the last step and this one.
+    Leapfrog,
+}
+
 /// The settings of the time step (the scene's `[simulation]` and `[fluid]`,
 /// defaults filled in).
 #[derive(Clone, Debug)]
@@ -55,6 +64,8 @@ pub struct StepPlan {
     pub surface_band: f64,
     /// The carried surface's backtrace.
     pub surface_backtrace: SurfaceBacktrace,
+    /// How far the particles move in a step.
+    pub integrator: Integrator,
     /// Fluid density, kg/m^3.
     pub fluid_density: f64,
     /// Kinematic viscosity, m^2/s; 0 = inviscid.

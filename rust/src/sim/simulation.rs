@@ -561,12 +561,13 @@ impl<const D: usize> Simulation<D> {
     /// order; step 1, the size, is the caller's ([`stable_dt`](Self::stable_dt)).
     fn step_here(&mut self, dt: f64) -> Result<(), SimError> {
         let flip_ratio = self.flip_ratio_for(dt);
+        let drift = self.drift_for(dt);
         // 2. The carried surface.
         if self.plan.step.surface_band > 0.0 {
-            self.timed("levelset", |sim| sim.advect_carried_surface(dt));
+            self.timed("levelset", |sim| sim.advect_carried_surface(drift));
         }
         // 3. Particle advection.
-        self.timed("advect", |sim| advect(&sim.grid, &mut sim.particles, &sim.velocity, &sim.velocity_at_particles, dt));
+        self.timed("advect", |sim| advect(&sim.grid, &mut sim.particles, &sim.velocity, &sim.velocity_at_particles, drift));
         // 4. Structures.
         if !self.structure.is_empty() {
             self.timed("structures", |sim| sim.move_structures(dt));

@@ -4,7 +4,7 @@
 
 use super::{SimError, Simulation};
 use crate::fluid::transfer::flip_ratio_for_step;
-use crate::sim::plan::PicShare;
+use crate::sim::plan::{Integrator, PicShare};
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -85,6 +85,24 @@ impl<const D: usize> Simulation<D> {
             }
             Ok(())
         })
+    }
+
+    /// How far in time the particles and the carried surface move in a step
+    /// of `dt`, whose kick (gravity, pressure) spans `dt`. Symplectic Euler:
+    /// `dt`. Leapfrog: the mean of the last step and this one (the first
+    /// step, `dt`), so that the positions sit half a step off the
+    /// velocities. Symplectic Euler is a leapfrog whose drifts and kicks
+    /// disagree by half each change of the step, which pumps a wave when
+    /// the step swings with it (the held speed, the output times):
+    /// `cases/stiff/long_sloshing.toml` with the cubic backtrace gained 3.5%
+    /// of its energy in 7 s that way, 0.4% by leapfrog (BENCHMARKS.md
+    /// "The step's swing pumped the waves"). At a constant step both agree.
+    pub(super) fn drift_for(&self, dt: f64) -> f64 {
+        if self.plan.step.integrator == Integrator::Leapfrog && self.last_dt > 0.0 {
+            0.5 * (self.last_dt + dt)
+        } else {
+            dt
+        }
     }
 
     /// The FLIP share of a step of `dt`: `simulation.flip_ratio`, or with
