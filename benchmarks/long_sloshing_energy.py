@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from picin_rs import _core as core  # noqa: E402
 from picin_rs import load_scene  # noqa: E402
 from picin_rs.analysis import surface_heights  # noqa: E402
-from test_stiff import CASES, RHO, G, first_mode_period, mean_height_and_energy, period_means  # noqa: E402
+from test_stiff import CASES, RHO, SLOSHING_AREA, G, first_mode_period, mean_height_and_energy, period_means  # noqa: E402
 
 
 def wave_energy(sim: core.Simulation) -> float:
@@ -42,7 +42,7 @@ sample = scene.data["output"]["interval"]
 times = np.round(np.arange(0.0, scene.data["simulation"]["t_end"] + 1e-9, sample), 10)
 waves: list[float] = []
 height, energy, volume = mean_height_and_energy(scene, times, lambda sim: waves.append(wave_energy(sim)))
-area = 0.5 * (0.25 + 0.35) * 1.0  # the polygon's area, m^2 per m, as the test has it
+area = SLOSHING_AREA
 above_rest = (energy - RHO * area * G * area / 2) / (energy[0] - RHO * area * G * area / 2)
 wave = np.array(waves) / waves[0]
 # Over the first mode's period (L = 1 m, h = 0.3 m) the measures' swing with the

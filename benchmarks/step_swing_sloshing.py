@@ -7,8 +7,8 @@ landing anywhere. Prints the energy above rest as period means over the first pe
     python benchmarks/step_swing_sloshing.py T_END landing|constant=H|free [KEY=VALUE ...]
 
 e.g. `... 10 landing simulation.integrator=leapfrog simulation.surface_backtrace=cubic`.
-The energy pairs each sample's velocities with the positions a step ahead, as
-tests/test_stiff.py's `mean_height_and_energy` does.
+The energy is tests/test_stiff.py's `mean_height_and_energy`: each sample's velocities
+paired with the positions a step ahead.
 """
 from __future__ import annotations
 
@@ -20,43 +20,35 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from picin_rs import _core as core  # noqa: E402
 from picin_rs import load_scene  # noqa: E402
-from test_stiff import CASES, RHO, G, first_mode_period, period_means  # noqa: E402
-
-
-def energy(sim: core.Simulation, particle_mass: float) -> float:
-    """Potential (positions a step ahead) plus kinetic energy, J/m."""
-    ahead = sim.particle_positions()[:, 1] + sim.particle_velocities()[:, 1] * sim.last_dt
-    return particle_mass * G * float(ahead.sum()) + dict(sim.diagnostics())["fluid.kinetic_energy"]
-
+from test_stiff import CASES, RHO, SLOSHING_AREA, G, first_mode_period, mean_height_and_energy, period_means  # noqa: E402
 
 t_end, mode = float(sys.argv[1]), sys.argv[2]
 scene = load_scene(CASES / "long_sloshing.toml", [f"simulation.t_end={t_end}", *sys.argv[3:]])
-sim = core.Simulation(scene.to_json(), 2)
-s = scene.data["simulation"]
-mass = scene.data["fluid"]["density"] * s["dx"] ** 2 / s["particles_per_cell"]
 times = np.round(np.arange(0.0, t_end + 1e-9, 0.1), 10)
+steps: list[int] = []
 if mode == "free":
+    # The CFL step, landing nowhere: sampled every step, read at 0.02 s.
+    sim = core.Simulation(scene.to_json(), 2)
+    s = scene.data["simulation"]
+    mass = scene.data["fluid"]["density"] * s["dx"] ** 2 / s["particles_per_cell"]
     t, e = [], []
     while sim.time <= t_end + 0.1:
+        ahead = sim.particle_positions()[:, 1] + sim.particle_velocities()[:, 1] * sim.last_dt
         t.append(sim.time)
-        e.append(energy(sim, mass))
+        e.append(mass * G * float(ahead.sum()) + dict(sim.diagnostics())["fluid.kinetic_energy"])
         sim.advance_steps(1)
+    steps.append(sim.steps)
     times = np.round(np.arange(0.0, t_end + 1e-9, 0.02), 10)
     samples = np.interp(times, t, e)
 else:
     step = float(mode.split("=")[1]) if mode.startswith("constant=") else None
     targets = np.round(np.arange(0.0, t_end + 1e-9, step), 10) if step else times
-    values = []
-    for target in targets:
-        if target > 0:
-            sim.advance_to(float(target))
-        values.append(energy(sim, mass))
+    _, values, _ = mean_height_and_energy(scene, targets, lambda sim: steps.append(sim.steps))
     samples = np.interp(times, targets, values)
-area = 0.3  # the polygon's area, m^2 per m: rest depth 0.3 m over L = 1 m
-above = samples - RHO * area * G * area / 2
-means = period_means(times, above, first_mode_period(1.0, area))
+above = samples - RHO * SLOSHING_AREA * G * SLOSHING_AREA / 2
+means = period_means(times, above, first_mode_period(1.0, SLOSHING_AREA))
 means /= means[np.isfinite(means)][0]
 every_2s = [i for i in range(len(times)) if np.isclose(times[i] % 2, 0) and np.isfinite(means[i])]
-print(f"{' '.join(sys.argv[1:])}: {sim.steps} steps; period means: largest {np.nanmax(means):.4f} at "
+print(f"{' '.join(sys.argv[1:])}: {steps[-1]} steps; period means: largest {np.nanmax(means):.4f} at "
       f"{times[np.nanargmax(means)]:.1f} s, {means[-1]:.4f} at the end; every 2 s "
       + " ".join(f"{means[i]:.3f}" for i in every_2s))

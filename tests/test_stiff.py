@@ -284,6 +284,9 @@ def test_thin_film_slides_without_losing_water(tmp_path: Path) -> None:
 
 # ----------------------------------------------------------------------------- long run
 
+#: The long sloshing's water, m^2 per m: its polygon's area (depth 0.25 to 0.35 m over L = 1 m).
+SLOSHING_AREA = 0.5 * (0.25 + 0.35) * 1.0
+
 @pytest.fixture(scope="module")
 def sloshing() -> dict[str, Any]:
     """The long sloshing run, once for the tests that read it, sampled at the scene's
@@ -292,7 +295,7 @@ def sloshing() -> dict[str, Any]:
     interval = scene.data["output"]["interval"]
     times = np.round(np.arange(0.0, scene.data["simulation"]["t_end"] + 1e-9, interval), 10)
     height, energy, volume = mean_height_and_energy(scene, times)
-    area = 0.5 * (0.25 + 0.35) * 1.0             # the polygon's area, m^2 per m
+    area = SLOSHING_AREA
     particles = area / scene.data["simulation"]["dx"] ** 2 * scene.data["simulation"]["particles_per_cell"]
     mass = RHO * area
     rest_height = area / 1.0 / 2
@@ -339,7 +342,7 @@ def sloshing_energy(times: np.ndarray, *overrides: str) -> tuple[np.ndarray, int
     scene = load_scene(CASES / "long_sloshing.toml", ["simulation.t_end=10", *overrides])
     steps: list[int] = []
     _, energy, _ = mean_height_and_energy(scene, times, lambda sim: steps.append(sim.steps))
-    area = 0.5 * (0.25 + 0.35) * 1.0
+    area = SLOSHING_AREA
     means = period_means(times, energy - RHO * area * G * area / 2, first_mode_period(1.0, area))
     return means / means[np.isfinite(means)][0], steps[-1]
 
