@@ -69,7 +69,13 @@ References and tolerances, each in one place:
   order in the carriers, like theta, and what makes it there is open.
 - Asserted at dx = 0.04 m (quick): the added wave within `QUICK_CANCEL_TOLERANCE`
   (15%) of the theory's, and order 1's free part over `QUICK_FREE_PRESENT` of theta
-  at every gauge.
+  at every gauge. At 10 cells a depth the added wave scatters by seed at the level of
+  that bound. Its worst gauge's miss by seed (0, 1, 2) is 13.9, 10.9 and 13.0% with the
+  piston, and 12.2, 16.0 and 22.6% with the flap. With the earlier defaults
+  (`surface_backtrace = "linear"`, `pic_share = "per_step"`, `integrator =
+  "symplectic_euler"`) it was 9.4, 9.4 and 13.3% with the piston, and 8.0, 19.8 and
+  16.8% with the flap. So the test holds at the scene's seed (0), not at every seed,
+  under either set of defaults.
 """
 
 from __future__ import annotations

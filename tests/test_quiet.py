@@ -137,20 +137,17 @@ def test_sloshing_keeps_its_period_and_amplitude_at_l_over_64() -> None:
     assert drift < max_volume_drift
 
 
-# The surface's cubic backtrace and PIC's share per CFL step (opt-in: by default the
-# 40 s energy is 0.78; BENCHMARKS.md "Waves' energy ... session 9").
-WAVE_KEEPING = ("simulation.surface_backtrace=cubic", "simulation.pic_share=per_cfl_step")
-
-
 def test_sloshing_keeps_its_energy_for_40_seconds_at_l_over_64() -> None:
     """Issue 11, item 4: at least 90% of the energy after 40 s (33 periods), volume within
     1%. A standing wave's energy is twice its kinetic energy averaged over a period, which
-    needs no rest state; the last whole period's against the first's. With the cubic
-    backtrace and PIC's share per CFL step: 0.965, 0.908, 0.909 (seeds 0, 1, 2), volume
-    0.10%; at the defaults 0.778 (BENCHMARKS.md "Waves' energy")."""
+    needs no rest state; the last whole period's against the first's. Measured at the
+    defaults (the cubic backtrace, PIC's share per CFL step, leapfrog): 0.935, 0.952,
+    0.952 (seeds 0, 1, 2), volume 0.10%; by symplectic Euler 0.965, 0.908, 0.909; with
+    the earlier defaults (`surface_backtrace = "linear"`, `pic_share = "per_step"`)
+    0.778, 0.786, 0.758 (BENCHMARKS.md "The wave-keeping keys as the defaults")."""
     min_energy_kept, max_volume_drift = 0.90, 0.01
     period = third_order_period(L64, H64, A64)
-    ts = first_mode_l64(40.0, *WAVE_KEEPING)
+    ts = first_mode_l64(40.0)
     t, ke = ts["t"], ts["fluid.kinetic_energy"]
     n = int(40.0 / period)
     energy = np.array([2 * ke[(t >= i * period) & (t < (i + 1) * period)].mean() for i in range(n)])
@@ -170,9 +167,10 @@ def test_viscous_sloshing_decays_at_the_linear_rate_at_l_over_64() -> None:
     (the exact root for this depth and viscosity, 9% below its small-viscosity limit
     2 nu k^2 here), at 9 particles per cell. Fitted over the whole periods after the
     first; the same wave without viscosity, and at the default 4 particles per cell, are
-    run too and printed. Measured: -1.4% at 9 per cell (-0.07% with WAVE_KEEPING's
-    keys); at 4 per cell +4.7% (+5.1% with them) with the step the 0.01 s output
-    interval caps, and with them +1.0% at the CFL step (0.016 s), +4.5% at cfl 0.25: each step the
+    run too and printed. Measured: +0.3% at 9 per cell (-1.4% with the earlier defaults
+    `surface_backtrace = "linear"`, `pic_share = "per_step"`); at 4 per cell +5.7% (+4.7%
+    with the earlier defaults) with the step the 0.01 s output interval caps, and on an
+    earlier build with today's keys +1.0% at the CFL step (0.016 s), +4.5% at cfl 0.25: each step the
     viscous solve damps the particle-to-grid sampling error of the velocity, and FLIP
     hands that change to the particles, so the excess grows with the
     number of steps and falls with the particles per cell (BENCHMARKS.md)."""

@@ -165,7 +165,7 @@ def test_defaults_2d(write_scene) -> None:
         "dimension": 2, "dx": 0.1, "t_end": 0.1, "cfl": 0.5, "transfer": "flip",
         "flip_ratio": 0.97, "particles_per_cell": 4, "seed": 0,
         "pressure_solver": "auto", "pressure_tolerance": 1e-8, "volume_correction": False,
-        "surface_band": 0.17, "surface_backtrace": "linear", "pic_share": "per_step", "integrator": "symplectic_euler",
+        "surface_band": 0.17, "surface_backtrace": "cubic", "pic_share": "per_cfl_step", "integrator": "leapfrog",
     }
     assert d["domain"]["gravity"] == [0.0, -9.81]
     assert d["fluid"] == {"density": 1000.0, "viscosity": 0.0,

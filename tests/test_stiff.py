@@ -349,30 +349,28 @@ def sloshing_energy(times: np.ndarray, *overrides: str) -> tuple[np.ndarray, int
 
 def test_leapfrog_keeps_a_swinging_step_from_pumping_the_sloshing() -> None:
     """The step swings with the wave (it follows the held particle speed and lands on the
-    output times). Symplectic Euler (the default) moves the particles over each step's
-    own length while the kick spans it, a leapfrog whose drift and kick disagree by half
-    each change of the step, and the swing pumps the wave; `simulation.integrator =
-    "leapfrog"` moves them over the mean of the last step and this one. So, by leapfrog:
-    10 s of the long sloshing keep the same energy stepped as a run steps it (landing on
-    every 0.1 s) and at a constant 0.01 s step (where both integrators agree), within 2%;
-    and with the least damping (the cubic backtrace, PIC's share per CFL step) its period
-    means stay within 1% of the first period's. Measured: 0.910 and 0.908 at 10 s, at
-    most 1.0043 with those keys; by symplectic Euler 0.963 against 0.908, and 1.035 at
-    6.8 s (BENCHMARKS.md "The step's swing pumped the waves")."""
+    output times). Symplectic Euler moves the particles over each step's own length while
+    the kick spans it, a leapfrog whose drift and kick disagree by half each change of
+    the step, and the swing pumps the wave; leapfrog (the default) moves them over the
+    mean of the last step and this one. So, by leapfrog: 10 s of the long sloshing keep
+    the same energy stepped as a run steps it (landing on every 0.1 s) and at a constant
+    0.01 s step (where both integrators agree), within 2%, and its period means stay
+    within 1% of the first period's. Measured: 0.955 and 0.968 at 10 s, period means at
+    most 1.0043; by symplectic Euler 1.025, and 1.035 at 6.8 s. With the earlier defaults
+    (`surface_backtrace = "linear"`, `pic_share = "per_step"`): 0.910 and 0.908 by
+    leapfrog, 0.963 by symplectic Euler (BENCHMARKS.md "The step's swing pumped the waves")."""
     max_difference, tolerance = 0.02, 0.01
     landing = np.round(np.arange(0.0, 10.0 + 1e-9, 0.1), 10)
     constant = np.round(np.arange(0.0, 10.0 + 1e-9, 0.01), 10)
-    keys = ("simulation.surface_backtrace=cubic", "simulation.pic_share=per_cfl_step")
     held, steps = sloshing_energy(constant)
     assert steps == len(constant) - 1, "the CFL step fell below 0.01 s: the constant step is not constant"
     measured = {}
     for integrator in ("leapfrog", "symplectic_euler"):
         as_run, _ = sloshing_energy(landing, f"simulation.integrator={integrator}")
-        least_damped, _ = sloshing_energy(landing, f"simulation.integrator={integrator}", *keys)
-        measured[integrator] = (as_run[-1], np.nanmax(least_damped))
+        measured[integrator] = (as_run[-1], np.nanmax(as_run))
         print(f"10 s of the long sloshing by {integrator}: energy at the end {as_run[-1]:.4f} stepped as "
-              f"a run, {held[-1]:.4f} at a constant 0.01 s step; with the cubic backtrace and PIC's share "
-              f"per CFL step, period means at most {np.nanmax(least_damped):.4f} of the first's")
+              f"a run, {held[-1]:.4f} at a constant 0.01 s step; period means at most "
+              f"{np.nanmax(as_run):.4f} of the first's")
     end, most = measured["leapfrog"]
     assert abs(end - held[-1]) <= max_difference
     assert most <= 1 + tolerance

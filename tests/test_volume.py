@@ -57,13 +57,14 @@ def test_dam_break_keeps_its_volume_for_4_seconds(seed: int) -> None:
     5% of the water during the plunge off the far wall at t = 1 to 1.4 s), and by the
     pockets of trapped air of up to 4 cells across that the solver joins to the liquid
     (a pocket of 16 cells is 2% of this water). Measured, seeds 0/1/2: the water's
-    volume 0.50/0.42/0.54% after 2.5 s, the solver's 0.79/1.33/1.46% after 2.5 s and
-    4.6/3.8/4.1% at worst. With the particles' own surface (``surface_band = 0``) the
-    water's volume stays within 0.18/0.53/0.39% after 2.5 s, the solver's 0.58/1.07/1.61%
-    (seeds 3 to 5: 0.22/0.45/0.32% and 0.72/1.73/0.95%): the late plunges move
-    ``fluid.volume`` both ways, by seed, and the water's own volume a few tenths. With
-    the opt-in keys ``surface_backtrace = "cubic"`` and ``pic_share = "per_cfl_step"``:
-    0.68/0.54/0.71% and 0.98/1.02/1.26% (BENCHMARKS.md, "The water's own volume")."""
+    volume 0.49/0.54/0.62% after 2.5 s, the solver's 0.91/1.09/0.98% after 2.5 s and
+    3.5/4.2/3.7% at worst. With the earlier defaults (``surface_backtrace = "linear"``,
+    ``pic_share = "per_step"``, ``integrator = "symplectic_euler"``): 0.50/0.42/0.54%,
+    0.79/1.33/1.46% and 4.6/3.8/4.1%; with the particles' own surface (``surface_band =
+    0``) the water's volume stayed within 0.18/0.53/0.39% after 2.5 s, the solver's
+    0.58/1.07/1.61% (seeds 3 to 5: 0.22/0.45/0.32% and 0.72/1.73/0.95%): the late plunges
+    move ``fluid.volume`` both ways, by seed, and the water's own volume a few tenths
+    (BENCHMARKS.md, "The water's own volume")."""
     max_drift_settled = 0.01
     max_drift_splash = 0.05
     ts = run(load_scene(CASES / "dam_break_2d.toml", ["simulation.t_end=4.0", "output.interval=0.05",

@@ -162,9 +162,9 @@ pub struct SimulationSection {
 #[serde(rename_all = "snake_case")]
 pub enum Integrator {
     /// The particles move over each step's own length, as the kick acts.
-    #[default]
     SymplecticEuler,
     /// The particles move over the mean of the last step and this one.
+    #[default]
     Leapfrog,
 }
 
@@ -173,9 +173,9 @@ pub enum Integrator {
 #[serde(rename_all = "lowercase")]
 pub enum SurfaceBacktrace {
     /// Multilinear: diffuses the surface by about `u dt (dx - u dt) / 2` a step.
-    #[default]
     Linear,
     /// Catmull-Rom clamped to the cells around the point, within 2.5 cells of the surface.
+    #[default]
     Cubic,
 }
 
@@ -184,9 +184,9 @@ pub enum SurfaceBacktrace {
 #[serde(rename_all = "snake_case")]
 pub enum PicShare {
     /// `flip_ratio` every step, whatever its length.
-    #[default]
     PerStep,
     /// `flip_ratio` per CFL step: a shorter step blends `flip_ratio^(dt / cfl_step)`.
+    #[default]
     PerCflStep,
 }
 

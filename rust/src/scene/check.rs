@@ -661,9 +661,9 @@ fn simulation(v: &Raw) -> R<(Raw, usize, f64)> {
         return fail(&k("surface_band"), format!("must lie in [0, 0.5) (a volume fraction; 0 = the particles' surface alone), got {}", float_text(band)));
     }
     s.put("surface_band", Raw::Float(band));
-    s.put("surface_backtrace", Raw::Str(choice_or(&k("surface_backtrace"), get("surface_backtrace"), "linear", &["linear", "cubic"])?));
-    s.put("pic_share", Raw::Str(choice_or(&k("pic_share"), get("pic_share"), "per_step", &["per_step", "per_cfl_step"])?));
-    s.put("integrator", Raw::Str(choice_or(&k("integrator"), get("integrator"), "symplectic_euler", &["symplectic_euler", "leapfrog"])?));
+    s.put("surface_backtrace", Raw::Str(choice_or(&k("surface_backtrace"), get("surface_backtrace"), "cubic", &["linear", "cubic"])?));
+    s.put("pic_share", Raw::Str(choice_or(&k("pic_share"), get("pic_share"), "per_cfl_step", &["per_step", "per_cfl_step"])?));
+    s.put("integrator", Raw::Str(choice_or(&k("integrator"), get("integrator"), "leapfrog", &["symplectic_euler", "leapfrog"])?));
     Ok((s.done(), d, dx))
 }
 
