@@ -210,36 +210,48 @@ impl<const D: usize> CutGrid<D> {
     /// Repeated until nothing joins: a cell that joins may open the way to
     /// the next one deeper in the solid. A cell with at least
     /// [`MARKED_KERNEL_MASS`] is marked by its own particles.
+    ///
+    /// Each pass joins what the last one left joinable, all at once. Only the
+    /// first asks every cell: a cell that did not join in a pass had no liquid
+    /// neighbour through an open face, so in the next it can join only beside a
+    /// cell that joined in that pass, and only those neighbours are asked, each
+    /// by the same rule on the same state (the liquid grows by the same cells
+    /// with the same level set as a sweep of the whole grid per pass).
     pub fn extend_liquid_into_solids(&self, grid: &Grid<D>, liquid: &mut [bool], phi: &mut [f64]) {
-        while self.extend_liquid_once(grid, liquid, phi) {}
+        let mut joins: Vec<(usize, f64)> = (0..liquid.len()).into_par_iter().filter_map(|i| self.joins_liquid(grid, liquid, phi, i)).collect();
+        let mut asked = Vec::new();
+        while !joins.is_empty() {
+            asked.clear();
+            for &(i, p) in &joins {
+                liquid[i] = true;
+                phi[i] = p;
+                asked.extend(grid.face_neighbours(i).map(|n| n.cell));
+            }
+            asked.sort_unstable();
+            asked.dedup();
+            joins = asked.par_iter().filter_map(|&i| self.joins_liquid(grid, liquid, phi, i)).collect();
+        }
     }
 
-    fn extend_liquid_once(&self, grid: &Grid<D>, liquid: &mut [bool], phi: &mut [f64]) -> bool {
-        let joins: Vec<(usize, f64)> = (0..liquid.len())
-            .into_par_iter()
-            .filter(|&i| !liquid[i] && self.solid[i] >= 0.5 && self.kernel_mass[i] < MARKED_KERNEL_MASS)
-            .filter_map(|i| {
-                let c = grid.cell_coords(i);
-                let mut best: Option<f64> = None;
-                for a in 0..D {
-                    let mut cu = c;
-                    cu[a] += 1;
-                    if c[a] > 0 && self.open.comp[a][grid.face_index(a, c)] > 0.0 && liquid[i - grid.cell_stride(a)] {
-                        best = Some(best.map_or(phi[i - grid.cell_stride(a)], |b: f64| b.min(phi[i - grid.cell_stride(a)])));
-                    }
-                    if c[a] + 1 < grid.n[a] && self.open.comp[a][grid.face_index(a, cu)] > 0.0 && liquid[i + grid.cell_stride(a)] {
-                        best = Some(best.map_or(phi[i + grid.cell_stride(a)], |b: f64| b.min(phi[i + grid.cell_stride(a)])));
-                    }
-                }
-                best.map(|p| (i, p))
-            })
-            .collect();
-        let any = !joins.is_empty();
-        for (i, p) in joins {
-            liquid[i] = true;
-            phi[i] = p;
+    /// The level set with which cell `i` joins the liquid this pass, if it
+    /// does: the least of its liquid neighbours' across open faces.
+    fn joins_liquid(&self, grid: &Grid<D>, liquid: &[bool], phi: &[f64], i: usize) -> Option<(usize, f64)> {
+        if liquid[i] || self.solid[i] < 0.5 || self.kernel_mass[i] >= MARKED_KERNEL_MASS {
+            return None;
         }
-        any
+        let c = grid.cell_coords(i);
+        let mut best: Option<f64> = None;
+        for a in 0..D {
+            let mut cu = c;
+            cu[a] += 1;
+            if c[a] > 0 && self.open.comp[a][grid.face_index(a, c)] > 0.0 && liquid[i - grid.cell_stride(a)] {
+                best = Some(best.map_or(phi[i - grid.cell_stride(a)], |b: f64| b.min(phi[i - grid.cell_stride(a)])));
+            }
+            if c[a] + 1 < grid.n[a] && self.open.comp[a][grid.face_index(a, cu)] > 0.0 && liquid[i + grid.cell_stride(a)] {
+                best = Some(best.map_or(phi[i + grid.cell_stride(a)], |b: f64| b.min(phi[i + grid.cell_stride(a)])));
+            }
+        }
+        best.map(|p| (i, p))
     }
 }
 
@@ -334,5 +346,61 @@ mod tests {
         cut.extend_liquid_into_solids(&grid, &mut liquid, &mut phi);
         assert!(liquid[top] && phi[top] == phi[grid.cell_index([9, 2])], "the block's top cells join the liquid with its level set");
         assert!(!liquid[deep], "a cell closed on every side stays out");
+    }
+
+    /// The extension as it was: every cell asked in every pass.
+    fn extend_by_sweeps<const D: usize>(cut: &CutGrid<D>, grid: &Grid<D>, liquid: &mut [bool], phi: &mut [f64]) -> usize {
+        let mut passes = 0;
+        loop {
+            let joins: Vec<(usize, f64)> = (0..liquid.len()).filter_map(|i| cut.joins_liquid(grid, liquid, phi, i)).collect();
+            if joins.is_empty() {
+                return passes;
+            }
+            passes += 1;
+            for (i, p) in joins {
+                liquid[i] = true;
+                phi[i] = p;
+            }
+        }
+    }
+
+    /// Asking only the neighbours of the last pass's cells joins the same
+    /// cells with the same level set, bit for bit, as sweeping every cell
+    /// each pass: through a solid whose faces are open (so that the liquid
+    /// goes deep, many passes), with uneven level sets and some faces shut.
+    #[test]
+    fn extending_from_the_last_pass_is_every_sweep_to_the_bit() {
+        let (grid, _, mut cut) = tank_with_block();
+        let n = grid.num_cells();
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        // A solid of open faces in x in [0.5, 1.7] m, y in [0, 0.6] m: the liquid floods it cell by cell.
+        for i in 0..n {
+            let x = grid.cell_center(grid.cell_coords(i));
+            if x[0] > 0.5 && x[0] < 1.7 && x[1] < 0.6 {
+                cut.solid[i] = 1.0;
+                cut.kernel_mass[i] = if next() < 0.1 { 0.5 } else { 0.0 };
+            }
+        }
+        for a in 0..2 {
+            for f in cut.open.comp[a].iter_mut() {
+                *f = if next() < 0.15 { 0.0 } else { 1.0 };
+            }
+        }
+        let liquid0: Vec<bool> = (0..n).map(|i| cut.solid[i] < 0.5 && grid.cell_center(grid.cell_coords(i))[1] < 0.45).collect();
+        let phi0: Vec<f64> = (0..n).map(|_| next() - 0.5).collect();
+        let (mut liquid, mut phi) = (liquid0.clone(), phi0.clone());
+        let passes = extend_by_sweeps(&cut, &grid, &mut liquid, &mut phi);
+        let (mut liquid_new, mut phi_new) = (liquid0.clone(), phi0);
+        cut.extend_liquid_into_solids(&grid, &mut liquid_new, &mut phi_new);
+        assert!(passes > 5, "{passes} passes: the test should go deep");
+        assert!(liquid.iter().zip(&liquid0).filter(|(a, b)| a != b).count() > 20);
+        assert_eq!(liquid_new, liquid);
+        assert!(phi_new.iter().zip(&phi).all(|(a, b)| a.to_bits() == b.to_bits()));
     }
 }
