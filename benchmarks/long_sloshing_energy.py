@@ -24,7 +24,16 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from picin_rs import _core as core  # noqa: E402
 from picin_rs import load_scene  # noqa: E402
 from picin_rs.analysis import surface_heights  # noqa: E402
-from test_stiff import CASES, RHO, SLOSHING_AREA, G, first_mode_period, mean_height_and_energy, period_means  # noqa: E402
+from test_stiff import (  # noqa: E402
+    CASES,
+    RHO,
+    SLOSHING_AREA,
+    SLOSHING_REST_ENERGY,
+    G,
+    first_mode_period,
+    mean_height_and_energy,
+    period_means,
+)
 
 
 def wave_energy(sim: core.Simulation) -> float:
@@ -43,7 +52,7 @@ times = np.round(np.arange(0.0, scene.data["simulation"]["t_end"] + 1e-9, sample
 waves: list[float] = []
 height, energy, volume = mean_height_and_energy(scene, times, lambda sim: waves.append(wave_energy(sim)))
 area = SLOSHING_AREA
-above_rest = (energy - RHO * area * G * area / 2) / (energy[0] - RHO * area * G * area / 2)
+above_rest = (energy - SLOSHING_REST_ENERGY) / (energy[0] - SLOSHING_REST_ENERGY)
 wave = np.array(waves) / waves[0]
 # Over the first mode's period (L = 1 m, h = 0.3 m) the measures' swing with the
 # wave's phase averages out.

@@ -20,7 +20,15 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from picin_rs import _core as core  # noqa: E402
 from picin_rs import load_scene  # noqa: E402
-from test_stiff import CASES, RHO, SLOSHING_AREA, G, first_mode_period, mean_height_and_energy, period_means  # noqa: E402
+from test_stiff import (  # noqa: E402
+    CASES,
+    SLOSHING_AREA,
+    SLOSHING_REST_ENERGY,
+    G,
+    first_mode_period,
+    mean_height_and_energy,
+    period_means,
+)
 
 t_end, mode = float(sys.argv[1]), sys.argv[2]
 scene = load_scene(CASES / "long_sloshing.toml", [f"simulation.t_end={t_end}", *sys.argv[3:]])
@@ -45,7 +53,7 @@ else:
     targets = np.round(np.arange(0.0, t_end + 1e-9, step), 10) if step else times
     _, values, _ = mean_height_and_energy(scene, targets, lambda sim: steps.append(sim.steps))
     samples = np.interp(times, targets, values)
-above = samples - RHO * SLOSHING_AREA * G * SLOSHING_AREA / 2
+above = samples - SLOSHING_REST_ENERGY
 means = period_means(times, above, first_mode_period(1.0, SLOSHING_AREA))
 means /= means[np.isfinite(means)][0]
 every_2s = [i for i in range(len(times)) if np.isclose(times[i] % 2, 0) and np.isfinite(means[i])]

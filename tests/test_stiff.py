@@ -286,6 +286,8 @@ def test_thin_film_slides_without_losing_water(tmp_path: Path) -> None:
 
 #: The long sloshing's water, m^2 per m: its polygon's area (depth 0.25 to 0.35 m over L = 1 m).
 SLOSHING_AREA = 0.5 * (0.25 + 0.35) * 1.0
+#: Its potential energy at rest, J/m: the level layer's mass at half its depth.
+SLOSHING_REST_ENERGY = RHO * SLOSHING_AREA * G * SLOSHING_AREA / 2
 
 @pytest.fixture(scope="module")
 def sloshing() -> dict[str, Any]:
@@ -297,10 +299,9 @@ def sloshing() -> dict[str, Any]:
     height, energy, volume = mean_height_and_energy(scene, times)
     area = SLOSHING_AREA
     particles = area / scene.data["simulation"]["dx"] ** 2 * scene.data["simulation"]["particles_per_cell"]
-    mass = RHO * area
     rest_height = area / 1.0 / 2
     return {"times": times, "height": height, "energy": energy, "volume": volume,
-            "rest_energy": mass * G * rest_height, "rest_height": rest_height, "particles": particles,
+            "rest_energy": SLOSHING_REST_ENERGY, "rest_height": rest_height, "particles": particles,
             "period": first_mode_period(1.0, rest_height * 2)}
 
 
@@ -342,8 +343,7 @@ def sloshing_energy(times: np.ndarray, *overrides: str) -> tuple[np.ndarray, int
     scene = load_scene(CASES / "long_sloshing.toml", ["simulation.t_end=10", *overrides])
     steps: list[int] = []
     _, energy, _ = mean_height_and_energy(scene, times, lambda sim: steps.append(sim.steps))
-    area = SLOSHING_AREA
-    means = period_means(times, energy - RHO * area * G * area / 2, first_mode_period(1.0, area))
+    means = period_means(times, energy - SLOSHING_REST_ENERGY, first_mode_period(1.0, SLOSHING_AREA))
     return means / means[np.isfinite(means)][0], steps[-1]
 
 
