@@ -298,6 +298,14 @@ def test_falls_verdict_tells_the_floor_from_a_rise() -> None:
     assert falls_verdict(np.array([1e-1, 1e-2, 5e-4, 8e-4]), floor) == "yes (to the noise floor, 1e-03)"
     assert falls_verdict(np.array([1e-1, 1e-2, 2e-3]), floor) == "yes"
     assert falls_verdict(np.array([1e-1, 1e-2, 2e-2]), floor) == "no (not traced)"
+    # A rise smaller than the floor while the errors are above it: the seeds cannot order
+    # the two (the wavemaker's 0.0248 to 0.0266 against its floor of 0.014); one just
+    # over the floor they can.
+    assert (falls_verdict(np.array([1e-1, 1e-2, 1.05e-2, 1e-4]), floor)
+            == "yes (but for a rise of 5.0e-04 within the noise floor, 1.0e-03)")
+    assert falls_verdict(np.array([1e-1, 1e-2, 1.2e-2, 1e-4]), floor) == "no (not traced)"
+    # A stated limit is the traced reason for the stall, and the verdict keeps it.
+    assert falls_verdict(np.array([1e-1, 1e-2, 1.05e-2, 1e-4]), floor, "the step") == "no: the step"
     assert falls_verdict(np.array([1e-1, 5e-4, 2e-3]), floor, "linear theory") == "no: linear theory"
     assert falls_verdict(np.array([1e-14, 0.0, 1e-13]), None) == "exact"
     assert falls_verdict(np.array([1e-2, np.nan]), floor) == "n/a"

@@ -189,7 +189,11 @@ def falls_verdict(errors: np.ndarray, floor: NoiseFloor | None, limit: str = "",
     """Whether an error falls at each refinement, and if not, why.
 
     "yes" when it falls at every refinement, where a step between two errors that
-    both lie within the noise floor counts as falling to it; "exact" when every
+    both lie within the noise floor counts as falling to it, and a rise smaller than
+    the floor is one the seeds cannot order (the floor is measured at the finest cell
+    size, where the seeds scatter least, so it is the smallest one that could be used
+    for the rise; the verdict names the rise and the floor) unless the quantity states
+    a ``limit``, the traced reason its error stalls; "exact" when every
     error is at round-off; otherwise "no", with the quantity's stated ``limit`` or
     "not traced". Without errors (a Richardson reference that the three finest
     ``values`` do not give), "converged within the noise" when those values lie
@@ -201,6 +205,8 @@ def falls_verdict(errors: np.ndarray, floor: NoiseFloor | None, limit: str = "",
     --------
     >>> falls_verdict(np.array([1e-2, 1e-3, 2e-4, 3e-4]), NoiseFloor(0.01, (1, 2), 5e-4))
     'yes (to the noise floor, 5e-04)'
+    >>> falls_verdict(np.array([0.066, 0.025, 0.027, 0.0013]), NoiseFloor(0.014, (1, 2), 0.014))
+    'yes (but for a rise of 2.0e-03 within the noise floor, 1.4e-02)'
     >>> falls_verdict(np.array([1e-2, 2e-2]), None, "the reference is linear")
     'no: the reference is linear'
     >>> falls_verdict(np.full(3, np.nan), NoiseFloor(0.01, (1, 2), 3e-3), values=np.array([3.35, 3.36, 3.355]))
@@ -225,6 +231,9 @@ def falls_verdict(errors: np.ndarray, floor: NoiseFloor | None, limit: str = "",
         return "yes"
     if all(e[i] <= level and e[i - 1] <= level for i in rises):
         return f"yes (to the noise floor, {level:.0e})"
+    largest = max(e[i] - e[i - 1] for i in rises)
+    if largest < level and not limit:
+        return f"yes (but for a rise of {largest:.1e} within the noise floor, {level:.1e})"
     return f"no: {limit}" if limit else "no (not traced)"
 
 
