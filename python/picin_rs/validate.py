@@ -189,12 +189,11 @@ def falls_verdict(errors: np.ndarray, floor: NoiseFloor | None, limit: str = "",
     """Whether an error falls at each refinement, and if not, why.
 
     "yes" when it falls at every refinement, where a step between two errors that
-    both lie within the noise floor counts as falling to it, and a rise smaller than
-    the floor is one the seeds cannot order (the floor is measured at the finest cell
-    size, where the seeds scatter least, so it is the smallest one that could be used
-    for the rise; the verdict names the rise and the floor) unless the quantity states
-    a ``limit``, the traced reason its error stalls; "exact" when every
-    error is at round-off; otherwise "no", with the quantity's stated ``limit`` or
+    both lie within the noise floor counts as falling to it; "yes (but for a rise
+    ...)" when every rise is smaller than the floor, which the seeds cannot order (the
+    floor is taken at the finest cell size, where the seeds scatter least), unless the
+    quantity states a ``limit``, the traced reason its error stalls, which then stands;
+    "exact" when every error is at round-off; otherwise "no", with the ``limit`` or
     "not traced". Without errors (a Richardson reference that the three finest
     ``values`` do not give), "converged within the noise" when those values lie
     within twice the floor of one another (each may sit one floor from the mean),
