@@ -305,9 +305,31 @@ pub fn interpolate_component<const D: usize>(grid: &Grid<D>, a: usize, field: &[
 /// bit-identical whatever the number of threads.
 pub fn deterministic_sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
     use rayon::prelude::*;
-    const CHUNK: usize = 4096;
-    let partial: Vec<f64> = (0..n.div_ceil(CHUNK)).into_par_iter().map(|k| (k * CHUNK..((k + 1) * CHUNK).min(n)).map(&f).sum()).collect();
+    let partial: Vec<f64> = (0..n.div_ceil(SUM_CHUNK)).into_par_iter().map(|k| (k * SUM_CHUNK..((k + 1) * SUM_CHUNK).min(n)).map(&f).sum()).collect();
     partial.iter().sum()
+}
+
+/// The chunk of [`deterministic_sum`].
+const SUM_CHUNK: usize = 4096;
+
+/// The two sums of the pairs `f(i)` for `i` in `0..n` in one pass, each
+/// added up in the chunks and order of [`deterministic_sum`]: each is the
+/// sum that function gives for its half, to the bit.
+pub fn deterministic_sum_pair(n: usize, f: impl Fn(usize) -> (f64, f64) + Sync) -> (f64, f64) {
+    use rayon::prelude::*;
+    // What `Iterator::sum` folds from (a signed zero), so that a chunk of
+    // zeros comes out as that function's does.
+    let zero: f64 = std::iter::empty::<f64>().sum();
+    let partial: Vec<(f64, f64)> = (0..n.div_ceil(SUM_CHUNK))
+        .into_par_iter()
+        .map(|k| {
+            (k * SUM_CHUNK..((k + 1) * SUM_CHUNK).min(n)).fold((zero, zero), |(a, b), i| {
+                let (x, y) = f(i);
+                (a + x, b + y)
+            })
+        })
+        .collect();
+    (partial.iter().map(|p| p.0).sum(), partial.iter().map(|p| p.1).sum())
 }
 
 impl<const D: usize> crate::checkpoint::State for FaceField<D> {
@@ -430,5 +452,25 @@ mod tests {
     fn deterministic_sum_matches_serial() {
         let s = deterministic_sum(10_001, |i| i as f64);
         assert_eq!(s, 10_000.0 * 10_001.0 / 2.0);
+    }
+
+    /// Each half of the pair sum is [`deterministic_sum`] of that half, to
+    /// the bit: uneven terms whose sum depends on the order, chunks of zeros
+    /// of either sign, one chunk and a part of one.
+    #[test]
+    fn the_pair_sum_is_each_half_s_deterministic_sum_to_the_bit() {
+        let halves: [(&str, fn(usize) -> (f64, f64)); 4] = [
+            ("uneven", |i| (((i as f64 * 0.618_033_988_7).fract() - 0.5) * 10f64.powi((i % 23) as i32 - 11), (i % 7) as f64)),
+            ("zeros", |_| (0.0, -0.0)),
+            ("zeros then -0.0 terms", |i| if i < 5000 { (0.0, 0.0) } else { (-0.0, -0.0) }),
+            ("sparse", |i| if i % 977 == 0 { (1.0 / (i as f64 + 3.0), -((i % 3) as f64)) } else { (0.0, 0.0) }),
+        ];
+        for (name, f) in halves {
+            for n in [0, 1, 4095, 4096, 4097, 10_001, 35_774] {
+                let (a, b) = deterministic_sum_pair(n, f);
+                assert_eq!(a.to_bits(), deterministic_sum(n, |i| f(i).0).to_bits(), "{name}, n = {n}: first half");
+                assert_eq!(b.to_bits(), deterministic_sum(n, |i| f(i).1).to_bits(), "{name}, n = {n}: second half");
+            }
+        }
     }
 }

@@ -18,7 +18,7 @@
 //! noise within the band leaves a surface at rest exactly at rest, and the
 //! particles still decide where the liquid is.
 
-use crate::grid::{deterministic_sum, interpolate_component, FaceField, Grid, Vector};
+use crate::grid::{deterministic_sum_pair, interpolate_component, FaceField, Grid, Vector};
 use rayon::prelude::*;
 
 /// Signed distance (negative in the liquid), in units of `dx`, from a volume
@@ -71,24 +71,18 @@ pub fn correct_carried_level_set<const D: usize>(
     phi: &mut [f64],
 ) -> f64 {
     let dx = grid.dx;
-    // Asked once per cell: the passes below ask it of each cell and its neighbours.
-    let held: Vec<bool> = (0..phi.len()).into_par_iter().map(&held).collect();
-    phi.par_iter_mut().zip(fraction.par_iter()).zip(carried.par_iter()).zip(held.par_iter()).for_each(|(((p, &f), &carried), &held)| {
-        if !held {
-            *p = dx * phi_from_fraction(f);
-            return;
-        }
-        let f_carried = fraction_from_phi(carried / dx);
-        if (f_carried - f).abs() <= band {
-            // Held: the carried value itself, not its round trip through the
-            // inversion, whose round-off would pick the side of a cell centred
-            // on the surface at random.
-            *p = carried;
-            return;
-        }
-        let f = f + (f_carried - f).clamp(-band, band);
-        *p = if carried.abs() > dx && (f >= 1.0 || f <= 0.0) { carried } else { dx * phi_from_fraction(f) };
-    });
+    // Asked once per cell, in the pass that sets the cell: the sums below ask it of each cell and its neighbours.
+    let held: Vec<bool> = phi
+        .par_iter_mut()
+        .zip(fraction.par_iter())
+        .zip(carried.par_iter())
+        .enumerate()
+        .map(|(i, ((p, &f), &carried))| {
+            let held = held(i);
+            *p = if held { held_value(f, carried, band, dx) } else { dx * phi_from_fraction(f) };
+            held
+        })
+        .collect();
     // The band holds the surface against noise, and would hold it against a
     // slow drift of the particles' volume too. The tent fraction is linear in
     // the particles' positions, and a column's fractions add up to its height
@@ -100,23 +94,27 @@ pub fn correct_carried_level_set<const D: usize>(
     // that mean depth less the seeding's (`seeded_depth`, the noise of the
     // jitter, which would otherwise move still water; none: this is the
     // seeding, and nothing moves), beyond a tolerance.
-    // Only `held` cells take part.
-    let crosses = |i: usize, j: usize| held[j] && (phi[i] < 0.0) != (phi[j] < 0.0);
-    let straddles = |i: usize| {
-        let c = grid.cell_coords(i);
-        held[i]
-            && (0..D).any(|a| {
-                let s = grid.cell_stride(a);
-                (c[a] > 0 && crosses(i, i - s)) || (c[a] + 1 < grid.n[a] && crosses(i, i + s))
-            })
-    };
-    let excess = deterministic_sum(phi.len(), |i| if straddles(i) { fraction[i] - fraction_from_phi(phi[i] / dx) } else { 0.0 });
-    let crossings = deterministic_sum(phi.len(), |i| {
+    // Only `held` cells take part. Both sums in one pass, each in the order
+    // of its own `deterministic_sum`.
+    let (excess, crossings) = deterministic_sum_pair(phi.len(), |i| {
         if !held[i] {
-            return 0.0;
+            return (0.0, 0.0);
         }
         let c = grid.cell_coords(i);
-        (0..D).filter(|&a| c[a] + 1 < grid.n[a] && crosses(i, i + grid.cell_stride(a))).count() as f64
+        let liquid = phi[i] < 0.0;
+        let crosses = |j: usize| held[j] && (phi[j] < 0.0) != liquid;
+        // Straddling: a crossing to either side; counted: those to the upper side.
+        let (mut straddles, mut upper) = (false, 0usize);
+        for a in 0..D {
+            let s = grid.cell_stride(a);
+            straddles |= c[a] > 0 && crosses(i - s);
+            if c[a] + 1 < grid.n[a] && crosses(i + s) {
+                straddles = true;
+                upper += 1;
+            }
+        }
+        let excess = if straddles { fraction[i] - fraction_from_phi(phi[i] / dx) } else { 0.0 };
+        (excess, upper as f64)
     });
     let depth = if crossings > 0.0 { excess / crossings } else { 0.0 };
     let drift = depth - seeded_depth.unwrap_or(depth);
@@ -131,6 +129,25 @@ pub fn correct_carried_level_set<const D: usize>(
     }
     redistance_near_surface(grid, phi, REDISTANCE_LAYERS);
     depth
+}
+
+/// The level set (in metres) of a held cell from the particles' fraction `f`
+/// and the `carried` level set: see [`correct_carried_level_set`].
+#[inline]
+fn held_value(f: f64, carried: f64, band: f64, dx: f64) -> f64 {
+    let f_carried = fraction_from_phi(carried / dx);
+    if (f_carried - f).abs() <= band {
+        // The carried value itself, not its round trip through the
+        // inversion, whose round-off would pick the side of a cell centred
+        // on the surface at random.
+        return carried;
+    }
+    let f = f + (f_carried - f).clamp(-band, band);
+    if carried.abs() > dx && (f >= 1.0 || f <= 0.0) {
+        carried
+    } else {
+        dx * phi_from_fraction(f)
+    }
 }
 
 /// Mean depth of the particles' drift, in cells, that the surface does not
@@ -517,6 +534,105 @@ mod tests {
     fn a_carried_surface_holds_where_the_particles_agree_within_the_band() {
         carried_surface_holds_within_the_band::<2>([6, 9]);
         carried_surface_holds_within_the_band::<3>([4, 3, 9]);
+    }
+
+    /// The level set and depth as three passes over the grid gave them: the
+    /// held mask, then the level set, then each sum in a pass of its own.
+    fn correct_carried_level_set_in_three_passes<const D: usize>(
+        grid: &Grid<D>,
+        fraction: &[f64],
+        carried: &[f64],
+        band: f64,
+        seeded_depth: Option<f64>,
+        held: impl Fn(usize) -> bool + Sync,
+        phi: &mut [f64],
+    ) -> f64 {
+        use crate::grid::deterministic_sum;
+        let dx = grid.dx;
+        let held: Vec<bool> = (0..phi.len()).into_par_iter().map(&held).collect();
+        phi.par_iter_mut().zip(fraction.par_iter()).zip(carried.par_iter()).zip(held.par_iter()).for_each(|(((p, &f), &carried), &held)| {
+            if !held {
+                *p = dx * phi_from_fraction(f);
+                return;
+            }
+            let f_carried = fraction_from_phi(carried / dx);
+            if (f_carried - f).abs() <= band {
+                *p = carried;
+                return;
+            }
+            let f = f + (f_carried - f).clamp(-band, band);
+            *p = if carried.abs() > dx && (f >= 1.0 || f <= 0.0) { carried } else { dx * phi_from_fraction(f) };
+        });
+        let crosses = |i: usize, j: usize| held[j] && (phi[i] < 0.0) != (phi[j] < 0.0);
+        let straddles = |i: usize| {
+            let c = grid.cell_coords(i);
+            held[i]
+                && (0..D).any(|a| {
+                    let s = grid.cell_stride(a);
+                    (c[a] > 0 && crosses(i, i - s)) || (c[a] + 1 < grid.n[a] && crosses(i, i + s))
+                })
+        };
+        let excess = deterministic_sum(phi.len(), |i| if straddles(i) { fraction[i] - fraction_from_phi(phi[i] / dx) } else { 0.0 });
+        let crossings = deterministic_sum(phi.len(), |i| {
+            if !held[i] {
+                return 0.0;
+            }
+            let c = grid.cell_coords(i);
+            (0..D).filter(|&a| c[a] + 1 < grid.n[a] && crosses(i, i + grid.cell_stride(a))).count() as f64
+        });
+        let depth = if crossings > 0.0 { excess / crossings } else { 0.0 };
+        let drift = depth - seeded_depth.unwrap_or(depth);
+        let shift = dx * (drift.abs() - SHIFT_TOLERANCE).max(0.0).copysign(drift);
+        if shift.abs() > 1e-9 * dx {
+            phi.par_iter_mut().for_each(|p| {
+                if p.abs() < 1.5 * dx {
+                    *p -= shift;
+                }
+            });
+        }
+        redistance_near_surface(grid, phi, REDISTANCE_LAYERS);
+        depth
+    }
+
+    /// A wavy surface over several chunks of the sums, noisy fractions (some
+    /// beyond the band, some saturated), a carried level set off the exact
+    /// one, cells not held in a scatter and a block: the level set and depth
+    /// are those of the three passes to the bit, with the surface shifted and not.
+    fn the_corrected_level_set_is_the_three_passes_to_the_bit<const D: usize>(n: [usize; D]) {
+        let grid = Grid::<D>::new(n, 0.05, Vector::<D>::zeros());
+        let dx = grid.dx;
+        let cells = grid.num_cells();
+        assert!(cells > 2 * 4096, "the sums' chunks: {cells} cells");
+        let wave = |x: &Vector<D>| x[D - 1] - 0.5 * grid.upper()[D - 1] - 0.07 * (9.0 * x[0]).sin() - 0.03 * (5.0 * x[D - 2] + 1.0).cos();
+        let noise = |i: usize, k: usize| ((i * k) % 101) as f64 / 50.0 - 1.0;
+        let exact: Vec<f64> = (0..cells).map(|i| wave(&grid.cell_center(grid.cell_coords(i)))).collect();
+        let carried: Vec<f64> = exact.iter().enumerate().map(|(i, &p)| p + 0.2 * dx * noise(i, 7919)).collect();
+        let fraction: Vec<f64> = exact.iter().enumerate().map(|(i, &p)| fraction_from_phi(p / dx) + 0.3 * noise(i, 104_729)).collect();
+        let raised: Vec<f64> = fraction.iter().map(|&f| if f > 0.0 && f < 1.0 { f + 0.1 } else { f }).collect();
+        let held = |i: usize| {
+            let c = grid.cell_coords(i);
+            i % 11 != 3 && !(c[0] < n[0] / 4 && c[D - 1] > n[D - 1] / 3)
+        };
+        let mut shifted = [false, false];
+        for fraction in [&fraction, &raised] {
+            for seeded in [None, Some(0.0), Some(0.05), Some(-0.2)] {
+                let (mut new, mut old) = (vec![0.0; cells], vec![0.0; cells]);
+                let depth = correct_carried_level_set(&grid, fraction, &carried, 0.2, seeded, held, &mut new);
+                let depth_old = correct_carried_level_set_in_three_passes(&grid, fraction, &carried, 0.2, seeded, held, &mut old);
+                assert_eq!(depth.to_bits(), depth_old.to_bits(), "depth, seeded {seeded:?}");
+                for i in 0..cells {
+                    assert_eq!(new[i].to_bits(), old[i].to_bits(), "cell {:?}, seeded {seeded:?}: {} against {}", grid.cell_coords(i), new[i], old[i]);
+                }
+                shifted[usize::from((depth - seeded.unwrap_or(depth)).abs() > SHIFT_TOLERANCE)] = true;
+            }
+        }
+        assert_eq!(shifted, [true, true], "both with the surface shifted and without");
+    }
+
+    #[test]
+    fn the_corrected_level_set_is_the_three_passes_to_the_bit_in_2d_and_3d() {
+        the_corrected_level_set_is_the_three_passes_to_the_bit::<2>([113, 83]);
+        the_corrected_level_set_is_the_three_passes_to_the_bit::<3>([23, 19, 21]);
     }
 
     fn redistancing_restores_the_distance<const D: usize>(n: [usize; D]) {
