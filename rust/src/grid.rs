@@ -312,23 +312,31 @@ pub fn deterministic_sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
 /// The chunk of [`deterministic_sum`].
 const SUM_CHUNK: usize = 4096;
 
-/// The two sums of the pairs `f(i)` for `i` in `0..n` in one pass, each
-/// added up in the chunks and order of [`deterministic_sum`]: each is the
-/// sum that function gives for its half, to the bit.
-pub fn deterministic_sum_pair(n: usize, f: impl Fn(usize) -> (f64, f64) + Sync) -> (f64, f64) {
-    use rayon::prelude::*;
-    // What `Iterator::sum` folds from (a signed zero), so that a chunk of
-    // zeros comes out as that function's does.
+/// The two sums of the pairs `f(i)` for `i` in `0..n`, where `f` is
+/// `(0.0, 0.0)`, positive zeros, at every index but those of `at`
+/// (ascending): each is [`deterministic_sum`] of its half, to the bit (the
+/// same chunks and order), asking `f` at `at` alone. Adding `+0.0` to a sum
+/// leaves it as it is unless it is `-0.0`, which it makes `+0.0`; and a sum
+/// with a nonzero term or a `+0.0` one is never `-0.0`. So each chunk folds
+/// its indices of `at` in order, then adds one `+0.0` if it skipped any.
+pub fn deterministic_sum_pair_at(n: usize, at: &[usize], f: impl Fn(usize) -> (f64, f64)) -> (f64, f64) {
+    debug_assert!(at.windows(2).all(|w| w[0] < w[1]) && at.last().is_none_or(|&i| i < n));
+    // What `Iterator::sum` folds from (a signed zero): each chunk folds as it does.
     let zero: f64 = std::iter::empty::<f64>().sum();
-    let partial: Vec<(f64, f64)> = (0..n.div_ceil(SUM_CHUNK))
-        .into_par_iter()
-        .map(|k| {
-            (k * SUM_CHUNK..((k + 1) * SUM_CHUNK).min(n)).fold((zero, zero), |(a, b), i| {
-                let (x, y) = f(i);
-                (a + x, b + y)
-            })
-        })
-        .collect();
+    let chunks = n.div_ceil(SUM_CHUNK);
+    let mut partial = vec![(zero, zero); chunks];
+    let mut asked = vec![0usize; chunks];
+    for &i in at {
+        let k = i / SUM_CHUNK;
+        let (x, y) = f(i);
+        partial[k] = (partial[k].0 + x, partial[k].1 + y);
+        asked[k] += 1;
+    }
+    for (k, p) in partial.iter_mut().enumerate() {
+        if asked[k] < ((k + 1) * SUM_CHUNK).min(n) - k * SUM_CHUNK {
+            *p = (p.0 + 0.0, p.1 + 0.0);
+        }
+    }
     (partial.iter().map(|p| p.0).sum(), partial.iter().map(|p| p.1).sum())
 }
 
@@ -454,22 +462,33 @@ mod tests {
         assert_eq!(s, 10_000.0 * 10_001.0 / 2.0);
     }
 
-    /// Each half of the pair sum is [`deterministic_sum`] of that half, to
-    /// the bit: uneven terms whose sum depends on the order, chunks of zeros
-    /// of either sign, one chunk and a part of one.
+    /// Asked only where the terms may be nonzero, each half of the pair sum is
+    /// [`deterministic_sum`] of that half over every index, to the bit: terms
+    /// whose sum depends on the order, signed zeros and cancelling terms at
+    /// the indices asked; chunks asked at no index, at some and at every one.
     #[test]
-    fn the_pair_sum_is_each_half_s_deterministic_sum_to_the_bit() {
-        let halves: [(&str, fn(usize) -> (f64, f64)); 4] = [
-            ("uneven", |i| (((i as f64 * 0.618_033_988_7).fract() - 0.5) * 10f64.powi((i % 23) as i32 - 11), (i % 7) as f64)),
-            ("zeros", |_| (0.0, -0.0)),
-            ("zeros then -0.0 terms", |i| if i < 5000 { (0.0, 0.0) } else { (-0.0, -0.0) }),
-            ("sparse", |i| if i % 977 == 0 { (1.0 / (i as f64 + 3.0), -((i % 3) as f64)) } else { (0.0, 0.0) }),
+    fn the_pair_sum_asked_where_it_may_be_nonzero_is_each_half_s_deterministic_sum_to_the_bit() {
+        let n = 3 * 4096 + 1000;
+        let whole_chunk: Vec<usize> = (4096..8192).collect();
+        let sets: [(&str, Vec<usize>); 6] = [
+            ("none", vec![]),
+            ("every index", (0..n).collect()),
+            ("scattered", (0..n).filter(|i| i % 613 == 5).collect()),
+            ("the second chunk whole", whole_chunk.clone()),
+            ("the second chunk whole and the last part", whole_chunk.iter().copied().chain(3 * 4096..n).collect()),
+            ("the first and last", vec![0, n - 1]),
         ];
-        for (name, f) in halves {
-            for n in [0, 1, 4095, 4096, 4097, 10_001, 35_774] {
-                let (a, b) = deterministic_sum_pair(n, f);
-                assert_eq!(a.to_bits(), deterministic_sum(n, |i| f(i).0).to_bits(), "{name}, n = {n}: first half");
-                assert_eq!(b.to_bits(), deterministic_sum(n, |i| f(i).1).to_bits(), "{name}, n = {n}: second half");
+        let terms: [(&str, fn(usize) -> (f64, f64)); 3] = [
+            ("uneven", |i| (((i as f64 * 0.618_033_988_7).fract() - 0.5) * 10f64.powi((i % 23) as i32 - 11), (i % 7) as f64)),
+            ("negative zeros", |_| (-0.0, -0.0)),
+            ("cancelling", |i| if i % 2 == 0 { (1.5, -0.0) } else { (-1.5, 0.0) }),
+        ];
+        for (set, at) in &sets {
+            for (name, f) in terms {
+                let on = |i: usize| if at.binary_search(&i).is_ok() { f(i) } else { (0.0, 0.0) };
+                let (a, b) = deterministic_sum_pair_at(n, at, f);
+                let (wa, wb) = (deterministic_sum(n, |i| on(i).0), deterministic_sum(n, |i| on(i).1));
+                assert_eq!((a.to_bits(), b.to_bits()), (wa.to_bits(), wb.to_bits()), "{name} at {set}: {a}, {b} against {wa}, {wb}");
             }
         }
     }

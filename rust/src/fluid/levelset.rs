@@ -18,7 +18,7 @@
 //! noise within the band leaves a surface at rest exactly at rest, and the
 //! particles still decide where the liquid is.
 
-use crate::grid::{deterministic_sum_pair, interpolate_component, FaceField, Grid, Vector};
+use crate::grid::{deterministic_sum_pair_at, interpolate_component, FaceField, Grid, Vector};
 use rayon::prelude::*;
 
 /// Signed distance (negative in the liquid), in units of `dx`, from a volume
@@ -94,9 +94,12 @@ pub fn correct_carried_level_set<const D: usize>(
     // that mean depth less the seeding's (`seeded_depth`, the noise of the
     // jitter, which would otherwise move still water; none: this is the
     // seeding, and nothing moves), beyond a tolerance.
-    // Only `held` cells take part. Both sums in one pass, each in the order
-    // of its own `deterministic_sum`.
-    let (excess, crossings) = deterministic_sum_pair(phi.len(), |i| {
+    // Only `held` cells take part. Both sums at once, each in the chunks and
+    // order of its own `deterministic_sum` over every cell, asked only of the
+    // cells with a neighbour of the other sign (the redistancing's first
+    // front): any other cell crosses nothing, and both its terms are 0.0.
+    let (straddling, front) = straddling_cells(grid, phi);
+    let (excess, crossings) = deterministic_sum_pair_at(phi.len(), &front, |i| {
         if !held[i] {
             return (0.0, 0.0);
         }
@@ -126,8 +129,11 @@ pub fn correct_carried_level_set<const D: usize>(
                 *p -= shift;
             }
         });
+        // The shift may have moved cells across the zero.
+        redistance_near_surface(grid, phi, REDISTANCE_LAYERS);
+    } else {
+        redistance_layers(grid, phi, REDISTANCE_LAYERS, straddling, front);
     }
-    redistance_near_surface(grid, phi, REDISTANCE_LAYERS);
     depth
 }
 
@@ -241,27 +247,46 @@ pub fn ghost_fraction(phi_liquid: f64, phi_air: f64) -> f64 {
 /// clamped at one cell, and a carried plateau that reached the surface
 /// cells would move the surface (a sloshing period +1.1% at L/40).
 pub fn redistance_near_surface<const D: usize>(grid: &Grid<D>, phi: &mut [f64], layers: usize) {
-    let dx = grid.dx;
+    let (known, front) = straddling_cells(grid, phi);
+    redistance_layers(grid, phi, layers, known, front);
+}
+
+/// The cells of `i` on `grid` across each face, `None` past the grid's edge:
+/// the lower along axis `a` in `out[2a]`, the upper in `out[2a + 1]`.
+#[inline]
+fn face_neighbours<const D: usize>(grid: &Grid<D>, i: usize, out: &mut [Option<usize>; 6]) {
+    let c = grid.cell_coords(i);
+    for a in 0..D {
+        let s = grid.cell_stride(a);
+        out[2 * a] = (c[a] > 0).then(|| i - s);
+        out[2 * a + 1] = (c[a] + 1 < grid.n[a]).then(|| i + s);
+    }
+}
+
+/// Which cells straddle the zero of `phi` (a face neighbour of the other
+/// sign), and those cells in ascending order.
+fn straddling_cells<const D: usize>(grid: &Grid<D>, phi: &[f64]) -> (Vec<bool>, Vec<usize>) {
     let n = phi.len();
-    let neighbours = |i: usize, out: &mut [Option<usize>; 6]| {
-        let c = grid.cell_coords(i);
-        for a in 0..D {
-            let s = grid.cell_stride(a);
-            out[2 * a] = (c[a] > 0).then(|| i - s);
-            out[2 * a + 1] = (c[a] + 1 < grid.n[a]).then(|| i + s);
-        }
-    };
-    let mut known: Vec<bool> = (0..n)
+    let straddling: Vec<bool> = (0..n)
         .into_par_iter()
         .map(|i| {
             let mut nb = [None; 6];
-            neighbours(i, &mut nb);
+            face_neighbours(grid, i, &mut nb);
             nb[..2 * D].iter().flatten().any(|&j| (phi[j] < 0.0) != (phi[i] < 0.0))
         })
         .collect();
+    let cells = (0..n).into_par_iter().filter(|&i| straddling[i]).collect();
+    (straddling, cells)
+}
+
+/// [`redistance_near_surface`] from the straddling cells of `phi` as
+/// [`straddling_cells`] gives them.
+fn redistance_layers<const D: usize>(grid: &Grid<D>, phi: &mut [f64], layers: usize, mut known: Vec<bool>, mut front: Vec<usize>) {
+    let dx = grid.dx;
+    let n = phi.len();
+    let neighbours = |i: usize, out: &mut [Option<usize>; 6]| face_neighbours(grid, i, out);
     // A layer reaches only the unknown neighbours of the layer before it (the
     // straddling cells first): every other unknown cell has no known neighbour.
-    let mut front: Vec<usize> = (0..n).into_par_iter().filter(|&i| known[i]).collect();
     let mut queued = vec![false; n];
     let mut next = Vec::new();
     for _ in 0..layers {
