@@ -478,7 +478,8 @@ mod tests {
             ("the second chunk whole and the last part", whole_chunk.iter().copied().chain(3 * 4096..n).collect()),
             ("the first and last", vec![0, n - 1]),
         ];
-        let terms: [(&str, fn(usize) -> (f64, f64)); 3] = [
+        type Terms = fn(usize) -> (f64, f64);
+        let terms: [(&str, Terms); 3] = [
             ("uneven", |i| (((i as f64 * 0.618_033_988_7).fract() - 0.5) * 10f64.powi((i % 23) as i32 - 11), (i % 7) as f64)),
             ("negative zeros", |_| (-0.0, -0.0)),
             ("cancelling", |i| if i % 2 == 0 { (1.5, -0.0) } else { (-1.5, 0.0) }),

@@ -251,18 +251,6 @@ pub fn redistance_near_surface<const D: usize>(grid: &Grid<D>, phi: &mut [f64], 
     redistance_layers(grid, phi, layers, known, front);
 }
 
-/// The cells of `i` on `grid` across each face, `None` past the grid's edge:
-/// the lower along axis `a` in `out[2a]`, the upper in `out[2a + 1]`.
-#[inline]
-fn face_neighbours<const D: usize>(grid: &Grid<D>, i: usize, out: &mut [Option<usize>; 6]) {
-    let c = grid.cell_coords(i);
-    for a in 0..D {
-        let s = grid.cell_stride(a);
-        out[2 * a] = (c[a] > 0).then(|| i - s);
-        out[2 * a + 1] = (c[a] + 1 < grid.n[a]).then(|| i + s);
-    }
-}
-
 /// Which cells straddle the zero of `phi` (a face neighbour of the other
 /// sign), and those cells in ascending order.
 fn straddling_cells<const D: usize>(grid: &Grid<D>, phi: &[f64]) -> (Vec<bool>, Vec<usize>) {
@@ -270,9 +258,12 @@ fn straddling_cells<const D: usize>(grid: &Grid<D>, phi: &[f64]) -> (Vec<bool>, 
     let straddling: Vec<bool> = (0..n)
         .into_par_iter()
         .map(|i| {
-            let mut nb = [None; 6];
-            face_neighbours(grid, i, &mut nb);
-            nb[..2 * D].iter().flatten().any(|&j| (phi[j] < 0.0) != (phi[i] < 0.0))
+            let c = grid.cell_coords(i);
+            let liquid = phi[i] < 0.0;
+            (0..D).any(|a| {
+                let s = grid.cell_stride(a);
+                (c[a] > 0 && (phi[i - s] < 0.0) != liquid) || (c[a] + 1 < grid.n[a] && (phi[i + s] < 0.0) != liquid)
+            })
         })
         .collect();
     let cells = (0..n).into_par_iter().filter(|&i| straddling[i]).collect();
@@ -284,7 +275,14 @@ fn straddling_cells<const D: usize>(grid: &Grid<D>, phi: &[f64]) -> (Vec<bool>, 
 fn redistance_layers<const D: usize>(grid: &Grid<D>, phi: &mut [f64], layers: usize, mut known: Vec<bool>, mut front: Vec<usize>) {
     let dx = grid.dx;
     let n = phi.len();
-    let neighbours = |i: usize, out: &mut [Option<usize>; 6]| face_neighbours(grid, i, out);
+    let neighbours = |i: usize, out: &mut [Option<usize>; 6]| {
+        let c = grid.cell_coords(i);
+        for a in 0..D {
+            let s = grid.cell_stride(a);
+            out[2 * a] = (c[a] > 0).then(|| i - s);
+            out[2 * a + 1] = (c[a] + 1 < grid.n[a]).then(|| i + s);
+        }
+    };
     // A layer reaches only the unknown neighbours of the layer before it (the
     // straddling cells first): every other unknown cell has no known neighbour.
     let mut queued = vec![false; n];
