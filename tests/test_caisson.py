@@ -102,17 +102,17 @@ def test_wave_force_on_the_fixed_caisson_against_standing_wave_theory() -> None:
     assert abs(measured / linear - 1) < tolerance
 
 
-def full_caisson(threshold_velocity: float = 0.001, seed: int = 0):
-    """The paper's case as shipped (dx = 0.013 m, 15 s, seed 0), with the friction's
-    threshold velocity in m/s and the particles' jitter seed; each run once for the
-    tests below: a few minutes on 2 cores."""
-    return _full_caisson(threshold_velocity, seed)
+def full_caisson(threshold_velocity: float = 0.001, seed: int = 0, cfl: float = 0.5):
+    """The paper's case as shipped (dx = 0.013 m, CFL 0.5, 15 s, seed 0), with the
+    friction's threshold velocity in m/s, the particles' jitter seed and the CFL
+    number; each run once for the tests below: a few minutes on 2 cores."""
+    return _full_caisson(threshold_velocity, seed, cfl)
 
 
-@functools.lru_cache(maxsize=4)
-def _full_caisson(threshold_velocity: float, seed: int):
+@functools.lru_cache(maxsize=5)
+def _full_caisson(threshold_velocity: float, seed: int, cfl: float):
     return run(load_scene(CASES / "caisson.toml", [f"body.caisson.friction.threshold_velocity={threshold_velocity}",
-                                                   f"simulation.seed={seed}"]))
+                                                   f"simulation.seed={seed}", f"simulation.cfl={cfl}"]))
 
 
 def test_caisson_runs_15_s_at_the_papers_resolution() -> None:
@@ -148,6 +148,23 @@ def test_caisson_displacement_does_not_depend_on_the_seed() -> None:
           f"largest difference from the mean {np.abs(x / mean - 1).max():.1%}")
     assert mean > 0
     assert np.all(np.abs(x - mean) <= tolerance * mean)
+
+
+@pytest.mark.slow
+def test_caisson_at_cfl_1_slides_as_at_the_papers_cfl() -> None:
+    """Issue 14: a step at CFL 1 counts toward the caisson's speed if it is validated.
+    The case at CFL 1 (seed 0) against the paper's CFL 0.5: the displacement at 15 s
+    within the 10% that the seeds are held to (measured: +6.49 cm against +6.55 cm;
+    seeds 0, 1, 2 at CFL 1 +6.49, +6.61, +6.69 cm against +6.55, +6.75, +6.83 cm), in
+    about 0.6 of the steps. `pytest -m slow`: one more full run."""
+    tolerance = 0.10
+    paper, fast = full_caisson(), full_caisson(cfl=1.0)
+    x = [r.timeseries["caisson.x"][-1] - 5.0 for r in (paper, fast)]
+    steps = [r.summary["steps"] for r in (paper, fast)]
+    print(f"caisson at CFL 0.5 and 1: {100 * x[0]:+.2f} and {100 * x[1]:+.2f} cm at 15 s ({x[1] / x[0] - 1:+.1%}), "
+          f"{steps[0]} and {steps[1]} steps ({steps[0] / steps[1]:.2f}x fewer)")
+    assert fast.summary["status"] == "ok"
+    assert abs(x[1] / x[0] - 1) <= tolerance
 
 
 def first_slide(ts: dict[str, np.ndarray]) -> tuple[float, float, float]:

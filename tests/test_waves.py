@@ -17,7 +17,9 @@ References and tolerances, each in one place:
   5.4%; 1.6, 5.5, 5.7% with the earlier defaults `surface_backtrace = "linear"`,
   `pic_share = "per_step"`, `integrator = "symplectic_euler"`), so the bound holds
   the mean height over `ABSORB_SEEDS` seeds: 4.0% (3.7% with the earlier defaults),
-  each seed's printed.
+  each seed's printed; over 30 periods 4.1% (7.4, 4.6, 5.8%). Most of one seed's change
+  is the start-up's reflection, which passes the gauge until about 14 s
+  (`benchmarks/absorbing_flume_split.py`).
 - solitary wave (cases/solitary_wave.toml): H/h = 0.15; the crest at a gauge five
   depths from the paddle within 3% of H (`SOLITARY_TOLERANCE`); the run-up at the
   end wall against Byatt-Smith's (1971) second order R/h = 2 eps + eps^2/2 and Su &
