@@ -113,9 +113,9 @@ def first_mode_l64(t_end: float, *overrides: str) -> dict[str, np.ndarray]:
 def test_sloshing_keeps_its_period_and_amplitude_at_l_over_64() -> None:
     """Issue 11, item 4: first mode, L/64, amplitude 2% of L, no viscosity: period
     within 0.5% of third-order theory, at least 97% of the amplitude after 5 periods,
-    volume within 1%. Measured: +0.09%, 0.976 (1.03, 0.96, 1.05, 0.98 by period:
-    the wall gauge also sees the second harmonic), 0.17%. Without the band the
-    period is +0.90% off."""
+    volume within 1%. Measured at the defaults: +0.31%, 0.998 (1.024, 0.985, 1.136,
+    0.998 by period: the wall gauge also sees the second harmonic), 0.09%; with the
+    earlier defaults +0.09%, 0.976, 0.17%. Without the band the period is +0.86% off."""
     max_period_error, min_amplitude, max_volume_drift = 0.005, 0.97, 0.01
     k = math.pi / L64
     period = third_order_period(L64, H64, A64)
