@@ -32,6 +32,11 @@ Reference and tolerances, each in one place:
   the flap's own first- and second-order strokes). Measured for the flap at dx =
   0.02 m: order 2 0.910..1.099 of Stokes, modulation depth 0.094 against order 1's
   0.598, free part 0.35 mm against 4.31 mm, order 1's beat length +5.6%.
+- All the figures above are the earlier defaults' (`surface_backtrace = "linear"`,
+  `pic_share = "per_step"`, `integrator = "symplectic_euler"`). At the defaults the
+  slow test fails its 10% band: order 2 0.910..1.206 (piston) and 0.880..1.163 (flap),
+  scattering from gauge to gauge (its free part at theory's dk stays small, 0.60 and
+  0.11 mm against order 1's 3.90 and 5.36 mm). Not yet traced (docs/validation.md).
 The figure docs/img/second_order_waves.png is drawn by
 benchmarks/second_order_waves.py from the same runs.
 """
