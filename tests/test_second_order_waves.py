@@ -36,7 +36,9 @@ Reference and tolerances, each in one place:
   `pic_share = "per_step"`, `integrator = "symplectic_euler"`). At the defaults the
   slow test fails its 10% band: order 2 0.910..1.206 (piston) and 0.880..1.163 (flap),
   scattering from gauge to gauge (its free part at theory's dk stays small, 0.60 and
-  0.11 mm against order 1's 3.90 and 5.36 mm). Not yet traced (docs/validation.md).
+  0.11 mm against order 1's 3.90 and 5.36 mm). On the same build the earlier defaults
+  fail too (piston 0.957..1.141); the scatter is about the band's size whatever the
+  keys (docs/validation.md). Not yet traced by seed.
 The figure docs/img/second_order_waves.png is drawn by
 benchmarks/second_order_waves.py from the same runs.
 """
