@@ -37,7 +37,11 @@ References and tolerances, each in one place:
   `FREE_PRESENT` of theta, and its Z_d goes from below 1 - `BEAT_SPAN` to above
   1 + `BEAT_SPAN` of the bound along the gauges (the beat); order 2's mean free part
   is under `FREE_FRACTION` of order 1's; the sum frequencies with order 2 within
-  `SUM_TOLERANCE` of their bound theory at every gauge.
+  `SUM_TOLERANCE` of their bound theory at every gauge. Measured with the earlier
+  defaults (the figures below); **at the defaults this slow test fails** (seed 0,
+  session 19): the added long wave is 0.861 to 0.964 of the theory's and the sum
+  frequencies 0.74 to 1.11 of their bound (BENCHMARKS.md, "The second harmonic's
+  scatter, by seed and by key").
 - What does not hold, and why: a first version asked order 2's Z_d to be within 10%
   of the bound at every gauge and its free part under a quarter of order 1's. It is
   0.95 to 1.23 of the bound at dx = 0.02 m (0.75 to 1.23 at 0.03, 0.75 to 1.24 at

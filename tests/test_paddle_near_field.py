@@ -18,7 +18,10 @@ References and tolerances, each in one place:
   0.3 to 3 m ahead of the face is the theory's within `LINEAR_TOLERANCE` (2.5%: the
   level set's reading of a 10 mm wave and the particles' noise in it; the grid's damping
   over 3 m at L/dx = 131; the beat with the free second harmonic, 2.4% at H = 0.06 m and
-  so some 0.3% at 0.02 m by its H^2; measured -1.8% to +0.7%, BENCHMARKS.md).
+  so some 0.3% at 0.02 m by its H^2; measured -1.8% to +0.7% with the earlier defaults,
+  BENCHMARKS.md). **At the defaults this slow test fails** (seed 0, session 19): 0.970
+  to 1.000, the wave falling with distance from the face (BENCHMARKS.md, "The second
+  harmonic's scatter, by seed and by key").
 - The solver (quick, dx = 0.04 m, which gives the 0.02 m profile within 1% to 1.5 m from the
   face and 2-3.5% beyond, the coarser grid's damping): the same
   wave with H = 0.12 m (the bichromatic group's highest wave) is not linear. With

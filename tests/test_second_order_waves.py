@@ -36,9 +36,14 @@ Reference and tolerances, each in one place:
   `pic_share = "per_step"`, `integrator = "symplectic_euler"`). At the defaults the
   slow test fails its 10% band: order 2 0.910..1.206 (piston) and 0.880..1.163 (flap),
   scattering from gauge to gauge (its free part at theory's dk stays small, 0.60 and
-  0.11 mm against order 1's 3.90 and 5.36 mm). On the same build the earlier defaults
-  fail too (piston 0.957..1.141); the scatter is about the band's size whatever the
-  keys (docs/validation.md). Not yet traced by seed.
+  0.11 mm against order 1's 3.90 and 5.36 mm). By seed (0, 1, 2; the piston): the
+  defaults 0.910..1.206, 0.970..1.082, 0.903..1.163 (mean over the seeds 0.938..1.125);
+  the linear backtrace 0.954..1.080, 0.948..1.083, 0.961..1.102; the earlier defaults
+  0.957..1.141, 0.985..1.084, 0.954..1.054. The gauges scatter by the particles' noise
+  in the surface (5-8% rms a gauge at 4 particles a cell, 3.0% at 9), which the cubic
+  backtrace keeps more of than the linear one: one seed at 4 particles a cell holds a
+  10% band at all 17 gauges only by the draw (BENCHMARKS.md, "The second harmonic's
+  scatter, by seed and by key"; `benchmarks/second_harmonic_scatter.py`).
 The figure docs/img/second_order_waves.png is drawn by
 benchmarks/second_order_waves.py from the same runs.
 """
@@ -69,10 +74,10 @@ BEAT_TOLERANCE = 0.15
 QUICK_DX = 0.04
 
 
-def second_harmonics(order: int, dx: float | None = None, kind: str = "piston") -> dict[str, Any]:
+def second_harmonics(order: int, dx: float | None = None, kind: str = "piston", extra: tuple[str, ...] = ()) -> dict[str, Any]:
     """Run the case with the given order (and cell size, and paddle: the case's piston, or a
-    flap hinged on the bed); per gauge x, complex Z1, Z2 over the window."""
-    overrides = [f"paddle.paddle.wave.order={order}", f"paddle.paddle.kind={kind}"] + ([f"simulation.dx={dx}"] if dx else [])
+    flap hinged on the bed; and any further overrides); per gauge x, complex Z1, Z2 over the window."""
+    overrides = [f"paddle.paddle.wave.order={order}", f"paddle.paddle.kind={kind}"] + ([f"simulation.dx={dx}"] if dx else []) + list(extra)
     scene = load_scene(CASES / "second_order_waves.toml", overrides)
     wave = scene.data["paddle"][0]["wave"]
     period, height = wave["period"], wave["height"]

@@ -1,0 +1,41 @@
+"""The second harmonic that second-order generation leaves at the gauges, one run:
+`tests/test_second_order_waves.py`'s order-2 run of its case with any overrides.
+
+    python benchmarks/second_harmonic_scatter.py [piston|flap] [KEY=VALUE ...]
+
+Prints a2 / Stokes(a1) at each gauge and its range (the slow test's 10% band), the
+free part of Z2/Z1^2 at theory's dk (times the mean a1^2) and the rms of what the bound
+and free waves leave, over the bound: the gauges' scatter (BENCHMARKS.md, "The second
+harmonic's scatter, by seed and by key").
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from picin_rs.analysis import stokes_second_harmonic  # noqa: E402
+from test_second_order_waves import second_harmonics  # noqa: E402
+
+
+def main(argv: list[str]) -> None:
+    kind = argv[0] if argv and argv[0] in ("piston", "flap") else "piston"
+    overrides = tuple(a for a in argv if "=" in a)
+    r = second_harmonics(2, None, kind, overrides)
+    stokes = stokes_second_harmonic(r["height"], r["period"], r["depth"]) * (np.abs(r["z1"]) / (0.5 * r["height"])) ** 2
+    ratios = np.abs(r["z2"]) / stokes
+    dk = r["k2"] - 2 * r["k"]
+    fit = np.column_stack([np.ones_like(r["x"]), np.exp(-1j * dk * r["x"])]).astype(complex)
+    q = r["z2"] / r["z1"] ** 2
+    (bound, free), *_ = np.linalg.lstsq(fit, q, rcond=None)
+    left = q - fit @ np.array([bound, free])
+    a1 = float(np.mean(np.abs(r["z1"])))
+    print(f"{kind} {' '.join(overrides)}: a2/Stokes(a1) {ratios.min():.3f}..{ratios.max():.3f}; bound {abs(bound) * a1**2 * 1e3:.2f} mm, "
+          f"free {abs(free) * a1**2 * 1e3:.2f} mm at theory's dk; the rest {np.sqrt(np.mean(np.abs(left) ** 2)) / abs(bound):.3f} of the bound (rms)")
+    print("by gauge:", " ".join(f"{x:.1f}:{v:.3f}" for x, v in zip(r["x"], ratios)))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
