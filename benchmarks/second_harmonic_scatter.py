@@ -17,7 +17,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from picin_rs.analysis import stokes_second_harmonic  # noqa: E402
-from test_second_order_waves import second_harmonics  # noqa: E402
+from test_second_order_waves import bound_and_free, second_harmonics  # noqa: E402
 
 
 def main(argv: list[str]) -> None:
@@ -26,11 +26,7 @@ def main(argv: list[str]) -> None:
     r = second_harmonics(2, None, kind, overrides)
     stokes = stokes_second_harmonic(r["height"], r["period"], r["depth"]) * (np.abs(r["z1"]) / (0.5 * r["height"])) ** 2
     ratios = np.abs(r["z2"]) / stokes
-    dk = r["k2"] - 2 * r["k"]
-    fit = np.column_stack([np.ones_like(r["x"]), np.exp(-1j * dk * r["x"])]).astype(complex)
-    q = r["z2"] / r["z1"] ** 2
-    (bound, free), *_ = np.linalg.lstsq(fit, q, rcond=None)
-    left = q - fit @ np.array([bound, free])
+    bound, free, left = bound_and_free(r)
     a1 = float(np.mean(np.abs(r["z1"])))
     print(f"{kind} {' '.join(overrides)}: a2/Stokes(a1) {ratios.min():.3f}..{ratios.max():.3f}; bound {abs(bound) * a1**2 * 1e3:.2f} mm, "
           f"free {abs(free) * a1**2 * 1e3:.2f} mm at theory's dk; the rest {np.sqrt(np.mean(np.abs(left) ** 2)) / abs(bound):.3f} of the bound (rms)")

@@ -100,6 +100,15 @@ def second_harmonics(order: int, dx: float | None = None, kind: str = "piston", 
             "dx": scene.data["simulation"]["dx"]}
 
 
+def bound_and_free(r: dict[str, Any]) -> tuple[complex, complex, np.ndarray]:
+    """Z2/Z1^2 of a run (`second_harmonics`) as b + f e^{-i dk x} at theory's dk = k2 - 2k,
+    by least squares over the gauges; (b, f, what they leave at each gauge)."""
+    q = r["z2"] / r["z1"] ** 2
+    A = np.column_stack([np.ones_like(r["x"]), np.exp(-1j * (r["k2"] - 2 * r["k"]) * r["x"])]).astype(complex)
+    (b, f), *_ = np.linalg.lstsq(A, q, rcond=None)
+    return b, f, q - A @ np.array([b, f])
+
+
 def fit_beat(x: np.ndarray, r: np.ndarray, dk0: float) -> tuple[float, complex, complex, float]:
     """Best dk of r(x) ~ b + f e^{-i dk x} by least squares over a scan of dk; (dk, b, f, residual)."""
     best = (np.inf, 0.0, 0j, 0j)
@@ -140,8 +149,7 @@ def measure(dx: float | None = None, kind: str = "piston") -> dict[str, Any]:
     out: dict[str, Any] = {"ratios": ratios, "beat": beat}
     for n, r in (("two", two), ("one", one)):
         # the free part of Z2/Z1^2 at the theory's dk, and the dk that fits best
-        A = np.column_stack([np.ones_like(r["x"]), np.exp(-1j * dk_theory * r["x"])]).astype(complex)
-        (b, f), *_ = np.linalg.lstsq(A, r["z2"] / r["z1"] ** 2, rcond=None)
+        b, f, _ = bound_and_free(r)
         a1_mean = float(np.mean(np.abs(r["z1"])))
         dk, _, f_best, _ = fit_beat(r["x"], r["z2"] / r["z1"] ** 2, dk_theory)
         lo, hi = float(ratios[n].min()), float(ratios[n].max())
