@@ -16,16 +16,14 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from picin_rs.analysis import stokes_second_harmonic  # noqa: E402
-from test_second_order_waves import bound_and_free, second_harmonics  # noqa: E402
+from test_second_order_waves import bound_and_free, second_harmonics, stokes_ratios  # noqa: E402
 
 
 def main(argv: list[str]) -> None:
     kind = argv[0] if argv and argv[0] in ("piston", "flap") else "piston"
     overrides = tuple(a for a in argv if "=" in a)
     r = second_harmonics(2, None, kind, overrides)
-    stokes = stokes_second_harmonic(r["height"], r["period"], r["depth"]) * (np.abs(r["z1"]) / (0.5 * r["height"])) ** 2
-    ratios = np.abs(r["z2"]) / stokes
+    ratios = stokes_ratios(r)
     bound, free, left = bound_and_free(r)
     a1 = float(np.mean(np.abs(r["z1"])))
     print(f"{kind} {' '.join(overrides)}: a2/Stokes(a1) {ratios.min():.3f}..{ratios.max():.3f}; bound {abs(bound) * a1**2 * 1e3:.2f} mm, "

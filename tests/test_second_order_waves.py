@@ -100,6 +100,13 @@ def second_harmonics(order: int, dx: float | None = None, kind: str = "piston", 
             "dx": scene.data["simulation"]["dx"]}
 
 
+def stokes_ratios(r: dict[str, Any]) -> np.ndarray:
+    """Each gauge's second harmonic over Stokes' bound amplitude of the first harmonic
+    measured there, of a run (`second_harmonics`)."""
+    a2_target = stokes_second_harmonic(r["height"], r["period"], r["depth"])
+    return np.abs(r["z2"]) / (a2_target * (np.abs(r["z1"]) / (0.5 * r["height"])) ** 2)
+
+
 def bound_and_free(r: dict[str, Any]) -> tuple[complex, complex, np.ndarray]:
     """Z2/Z1^2 of a run (`second_harmonics`) as b + f e^{-i dk x} at theory's dk = k2 - 2k,
     by least squares over the gauges; (b, f, what they leave at each gauge)."""
@@ -138,7 +145,7 @@ def measure(dx: float | None = None, kind: str = "piston") -> dict[str, Any]:
     print("   x (m)   order 2: a1 (mm)  a2 (mm)  Stokes(a1)  a2/Stokes | order 1: a1 (mm)  a2 (mm)  a2/Stokes(a1)  theory")
     ratios = {}
     for name, r in (("two", two), ("one", one)):
-        ratios[name] = np.abs(r["z2"]) / (a2_target * (np.abs(r["z1"]) / (0.5 * height)) ** 2)
+        ratios[name] = stokes_ratios(r)
     for i, x in enumerate(two["x"]):
         a1_2, a2_2 = abs(two["z1"][i]), abs(two["z2"][i])
         a1_1, a2_1 = abs(one["z1"][i]), abs(one["z2"][i])
